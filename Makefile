@@ -1,0 +1,33 @@
+# The two set-up commands in the README: `make run` and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: run test lint bench clean
+
+$(BIN)/activate:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(VENV)/.installed: pyproject.toml $(BIN)/activate
+	$(BIN)/python -m pip install --quiet -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml $(BIN)/activate
+	$(BIN)/python -m pip install --quiet -e ".[test,cluster,hardware]"
+	touch $@ $(VENV)/.installed
+
+# The paper's experiment: Table I reproduced, report written to reports/paper.
+run: $(VENV)/.installed
+	$(BIN)/swarmhive campaign --out reports/paper
+
+# Every test, then ruff.
+test: $(VENV)/.installed-test
+	$(BIN)/python -m pytest -n 2 -q
+	$(BIN)/ruff check src tests benchmarks
+
+bench: $(VENV)/.installed-test
+	$(BIN)/python -m benchmarks.run_all
+
+clean:
+	rm -rf $(VENV) reports .pytest_cache

@@ -1,0 +1,342 @@
+"""Scenario and parameter models, YAML loading, and errors that name the field.
+
+A scenario is everything one trial needs: the vehicles, the swarm, the robot and its pad, the
+leader's camera and vision pipeline, the sensor and link models, the planner, the mission's
+thresholds and the simulator's settings. The paper's setup is the embedded default
+(`scenarios/paper.yaml`); users edit a copy (`swarmhive scenario show > my.yaml`).
+
+Units are SI, angles in radians unless the field name says `_deg`. Every model forbids unknown
+keys, so a typo in a scenario file is an error, not a silently ignored line.
+
+Each subsystem owns one section below; add fields there, with units and a source in a comment.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+Probability = Annotated[float, Field(ge=0, le=1)]
+Vector3 = tuple[float, float, float]
+
+
+class ScenarioError(ValueError):
+    """A scenario (file, CLI override) is invalid. `str(err)` is one line naming the field."""
+
+
+class StrictModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- vehicles (swarmhive.sim.dynamics, swarmhive.sim.controller) -------------------------------
+
+
+class VehicleType(StrictModel):
+    """A quadrotor airframe in X configuration. Rotor i sits at angle 45 + 90 i degrees."""
+
+    mass_kg: PositiveFloat
+    arm_length_m: PositiveFloat  # centre to rotor axis
+    body_radius_m: PositiveFloat  # collision radius: the sphere that holds frame and props
+    inertia_kgm2: Vector3  # principal moments Ixx, Iyy, Izz about the body axes
+    thrust_coeff: PositiveFloat  # N / (rad/s)^2: thrust of one rotor = k_f * omega^2
+    torque_coeff: PositiveFloat  # N m / (rad/s)^2: yaw reaction torque = k_m * omega^2
+    rotor_speed_max_rad_s: PositiveFloat
+    rotor_speed_min_rad_s: NonNegativeFloat = 0.0
+    motor_time_constant_s: PositiveFloat  # first-order lag of the rotor speed
+    rotor_radius_m: PositiveFloat  # for the ground-effect model
+    drag_coeff: Vector3 = (0.0, 0.0, 0.0)  # N / (m/s), linear drag along body x, y, z
+    camera_mount_m: Vector3 = (0.0, 0.0, 0.0)  # camera position in the body frame (leader only)
+
+    @model_validator(mode="after")
+    def _hover_possible(self) -> VehicleType:
+        max_thrust = 4 * self.thrust_coeff * self.rotor_speed_max_rad_s**2
+        if max_thrust <= self.mass_kg * 9.81:
+            raise ValueError(
+                f"max thrust {max_thrust:.3f} N cannot lift {self.mass_kg} kg "
+                "(raise thrust_coeff or rotor_speed_max_rad_s)"
+            )
+        return self
+
+
+class ControllerGains(StrictModel):
+    """The onboard cascaded controller (position -> attitude -> rate), per vehicle type."""
+
+    kp_pos: Vector3 = (2.0, 2.0, 2.0)  # 1/s, position error -> velocity command
+    ki_pos: Vector3 = (0.0, 0.0, 0.0)
+    kp_vel: Vector3 = (8.0, 8.0, 8.0)  # 1/s, velocity error -> acceleration
+    ki_vel: Vector3 = (1.0, 1.0, 2.0)
+    kp_att: Vector3 = (10.0, 10.0, 6.0)  # 1/s, attitude error -> body-rate command
+    kp_rate: Vector3 = (60.0, 60.0, 30.0)  # 1/s, rate error -> angular acceleration
+    max_tilt_rad: PositiveFloat = 0.6
+    max_velocity_mps: PositiveFloat = 1.0
+    max_yaw_rate_rad_s: PositiveFloat = 3.5
+
+
+class DroneSpec(StrictModel):
+    name: str
+    role: Literal["leader", "follower"]
+    vehicle: str  # key into Scenario.vehicles
+
+
+# --- the robot, its pad and the tag (swarmhive.sim.robot) ---------------------------------------
+
+
+class TagSpec(StrictModel):
+    family: Literal["tag36h11"] = "tag36h11"
+    tag_id: int = Field(0, ge=0, le=586)
+    # Edge of the black square, what AprilTag calls tag_size (DESIGN.md section 2): 16.6 cm.
+    size_m: PositiveFloat = 0.166
+    # The tag stands upright at the pad's front edge, facing backward (-x of the platform).
+    position_m: Vector3 = (0.35, 0.0, 0.11)  # tag centre in the platform frame (pad surface z=0)
+
+
+class PadSpec(StrictModel):
+    height_m: PositiveFloat = 0.70  # pad surface above the floor (paper, section III-C)
+    radius_m: PositiveFloat = 0.40
+    layout: Literal["delta", "line", "disc", "grid"] = "delta"
+    slot_spacing_m: PositiveFloat = 0.22  # centre to centre between neighbouring slots
+    # Explicit slots (x, y) in the platform frame override `layout` when given.
+    slots_xy: list[tuple[float, float]] | None = None
+
+
+class RobotPath(StrictModel):
+    kind: Literal["stationary", "line", "arc", "circle", "s_curve", "stop_and_go"] = "line"
+    speed_mps: NonNegativeFloat = 0.0
+    accel_mps2: PositiveFloat = 0.5  # acceleration limit of the differential drive
+    radius_m: PositiveFloat = 2.0  # arc and circle
+    s_curve_amplitude_m: PositiveFloat = 1.0
+    s_curve_wavelength_m: PositiveFloat = 6.0
+    stop_period_s: PositiveFloat = 4.0  # stop-and-go: drive, then stop, each this long
+    start_delay_s: NonNegativeFloat = 0.0
+
+
+class RobotSpec(StrictModel):
+    body_radius_m: PositiveFloat = 0.40  # the cylinder (paper, section III-C)
+    wheel_base_m: PositiveFloat = 0.40
+    path: RobotPath = RobotPath()
+
+
+# --- the leader's camera and vision (swarmhive.vision, swarmhive.sim.render) -------------------
+
+
+class CameraSpec(StrictModel):
+    # Raspberry Pi Camera v2.1 in its 640x480 mode (paper, section IV; datasheet FoV).
+    width_px: int = Field(640, gt=0)
+    height_px: int = Field(480, gt=0)
+    fps: PositiveFloat = 30.0
+    hfov_deg: Annotated[float, Field(gt=0, lt=180)] = 62.2
+    vfov_deg: Annotated[float, Field(gt=0, lt=180)] = 48.8
+    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    pitch_down_deg: float = 12.0  # optical axis below the body's forward axis
+    exposure_s: PositiveFloat = 0.008
+    noise_std: NonNegativeFloat = 2.0  # sensor noise, grey levels (0-255)
+    defocus_sigma_px: NonNegativeFloat = 0.0
+
+
+class LatencyModel(StrictModel):
+    """Processing time of the leader's Pi per frame and the link to the ground station."""
+
+    processing_mean_s: NonNegativeFloat = 0.040
+    processing_std_s: NonNegativeFloat = 0.008
+    link_mean_s: NonNegativeFloat = 0.005
+    link_std_s: NonNegativeFloat = 0.002
+
+
+class VisionSpec(StrictModel):
+    quad_decimate: PositiveFloat = 2.0
+    threads: int = Field(1, ge=1)
+    roi_margin_px: int = Field(40, ge=0)
+    max_predicted_frames: int = Field(5, ge=0)  # flow keeps the track this many frames
+    max_range_m: PositiveFloat = 6.0  # pose gate: detections beyond are rejected
+    latency: LatencyModel = LatencyModel()
+
+
+# --- sensors and links (swarmhive.sim.mocap, swarmhive.sim.link) --------------------------------
+
+
+class MocapSpec(StrictModel):
+    rate_hz: PositiveFloat = 100.0
+    position_noise_m: NonNegativeFloat = 0.0005  # Vicon Vantage: sub-millimetre
+    attitude_noise_rad: NonNegativeFloat = 0.002
+    latency_s: NonNegativeFloat = 0.005
+    dropout_prob: Probability = 0.0
+
+
+class LinkSpec(StrictModel):
+    command_rate_hz: PositiveFloat = 50.0  # ground station -> Crazyflies
+    command_latency_s: NonNegativeFloat = 0.005
+    command_drop_prob: Probability = 0.0
+
+
+# --- wind (swarmhive.sim.wind) -----------------------------------------------------------------
+
+
+class WindSpec(StrictModel):
+    mean_mps: Vector3 = (0.0, 0.0, 0.0)
+    gust_intensity_mps: NonNegativeFloat = 0.0  # Dryden sigma
+    gust_length_scale_m: PositiveFloat = 10.0
+
+
+# --- the planner (swarmhive.planning) ----------------------------------------------------------
+
+
+class PlannerSpec(StrictModel):
+    xi: PositiveFloat = 1.0  # attraction scale (paper eq. 4)
+    eta: NonNegativeFloat = 0.002  # repulsion scale (paper eq. 5)
+    d0_m: PositiveFloat = 0.25  # radius of influence, on clearance between bodies
+    safety_clearance_m: NonNegativeFloat = 0.03
+    max_velocity_mps: PositiveFloat = 1.0
+    max_accel_mps2: PositiveFloat = 3.0
+    vertical_stretch: PositiveFloat = 1.0  # >1: ellipsoidal distance against downwash
+
+
+# --- the mission (swarmhive.mission) -----------------------------------------------------------
+
+
+class MissionSpec(StrictModel):
+    control_rate_hz: PositiveFloat = 50.0
+    takeoff_height_m: PositiveFloat = 1.0
+    track_height_above_pad_m: PositiveFloat = 0.35
+    landing_threshold_m: PositiveFloat = 0.10  # horizontal, every drone to its goal
+    abort_threshold_m: PositiveFloat = 0.25  # during descent: beyond it, climb back to track
+    descent_rate_mps: PositiveFloat = 0.25
+    touchdown_height_m: NonNegativeFloat = 0.06  # motors cut this far above the pad
+    tag_lost_timeout_s: PositiveFloat = 1.0
+    max_search_retries: int = Field(3, ge=0)
+    search_timeout_s: PositiveFloat = 20.0
+    time_limit_s: PositiveFloat = 60.0
+    safe_landing_offset_m: Vector3 = (-2.0, 0.0, 0.0)  # from the swarm, away from the robot
+
+
+class SwarmStart(StrictModel):
+    """Where the swarm sits at t=0, on the floor behind the robot."""
+
+    distance_behind_m: tuple[float, float] = (2.0, 4.0)  # drawn per trial (paper: up to 4 m)
+    lateral_jitter_m: NonNegativeFloat = 0.3
+    spacing_m: PositiveFloat = 0.5
+
+
+class SimSpec(StrictModel):
+    rate_hz: PositiveFloat = 500.0
+    ground_effect: bool = True
+    integrator: Literal["rk4"] = "rk4"
+
+
+class FaultSpec(StrictModel):
+    """Injected faults (issue 9). All off by default."""
+
+    tag_occlusion_start_s: float | None = None
+    tag_occlusion_duration_s: NonNegativeFloat = 0.0
+    false_detection_prob: Probability = 0.0
+    frame_drop_prob: Probability = 0.0
+    latency_spike_prob: Probability = 0.0
+    latency_spike_s: NonNegativeFloat = 0.0
+    mocap_dropout_prob: Probability = 0.0
+    leader_link_cut_start_s: float | None = None
+    leader_link_cut_duration_s: NonNegativeFloat = 0.0
+    follower_link_loss_start_s: float | None = None
+    follower_link_loss_duration_s: NonNegativeFloat = 0.0
+    weak_motor_factor: Annotated[float, Field(gt=0, le=1)] = 1.0
+    robot_brake_at_s: float | None = None
+
+
+class Scenario(StrictModel):
+    name: str = "paper"
+    description: str = ""
+    vehicles: dict[str, VehicleType]
+    controllers: dict[str, ControllerGains] = {}
+    drones: list[DroneSpec]
+    start: SwarmStart = SwarmStart()
+    robot: RobotSpec = RobotSpec()
+    pad: PadSpec = PadSpec()
+    tag: TagSpec = TagSpec()
+    camera: CameraSpec = CameraSpec()
+    vision: VisionSpec = VisionSpec()
+    mocap: MocapSpec = MocapSpec()
+    link: LinkSpec = LinkSpec()
+    wind: WindSpec = WindSpec()
+    planner: PlannerSpec = PlannerSpec()
+    mission: MissionSpec = MissionSpec()
+    sim: SimSpec = SimSpec()
+    faults: FaultSpec = FaultSpec()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        names = [d.name for d in self.drones]
+        if len(set(names)) != len(names):
+            raise ValueError("drone names must be unique")
+        if sum(d.role == "leader" for d in self.drones) != 1:
+            raise ValueError("exactly one drone must have role 'leader'")
+        for i, drone in enumerate(self.drones):
+            if drone.vehicle not in self.vehicles:
+                raise ValueError(f"drones.{i}.vehicle: unknown vehicle type {drone.vehicle!r}")
+        return self
+
+    @property
+    def leader_index(self) -> int:
+        return next(i for i, d in enumerate(self.drones) if d.role == "leader")
+
+    def controller_for(self, vehicle: str) -> ControllerGains:
+        return self.controllers.get(vehicle, ControllerGains())
+
+    def with_overrides(self, **dotted: Any) -> Scenario:
+        """A copy with dotted-path overrides, e.g. `{"robot.path.speed_mps": 1.5}`, validated."""
+        document = self.model_dump(mode="python")
+        for path, value in dotted.items():
+            node = document
+            *parents, leaf = path.split(".")
+            for key in parents:
+                node = node[key]
+            node[leaf] = value
+        return parse_scenario(document)
+
+
+def _format_error(err: ValidationError) -> str:
+    first = err.errors()[0]
+    location = ".".join(str(part) for part in first["loc"]) or "scenario"
+    message = first["msg"]
+    if first["type"] == "extra_forbidden":
+        message = "unknown key (check the spelling)"
+    elif message.startswith("Value error, "):
+        message = message.removeprefix("Value error, ")
+    return f"{location}: {message}"
+
+
+def parse_scenario(document: Any) -> Scenario:
+    """Validate a scenario document (a dict). Raises ScenarioError with one line."""
+    if not isinstance(document, dict):
+        raise ScenarioError("scenario: the document must be a mapping of keys to values")
+    try:
+        return Scenario.model_validate(document)
+    except ValidationError as err:
+        raise ScenarioError(_format_error(err)) from None
+
+
+def default_scenario_text() -> str:
+    return resources.files("swarmhive.scenarios").joinpath("paper.yaml").read_text()
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Load a scenario file, or the embedded paper scenario when `path` is None."""
+    if path is None:
+        text = default_scenario_text()
+        where = "paper.yaml"
+    else:
+        where = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as err:
+            raise ScenarioError(f"{where}: cannot read the file ({err.strerror})") from None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        line = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError(f"{where}: not valid YAML{line}") from None
+    return parse_scenario(document)

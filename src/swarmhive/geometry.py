@@ -1,0 +1,77 @@
+"""Frames, rotations and poses. Quaternions are scipy order (x, y, z, w) everywhere inside.
+
+World frame: right-handed, z up, the robot starts at the origin heading +x. The platform frame
+has its origin at the pad centre on the pad surface, x forward along the robot's heading.
+Camera frame as OpenCV (x right, y down, z forward).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+# Body (x forward, y left, z up) to an OpenCV camera looking along body +x with no pitch:
+# camera z = body x, camera x = -body y, camera y = -body z.
+BODY_TO_CAMERA_LEVEL = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid pose: `position` (3,) in metres and `rotation` (scipy Rotation)."""
+
+    position: np.ndarray
+    rotation: Rotation
+
+    def transform(self, points: np.ndarray) -> np.ndarray:
+        """Points (..., 3) expressed in this pose's frame -> parent frame."""
+        return self.rotation.apply(points) + self.position
+
+    def inverse(self) -> Pose:
+        inv = self.rotation.inv()
+        return Pose(-inv.apply(self.position), inv)
+
+    def compose(self, child: Pose) -> Pose:
+        """self * child: the child's pose (given in this frame) in the parent frame."""
+        return Pose(self.transform(child.position), self.rotation * child.rotation)
+
+    @property
+    def yaw(self) -> float:
+        return float(yaw_of(self.rotation.as_quat()))
+
+
+def yaw_of(quaternions: np.ndarray) -> np.ndarray:
+    """Heading (rad) of quaternions (..., 4) in (x, y, z, w): the body x axis in the xy plane."""
+    x, y, z, w = np.moveaxis(np.asarray(quaternions, dtype=float), -1, 0)
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quat_from_yaw(yaw: np.ndarray | float) -> np.ndarray:
+    """Quaternions (..., 4) for a pure rotation about z."""
+    half = 0.5 * np.asarray(yaw, dtype=float)
+    zeros = np.zeros_like(half)
+    return np.stack([zeros, zeros, np.sin(half), np.cos(half)], axis=-1)
+
+
+def rot_z(yaw: np.ndarray | float) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) about z."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    zeros, ones = np.zeros_like(c), np.ones_like(c)
+    return np.stack(
+        [np.stack([c, -s, zeros], -1), np.stack([s, c, zeros], -1), np.stack([zeros, zeros, ones], -1)],
+        -2,
+    )
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
+    """Wrap to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def camera_in_body(pitch_down_rad: float, mount_m: np.ndarray) -> Pose:
+    """The camera's pose in the body frame: forward-looking, pitched down by `pitch_down_rad`."""
+    # Pitching the nose down is a positive rotation about body +y.
+    body_from_level_camera = Rotation.from_matrix(BODY_TO_CAMERA_LEVEL.T)
+    pitch = Rotation.from_rotvec([0.0, pitch_down_rad, 0.0])
+    return Pose(np.asarray(mount_m, dtype=float), pitch * body_from_level_camera)

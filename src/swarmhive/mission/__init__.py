@@ -1,0 +1,1 @@
+"""Flight phases and the ground-station controller, and the backend interface they fly through."""

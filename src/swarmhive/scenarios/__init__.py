@@ -1,0 +1,1 @@
+"""Scenario files shipped with SwarmHive; `paper.yaml` is the embedded default."""

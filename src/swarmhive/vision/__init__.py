@@ -1,0 +1,1 @@
+"""swarmhive.vision"""

@@ -196,6 +196,35 @@ class PlannerSpec(StrictModel):
     vertical_stretch: PositiveFloat = 1.0  # >1: ellipsoidal distance against downwash
 
 
+# --- the platform-state estimators (swarmhive.estimation) -------------------------------------
+
+
+class EstimatorSpec(StrictModel):
+    """Noise, gate and buffer settings of the platform-state estimators (DESIGN.md section 6)."""
+
+    # White-noise acceleration PSD of the constant-velocity model, given as its square root in
+    # m/s^2 per sqrt(Hz). The robot's acceleration limit is 0.5 m/s^2 and a 2 m circle at 1 m/s
+    # needs 0.5 m/s^2 centripetal. 0.3 balances noise against lag on the synthetic line and
+    # circle of tests/estimation (0.1: 19 cm/s velocity lag on the circle; 1.0: 26 cm/s noise).
+    process_accel_std_mps2: PositiveFloat = 0.3
+    process_yaw_accel_std_rad_s2: PositiveFloat = 1.0  # same, for the heading / yaw-rate filter
+    # Tag position error, 1 sigma per axis: 0.4 cm at 2 m to 3-4 cm at 4 m (DESIGN.md section 6).
+    measurement_std_m: PositiveFloat = 0.02
+    predicted_measurement_std_m: PositiveFloat = 0.06  # optical-flow carried poses drift
+    measurement_yaw_std_rad: PositiveFloat = 0.05  # about 3 degrees from the tag's rotation
+    # Innovation gates, NIS against chi-square at p = 0.999: 3 dof 16.27, 1 dof 10.83.
+    gate_nis_position: PositiveFloat = 16.27
+    gate_nis_yaw: PositiveFloat = 10.83
+    max_consecutive_rejections: int = Field(5, ge=1)  # then re-initialise on the measurement
+    # Measurements this much older than the newest are too late to apply (PX4: 0.02-0.25 s lag;
+    # our Pi latency is about 0.045 s plus spikes).
+    lag_buffer_s: PositiveFloat = 0.5
+    max_prediction_s: PositiveFloat = 1.0  # the estimate is invalid this long after the last fix
+    # Descend only when the horizontal 1-sigma error is under this (the 4.5 cm RMSE target).
+    confidence_std_m: PositiveFloat = 0.05
+    velocity_filter_tau_s: PositiveFloat = 0.2  # hold-last: low-pass of finite-difference speed
+
+
 # --- the mission (swarmhive.mission) -----------------------------------------------------------
 
 
@@ -212,6 +241,28 @@ class MissionSpec(StrictModel):
     search_timeout_s: PositiveFloat = 20.0
     time_limit_s: PositiveFloat = 60.0
     safe_landing_offset_m: Vector3 = (-2.0, 0.0, 0.0)  # from the swarm, away from the robot
+
+
+class MethodSpec(StrictModel):
+    """How the ground station turns tag detections into the swarm's goals (swarmhive.mission)."""
+
+    estimator: Literal["hold_last", "kalman"] = "hold_last"
+    # Velocity the planner is told the goal moves at: none, from differences of consecutive
+    # tag-derived poses (no extrapolation of the position), or the estimator's state.
+    goal_velocity: Literal["none", "finite_difference", "estimate"] = "finite_difference"
+    predict_to_now: bool = False  # latency compensation: goals at the present, not capture time
+    lead_touchdown: bool = False  # aim the descent where the slot will be at touchdown
+    descend_when_confident: bool = False  # also require the estimator's covariance under bound
+    confidence_std_m: PositiveFloat = 0.05
+
+
+def _default_methods() -> dict[str, MethodSpec]:
+    return {
+        "paper": MethodSpec(),
+        "predictive": MethodSpec(estimator="kalman", goal_velocity="estimate",
+                                 predict_to_now=True, lead_touchdown=True,
+                                 descend_when_confident=True),
+    }
 
 
 class SwarmStart(StrictModel):
@@ -262,9 +313,11 @@ class Scenario(StrictModel):
     link: LinkSpec = LinkSpec()
     wind: WindSpec = WindSpec()
     planner: PlannerSpec = PlannerSpec()
+    estimator: EstimatorSpec = EstimatorSpec()
     mission: MissionSpec = MissionSpec()
     sim: SimSpec = SimSpec()
     faults: FaultSpec = FaultSpec()
+    methods: dict[str, MethodSpec] = Field(default_factory=_default_methods)
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:

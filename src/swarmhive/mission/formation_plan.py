@@ -1,0 +1,54 @@
+"""Which drone takes which pad slot, and the formation's goals in the world.
+
+The pad's slots come from the planner's layouts (`planning.pad_slots`); the assignment is made
+once, from where the drones take off, with the leader pinned to the centre slot. A follower's
+goal is the leader's goal plus its slot offset rotated by the platform heading: the followers
+carry no sensing, so nothing else enters their goals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmhive.config import Scenario
+from swarmhive.planning import assign_slots, formation_goals, pad_slots
+
+
+class FormationPlan:
+    def __init__(self, scenario: Scenario, radii: np.ndarray):
+        pad = scenario.pad
+        self.leader = scenario.leader_index
+        n = len(scenario.drones)
+        if pad.slots_xy is not None:
+            if len(pad.slots_xy) != n:
+                raise ValueError(f"pad.slots_xy: {len(pad.slots_xy)} slots for {n} drones")
+            self.pad_slots = np.asarray(pad.slots_xy, dtype=float)
+        else:
+            self.pad_slots = pad_slots(n, pad.layout, pad.slot_spacing_m, pad.radius_m, radii)
+        # Before assignment, drone i takes slot i (the scenario's order).
+        self.slots = self.pad_slots.copy()
+
+    def assign(self, positions: np.ndarray) -> None:
+        """Give each drone the slot that minimises total travel; the leader takes the centre.
+
+        Positions are where the swarm takes off, behind the robot (which heads +x at start),
+        so the platform frame and the world frame share their axes for this choice.
+        """
+        centre = int(np.argmin(np.linalg.norm(self.pad_slots, axis=1)))
+        relative = positions[:, :2] - positions[self.leader, :2]
+        order = assign_slots(relative, self.pad_slots - self.pad_slots[centre],
+                             fixed={self.leader: centre})
+        self.slots = self.pad_slots[order]
+
+    def goals(self, pad_centre: np.ndarray, heading: float) -> np.ndarray:
+        """World goals (N,3) with the pad centre at `pad_centre` (3,) and heading (rad)."""
+        c, s = np.cos(heading), np.sin(heading)
+        leader_slot = self.slots[self.leader]
+        leader_goal = np.asarray(pad_centre, dtype=float) + np.array(
+            [c * leader_slot[0] - s * leader_slot[1], s * leader_slot[0] + c * leader_slot[1], 0.0])
+        return self.around_leader(leader_goal, heading)
+
+    def around_leader(self, leader_goal: np.ndarray, heading: float) -> np.ndarray:
+        """The formation's goals (N,3) given only the leader's goal and the heading."""
+        return formation_goals(leader_goal, heading, self.slots - self.slots[self.leader],
+                               self.leader)

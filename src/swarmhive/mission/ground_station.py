@@ -1,0 +1,336 @@
+"""The ground-station controller: timestamped observations in, setpoints for every drone out.
+
+Pure logic. It never reads a simulator's state: it knows the world only through
+`Observations` (motion-capture frames, the leader's late tag detections) and acts only by
+returning a `SwarmCommand`. The same object flies the simulator and the lab.
+
+Each tick: fold in the observations (mocap history, tag detections converted to platform
+measurements with the leader's pose at the frame's capture time, the estimator), step the phase
+machine, compute every drone's goal (the leader's slot on the pad, the followers' slots from the
+leader's goal and the formation only), and plan the setpoints with the APF.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarmhive.config import MethodSpec, Scenario
+from swarmhive.estimation import (
+    HoldLastEstimator,
+    KalmanPlatformEstimator,
+    PlatformEstimate,
+    PlatformMeasurement,
+)
+from swarmhive.geometry import camera_in_body, rot_z, yaw_of
+from swarmhive.mission.formation_plan import FormationPlan
+from swarmhive.mission.interface import Mode, Observations, SwarmCommand
+from swarmhive.mission.mocap_history import MocapHistory
+from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
+from swarmhive.planning import ApfPlanner
+from swarmhive.vision import platform_from_detection
+
+GRAVITY = 9.81
+SEARCH_YAW_RATE = 0.4  # rad/s, the leader's slow scan while it looks for the tag
+MOCAP_STALE_S = 0.3  # a drone unseen this long is flown blind: hold it and land it
+HOLD_CLIMB_M = 0.3  # extra height while the tag is lost, to widen the camera's view
+COMMIT_HEIGHT_M = 0.12  # below this over the pad, a lost tag no longer aborts the descent
+
+
+@dataclass
+class MissionLog:
+    """What happened, for the trial record and the flight log."""
+
+    phases: list[PhaseChange] = field(default_factory=list)
+    measurements: list[PlatformMeasurement] = field(default_factory=list)
+    rejected_detections: int = 0
+    retries: int = 0
+    cut_times: dict[int, float] = field(default_factory=dict)
+
+
+class GroundStation:
+    """One landing mission. Call `tick(observations)` at the control rate."""
+
+    def __init__(self, scenario: Scenario, method: str):
+        if method not in scenario.methods:
+            raise ValueError(f"unknown method {method!r}; known: {sorted(scenario.methods)}")
+        self.scenario = scenario
+        self.method_name = method
+        self.method: MethodSpec = scenario.methods[method]
+        self.n = len(scenario.drones)
+        self.leader = scenario.leader_index
+        leader_vehicle = scenario.vehicles[scenario.drones[self.leader].vehicle]
+        self.camera_pose = camera_in_body(np.deg2rad(scenario.camera.pitch_down_deg),
+                                          np.asarray(leader_vehicle.camera_mount_m))
+        self.radii = np.array([scenario.vehicles[d.vehicle].body_radius_m
+                               for d in scenario.drones])
+        self.formation = FormationPlan(scenario, self.radii)
+        self.planner = ApfPlanner(scenario.planner, self.radii)
+        self.estimator = (KalmanPlatformEstimator(scenario.estimator)
+                          if self.method.estimator == "kalman" else
+                          HoldLastEstimator(
+                              finite_difference_velocity=self.method.goal_velocity
+                              == "finite_difference"))
+        self.mocap = MocapHistory(self.n)
+        self.log = MissionLog()
+        self.phase = Phase.TAKEOFF
+        self.phase_since = 0.0
+        self.t_start: float | None = None
+        self.cut = np.zeros(self.n, dtype=bool)  # motors off for good
+        self.home = None  # (N, 3) where each drone took off
+        self.home_yaws = None
+        self._goals_xy = None
+        self.goals = None
+        self.hold_point = None  # (N, 3) held while the tag is lost
+        self.descent_start_z = None
+        self.search_yaw = 0.0
+        self.safe_spot = None
+        self.last_estimate: PlatformEstimate | None = None
+        self._last_t = None
+        self._command = None
+
+    # --- observations ----------------------------------------------------------------------
+
+    def _ingest(self, obs: Observations) -> None:
+        for frame in obs.mocap:
+            self.mocap.add(frame)
+        for det in obs.detections:
+            if det.tag_id != self.scenario.tag.tag_id:
+                self.log.rejected_detections += 1
+                continue
+            leader_pose = self.mocap.pose_at(self.leader, det.t_capture)
+            if leader_pose is None:
+                self.log.rejected_detections += 1
+                continue
+            position, yaw = platform_from_detection(
+                det.position_m, det.rotation, leader_pose[0], leader_pose[1],
+                self.camera_pose, self.scenario.tag)
+            measurement = PlatformMeasurement(det.t_capture, position, yaw, det.predicted)
+            if self.estimator.update(measurement):
+                self.log.measurements.append(measurement)
+            else:
+                self.log.rejected_detections += 1
+
+    # --- phase machine ---------------------------------------------------------------------
+
+    def _enter(self, t: float, phase: Phase, reason: str) -> None:
+        if phase == self.phase:
+            return
+        self.phase = phase
+        self.phase_since = t
+        self.log.phases.append(PhaseChange(t, phase, reason))
+
+    def _tag_fresh(self, estimate: PlatformEstimate | None, t: float) -> bool:
+        timeout = self.scenario.mission.tag_lost_timeout_s
+        return estimate is not None and estimate.valid and estimate.age_s <= timeout
+
+    def _update_phase(self, t: float, positions: np.ndarray, estimate) -> None:
+        mission = self.scenario.mission
+        if self.phase in TERMINAL:
+            return
+        if self.phase != Phase.ABORT and t - self.t_start > mission.time_limit_s:
+            self._enter(t, Phase.ABORT, "time-out")
+        if self.phase == Phase.TAKEOFF:
+            if np.all(positions[:, 2] >= self.home[:, 2] + 0.9 * mission.takeoff_height_m):
+                self._enter(t, Phase.SEARCH, "airborne")
+        elif self.phase == Phase.SEARCH:
+            if self._tag_fresh(estimate, t):
+                self._enter(t, Phase.TRACK, "tag found")
+            elif t - self.phase_since > mission.search_timeout_s:
+                self._retry_or_abort(t, "search timed out")
+        elif self.phase == Phase.TRACK:
+            if not self._tag_fresh(estimate, t):
+                self._lose_tag(t, positions)
+            elif self._within(positions, mission.landing_threshold_m) and self._confident(
+                    estimate):
+                self.descent_start_z = positions[:, 2].copy()
+                self._enter(t, Phase.DESCEND, "swarm within landing threshold")
+        elif self.phase == Phase.DESCEND:
+            above_pad = positions[:, 2] - self._pad_z(estimate)
+            committed = np.all(above_pad[~self.cut] < COMMIT_HEIGHT_M) if (~self.cut).any() else True
+            if not committed and not self._tag_fresh(estimate, t):
+                self._lose_tag(t, positions)
+            elif not committed and not self._within(positions, mission.abort_threshold_m):
+                self._enter(t, Phase.TRACK, "swarm out of threshold: climbing back")
+            elif self.cut.all():
+                self._enter(t, Phase.LANDED, "all motors off on the pad")
+        elif self.phase == Phase.HOLD:
+            if t - self.phase_since > mission.tag_lost_timeout_s:
+                self.hold_point = None
+                self._enter(t, Phase.SEARCH, "searching again")
+        elif self.phase == Phase.ABORT:
+            if self.cut.all():
+                self._enter(t, Phase.DONE, "safe landing away from the robot")
+
+    def _lose_tag(self, t: float, positions: np.ndarray) -> None:
+        self.hold_point = positions.copy()
+        self.hold_point[:, 2] = np.maximum(positions[:, 2], self._track_z()) + HOLD_CLIMB_M
+        self._retry_or_abort(t, "tag lost", next_phase=Phase.HOLD)
+
+    def _retry_or_abort(self, t: float, reason: str, next_phase: Phase = Phase.SEARCH) -> None:
+        if self.log.retries >= self.scenario.mission.max_search_retries:
+            self._enter(t, Phase.ABORT, f"{reason}; retries exhausted")
+            return
+        self.log.retries += 1
+        self.phase = Phase.HOLD if next_phase == Phase.HOLD else Phase.SEARCH
+        self.phase_since = t
+        self.log.phases.append(PhaseChange(t, self.phase, reason))
+
+    def _within(self, positions: np.ndarray, threshold: float) -> bool:
+        goals = self._goals_xy
+        if goals is None:
+            return False
+        live = ~self.cut
+        errors = np.linalg.norm(positions[live, :2] - goals[live], axis=1)
+        return bool(np.all(errors <= threshold))
+
+    def _confident(self, estimate: PlatformEstimate) -> bool:
+        if not self.method.descend_when_confident:
+            return True
+        return bool(self.estimator.confident(self.method.confidence_std_m))
+
+    # --- goals -----------------------------------------------------------------------------
+
+    def _pad_z(self, estimate: PlatformEstimate | None) -> float:
+        if estimate is not None and estimate.valid:
+            return float(estimate.position[2])
+        return self.scenario.pad.height_m
+
+    def _track_z(self) -> float:
+        return self._pad_z(self.last_estimate) + self.scenario.mission.track_height_above_pad_m
+
+    def _platform_goal(self, t: float) -> PlatformEstimate | None:
+        """The platform pose and velocity the swarm aims at, as the method sees it."""
+        if not self.method.predict_to_now:
+            return self.estimator.estimate(t)  # hold-last: the last measured pose
+        lead = 0.0
+        if self.method.lead_touchdown and self.phase == Phase.DESCEND:
+            lead = np.sqrt(2 * self.scenario.mission.touchdown_height_m / GRAVITY)
+        return self.estimator.estimate(t + lead)
+
+    # --- the tick --------------------------------------------------------------------------
+
+    def tick(self, obs: Observations) -> SwarmCommand:
+        t = obs.t
+        if self.t_start is None:
+            self.t_start = t
+        self._ingest(obs)
+        dt = 1.0 / self.scenario.mission.control_rate_hz if self._last_t is None else max(
+            t - self._last_t, 1e-3)
+        self._last_t = t
+        if not self.mocap.ready:  # nothing flies before every drone has been seen once
+            return SwarmCommand.hold(t, np.full(self.n, Mode.IDLE), np.zeros((self.n, 3)),
+                                     np.zeros(self.n))
+        positions = self.mocap.positions.copy()
+        yaws = yaw_of(self.mocap.quaternions)
+        if self.home is None:
+            self.home = positions.copy()
+            self.home_yaws = yaws.copy()
+            self.formation.assign(positions)
+        estimate = self._platform_goal(t)
+        if estimate is not None and estimate.valid:
+            self.last_estimate = estimate
+        self._goals_xy = self._compute_goals_xy(estimate, positions, yaws)
+        self._update_phase(t, positions, estimate)
+        goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, estimate)
+        self._cut_touchdowns(t, positions, estimate)
+        plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
+                                 active=~self.cut)
+        modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)
+        self._command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
+                                     goal_yaws)
+        self.goals = goals
+        return self._command
+
+    def _compute_goals_xy(self, estimate, positions, yaws) -> np.ndarray | None:
+        if estimate is None or not estimate.valid:
+            return None
+        centre = np.append(estimate.position[:2], 0.0)
+        return self.formation.goals(centre, estimate.yaw)[:, :2]
+
+    def _goals(self, t, positions, yaws, estimate):
+        """Goals (N,3), goal velocities (N,3) and yaws (N,) for the current phase."""
+        mission = self.scenario.mission
+        n = self.n
+        zero_v = np.zeros((n, 3))
+        phase = self.phase
+        if phase == Phase.TAKEOFF:
+            goals = self.home.copy()
+            goals[:, 2] = self.home[:, 2] + mission.takeoff_height_m
+            return goals, zero_v, self.home_yaws.copy()
+        if phase == Phase.SEARCH:
+            leader_goal = positions[self.leader].copy()
+            leader_goal[2] = max(self.home[self.leader, 2] + mission.takeoff_height_m,
+                                 leader_goal[2])
+            if self.last_estimate is not None:  # aim where the robot was last seen
+                leader_goal[:2] = self.formation.goals(
+                    np.append(self.last_estimate.position[:2], 0.0),
+                    self.last_estimate.yaw)[self.leader, :2]
+                heading = self.last_estimate.yaw
+            else:
+                heading = yaws[self.leader] + SEARCH_YAW_RATE / self.scenario.mission.control_rate_hz
+            goals = self.formation.around_leader(leader_goal, heading)
+            return goals, zero_v, np.full(n, heading)
+        if phase == Phase.HOLD:
+            return self.hold_point.copy(), zero_v, yaws.copy()
+        if phase == Phase.ABORT:
+            return self._abort_goals(positions, estimate), zero_v, yaws.copy()
+        if phase == Phase.LANDED:
+            return positions.copy(), zero_v, yaws.copy()
+        # TRACK and DESCEND: the slots on the moving pad.
+        goals = np.column_stack([self._goals_xy, np.full(n, self._track_z())])
+        velocity = zero_v
+        if self.method.goal_velocity != "none" and estimate.velocity is not None:
+            velocity = np.tile(estimate.velocity, (n, 1))
+            velocity[:, 2] = 0.0
+            # A rotating pad moves off-centre slots sideways: v_slot = v + omega x r.
+            offsets = goals[:, :2] - estimate.position[:2]
+            velocity[:, 0] -= estimate.yaw_rate * offsets[:, 1]
+            velocity[:, 1] += estimate.yaw_rate * offsets[:, 0]
+        if phase == Phase.DESCEND:
+            elapsed = t - self.phase_since
+            pad_z = self._pad_z(estimate)
+            z = np.maximum(self.descent_start_z - mission.descent_rate_mps * elapsed, pad_z - 0.05)
+            goals[:, 2] = z
+            velocity = velocity.copy()
+            velocity[:, 2] = np.where(z > pad_z - 0.05, -mission.descent_rate_mps, 0.0)
+        return goals, velocity, np.full(n, estimate.yaw)
+
+    def _abort_goals(self, positions, estimate) -> np.ndarray:
+        """Fly clear of the robot, then descend to the floor."""
+        if self.safe_spot is None:
+            centroid = positions.mean(axis=0)
+            away = np.array(self.scenario.mission.safe_landing_offset_m)
+            if self.last_estimate is not None:
+                heading = self.last_estimate.yaw
+                away = rot_z(heading) @ away
+                # Never towards the robot: flip if the offset points at it.
+                to_robot = self.last_estimate.position - centroid
+                if np.dot(away[:2], to_robot[:2]) > 0:
+                    away[:2] = -away[:2]
+            self.safe_spot = positions + away
+        goals = self.safe_spot.copy()
+        arrived = np.linalg.norm(positions[:, :2] - goals[:, :2], axis=1) < 0.15
+        descend_from = self.safe_spot[:, 2]
+        floor_z = self.home[:, 2]
+        goals[:, 2] = np.where(arrived, floor_z - 0.05, descend_from)
+        return goals
+
+    def _cut_touchdowns(self, t, positions, estimate) -> None:
+        mission = self.scenario.mission
+        if self.phase == Phase.DESCEND:
+            height = positions[:, 2] - self._pad_z(estimate)
+            newly = (~self.cut) & (height < mission.touchdown_height_m)
+        elif self.phase == Phase.ABORT:
+            newly = (~self.cut) & (positions[:, 2] - self.home[:, 2] < mission.touchdown_height_m)
+            newly &= self.safe_spot is not None
+        else:
+            return
+        for i in np.flatnonzero(newly):
+            self.log.cut_times[int(i)] = t
+        self.cut |= newly
+
+    @property
+    def finished(self) -> bool:
+        return self.phase in TERMINAL

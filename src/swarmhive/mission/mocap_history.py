@@ -1,0 +1,64 @@
+"""A short history of motion-capture frames, to look up the leader's pose at a frame's capture time.
+
+A tag detection reaches the ground station tens of milliseconds after its frame was exposed;
+converting it to a platform pose with the leader's pose *now* would add the leader's motion
+during that latency to the platform estimate. The history answers "where was drone i at t".
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from swarmhive.mission.interface import MocapFrame
+
+
+class MocapHistory:
+    """The last `horizon_s` seconds of frames, plus the latest valid pose of every drone."""
+
+    def __init__(self, n_drones: int, horizon_s: float = 1.0):
+        self.horizon_s = horizon_s
+        self._frames: deque[MocapFrame] = deque()
+        self.positions = np.full((n_drones, 3), np.nan)
+        self.quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (n_drones, 1))
+        self.last_seen = np.full(n_drones, -np.inf)  # capture time of each drone's latest pose
+
+    def add(self, frame: MocapFrame) -> None:
+        self._frames.append(frame)
+        valid = frame.valid
+        self.positions[valid] = frame.positions[valid]
+        self.quaternions[valid] = frame.quaternions[valid]
+        self.last_seen[valid] = frame.t_capture
+        while self._frames and self._frames[0].t_capture < frame.t_capture - self.horizon_s:
+            self._frames.popleft()
+
+    @property
+    def ready(self) -> bool:
+        return bool(np.all(np.isfinite(self.last_seen)))
+
+    def pose_at(self, index: int, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Drone `index`'s position (linear interpolation) and attitude (nearest frame) at t.
+
+        None when no valid frame of that drone brackets or is within 50 ms of t.
+        """
+        before = after = None
+        for frame in reversed(self._frames):
+            if not frame.valid[index]:
+                continue
+            if frame.t_capture <= t:
+                before = frame
+                break
+            after = frame
+        if before is None and after is None:
+            return None
+        if before is None or after is None:
+            nearest = before if before is not None else after
+            if abs(nearest.t_capture - t) > 0.05:
+                return None
+            return nearest.positions[index].copy(), nearest.quaternions[index].copy()
+        span = after.t_capture - before.t_capture
+        w = 0.0 if span <= 0 else (t - before.t_capture) / span
+        position = (1 - w) * before.positions[index] + w * after.positions[index]
+        quaternion = (before if w < 0.5 else after).quaternions[index]
+        return position, quaternion.copy()

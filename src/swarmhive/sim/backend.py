@@ -1,0 +1,142 @@
+"""The simulator as a ground-station backend, with the leader's vision in the loop.
+
+`SimBackend` implements `mission.interface.Backend`. Between two ground-station ticks it steps
+the world, and at the camera's frame rate it does what the leader's Raspberry Pi does: render
+the frame the camera sees, run the tracker (AprilTag 3 + optical flow) on it, and send the
+result to the ground station after the Pi's processing time and the link's delay. A Pi still
+busy with the previous frame skips the new one, as the real one does. Setpoints reach the drones
+after the command link's delay.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable
+
+import numpy as np
+
+from swarmhive.config import Scenario
+from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
+from swarmhive.sim.faults import FaultInjector
+from swarmhive.sim.render import FrameRenderer
+from swarmhive.sim.world import World
+from swarmhive.vision import Camera, LeaderTracker, PiLatencyModel, TagDetector
+
+FrameSink = Callable[[float, np.ndarray], None]
+
+
+class SimBackend:
+    """The simulated world behind the Backend interface. Reproducible from `seed`."""
+
+    def __init__(self, scenario: Scenario, seed: int, start_positions: np.ndarray,
+                 start_yaws: np.ndarray, frame_sink: FrameSink | None = None):
+        self.scenario = scenario
+        streams = np.random.SeedSequence(seed).spawn(5)
+        world_rng, render_rng, latency_rng, fault_rng, link_rng = (
+            np.random.default_rng(s) for s in streams)
+        self.world = World(scenario, world_rng, start_positions, start_yaws)
+        self.drone_names = [d.name for d in scenario.drones]
+        self.leader = scenario.leader_index
+        self.renderer = FrameRenderer(scenario)
+        camera = Camera.from_spec(scenario.camera)
+        detector = TagDetector(camera, tag_size_m=scenario.tag.size_m,
+                               tag_ids=(scenario.tag.tag_id,), family=scenario.tag.family,
+                               quad_decimate=scenario.vision.quad_decimate,
+                               threads=scenario.vision.threads)
+        self.tracker = LeaderTracker(camera, detector, scenario.vision)
+        self.latency = PiLatencyModel(scenario.vision.latency, latency_rng)
+        self.faults = FaultInjector(scenario.faults, fault_rng, len(self.drone_names),
+                                    self.leader)
+        self._render_rng = render_rng
+        self._link_rng = link_rng
+        self._frame_period = 1.0 / scenario.camera.fps
+        self._next_frame_t = 0.0
+        self._pi_busy_until = -np.inf
+        self._detections: list[tuple[float, int, TagDetection]] = []  # heap by arrival time
+        self._commands: list[tuple[float, int, SwarmCommand]] = []  # heap by delivery time
+        self._sequence = 0
+        self._held: list[np.ndarray] | None = None
+        self.frame_sink = frame_sink
+        self.frames_rendered = 0
+        self.frames_detected = 0
+
+    def now(self) -> float:
+        return self.world.t
+
+    def send(self, command: SwarmCommand) -> None:
+        link = self.scenario.link
+        if link.command_drop_prob > 0 and self._link_rng.random() < link.command_drop_prob:
+            return
+        self._sequence += 1
+        heapq.heappush(self._commands,
+                       (self.world.t + link.command_latency_s, self._sequence, command))
+
+    def advance(self, until_t: float) -> Observations:
+        while self.world.t < until_t - 1e-12:
+            next_command = self._commands[0][0] if self._commands else np.inf
+            event_t = min(until_t, self._next_frame_t, next_command)
+            if event_t > self.world.t:
+                self.world.step_to(event_t)
+            while self._commands and self._commands[0][0] <= self.world.t + 1e-12:
+                self._apply(heapq.heappop(self._commands)[2])
+            if self._next_frame_t <= self.world.t + 1e-12:
+                self._camera_frame(self._next_frame_t)
+                self._next_frame_t += self._frame_period
+        detections = []
+        while self._detections and self._detections[0][0] <= until_t + 1e-12:
+            detections.append(heapq.heappop(self._detections)[2])
+        mocap = self.faults.filter_mocap(self.world.pop_mocap())
+        link_ok = self.faults.link_ok(self.world.t)
+        return Observations(self.world.t, mocap, detections, link_ok)
+
+    def _apply(self, command: SwarmCommand) -> None:
+        # A drone whose radio link is down keeps the last setpoint it received.
+        reachable = self.faults.link_ok(self.world.t)
+        if self._held is not None and not reachable.all():
+            lost = ~reachable
+            fields = [np.array(a, copy=True) for a in (command.modes, command.positions,
+                      command.velocities, command.accelerations, command.yaws)]
+            for new, old in zip(fields, self._held, strict=True):
+                new[lost] = old[lost]
+        else:
+            fields = [command.modes, command.positions, command.velocities,
+                      command.accelerations, command.yaws]
+        self._held = fields
+        self.world.set_setpoints(*fields)
+
+    def _camera_frame(self, t_capture: float) -> None:
+        if t_capture < self._pi_busy_until or self.faults.drop_frame(t_capture):
+            return  # the Pi is still processing the previous frame
+        world = self.world
+        platform = world.platform_state()
+        i = self.leader
+        image = self.renderer.render(
+            world.positions[i], world.quaternions[i], world.velocities[i], world.body_rates[i],
+            platform.position, platform.yaw, platform.velocity, platform.yaw_rate,
+            self._render_rng)
+        image = self.faults.corrupt_frame(t_capture, image)
+        self.frames_rendered += 1
+        if self.frame_sink is not None:
+            self.frame_sink(t_capture, image)
+        result = self.tracker.process(image, t_capture)
+        processing_s, link_s = self.latency.sample_split()
+        processing_s += self.faults.latency_spike()
+        self._pi_busy_until = t_capture + processing_s
+        if result is None:
+            return
+        self.frames_detected += 1
+        arrival = t_capture + processing_s + link_s
+        detection = TagDetection(
+            t_capture=t_capture, t_arrival=arrival, tag_id=int(result.tag_id),
+            position_m=np.asarray(result.position_m, float),
+            rotation=np.asarray(result.rotation, float),
+            corners_px=np.asarray(result.corners_px, float), predicted=bool(result.predicted),
+            decision_margin=float(result.decision_margin))
+        for delivered in self.faults.leader_stream(detection):
+            self._sequence += 1
+            heapq.heappush(self._detections, (delivered.t_arrival, self._sequence, delivered))
+
+    def close(self) -> None:
+        n = len(self.drone_names)
+        self.world.set_setpoints(np.full(n, Mode.CUT), self.world.positions.copy(),
+                                 np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n))

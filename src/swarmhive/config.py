@@ -194,6 +194,24 @@ class PlannerSpec(StrictModel):
     max_velocity_mps: PositiveFloat = 1.0
     max_accel_mps2: PositiveFloat = 3.0
     vertical_stretch: PositiveFloat = 1.0  # >1: ellipsoidal distance against downwash
+    # (m/s) per unit of force. With xi = 1 the attraction alone gives v = -2 xi k (p - g), a
+    # first-order approach at 2 xi k = 2 1/s: the bandwidth of the onboard position loop
+    # (ControllerGains.kp_pos = 2 1/s), so the modelled point never outruns what the drone tracks.
+    velocity_gain: PositiveFloat = 1.0
+    max_lead_m: PositiveFloat = 0.15  # modelled point kept within this of the measured drone
+    # Per pair, the radius of influence shrinks to the clearance the two goals will have, so
+    # neighbouring slots closer than d0 do not push each other off (Ge & Cui's GNRON problem).
+    goal_aware_influence: bool = True
+    # Closing speed of a pair capped so both can stop, each braking at this share of max_accel.
+    braking_accel_fraction: Annotated[float, Field(gt=0, le=1)] = 0.5
+    oscillation_window_s: PositiveFloat = 1.0  # decay time of the force-reversal count
+    oscillation_flips: PositiveFloat = 4.0  # reversals within the window that mean oscillating
+    oscillation_damping: Annotated[float, Field(gt=0, le=1)] = 0.25  # gain factor; 1 = off
+    local_min_speed_mps: PositiveFloat = 0.02  # slower than this, away from the goal: stalled
+    local_min_goal_distance_m: PositiveFloat = 0.05
+    local_min_time_s: PositiveFloat = 0.25  # stalled this long: a local minimum
+    escape_gain: NonNegativeFloat = 1.0  # tangential push, times the attraction; 0 = off
+    escape_hold_s: PositiveFloat = 1.0  # how long the push lasts once triggered
 
 
 # --- the platform-state estimators (swarmhive.estimation) -------------------------------------

@@ -1,0 +1,220 @@
+"""Rigid-body quadrotor dynamics, vectorised over N drones of mixed vehicle types.
+
+State of drone i (world frame, z up; body frame x forward, y left, z up):
+    position p (m), velocity v (m/s), attitude quaternion q (x, y, z, w; body -> world),
+    body rates omega (rad/s, body frame), rotor speeds r (rad/s, 4 rotors).
+
+Forces: thrust k_f r^2 along body z per rotor (times a ground-effect factor), gravity, linear
+drag -R diag(c) R^T (v - wind). Moments: arm x thrust, yaw reaction k_m r^2 with spin directions
+(+1, -1, +1, -1), gyroscopic -omega x J omega. Rotors follow a first-order lag
+dr/dt = (r_cmd - r) / tau, solved exactly over a step (r_cmd is held for the step), so the RK4
+stages see the exact rotor speeds at t, t + h/2 and t + h.
+
+Speed: every per-step formula is a handful of numpy calls on (N, k) arrays. The quadratic terms
+(body z axis, quaternion derivative, gyroscopic products) come out of a single outer product of
+[q, omega] with itself times one constant (49, 13) matrix, so no scipy Rotation in the loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmhive.config import VehicleType
+
+GRAVITY = 9.81  # m/s^2
+ROTOR_DIRECTIONS = np.array([1.0, -1.0, 1.0, -1.0])  # yaw torque sign per rotor (as rotorpy)
+ROTOR_ANGLES = np.deg2rad([45.0, 135.0, 225.0, 315.0])  # X frame: rotor i at 45 + 90 i degrees
+
+# Indices into the flattened outer product of u = [qx, qy, qz, qw, wx, wy, wz] with itself.
+_QX, _QY, _QZ, _QW, _WX, _WY, _WZ = range(7)
+
+
+def _quadratic_map() -> np.ndarray:
+    """(49, 13): outer(u, u).ravel() @ M = [0 (3), z_b (3), dq/dt (4), (wy wz, wz wx, wx wy)]."""
+    m = np.zeros((7, 7, 13))
+    # Body z axis, third column of R(q), in homogeneous form (exact for unit q).
+    m[_QX, _QZ, 3] += 2.0
+    m[_QW, _QY, 3] += 2.0
+    m[_QY, _QZ, 4] += 2.0
+    m[_QW, _QX, 4] -= 2.0
+    m[_QW, _QW, 5] += 1.0
+    m[_QX, _QX, 5] -= 1.0
+    m[_QY, _QY, 5] -= 1.0
+    m[_QZ, _QZ, 5] += 1.0
+    # dq/dt = 0.5 q (x) (omega, 0).
+    m[_QW, _WX, 6] += 0.5
+    m[_QY, _WZ, 6] += 0.5
+    m[_QZ, _WY, 6] -= 0.5
+    m[_QW, _WY, 7] += 0.5
+    m[_QZ, _WX, 7] += 0.5
+    m[_QX, _WZ, 7] -= 0.5
+    m[_QW, _WZ, 8] += 0.5
+    m[_QX, _WY, 8] += 0.5
+    m[_QY, _WX, 8] -= 0.5
+    m[_QX, _WX, 9] -= 0.5
+    m[_QY, _WY, 9] -= 0.5
+    m[_QZ, _WZ, 9] -= 0.5
+    # Gyroscopic products.
+    m[_WY, _WZ, 10] = 1.0
+    m[_WZ, _WX, 11] = 1.0
+    m[_WX, _WY, 12] = 1.0
+    return m.reshape(49, 13)
+
+
+QUADRATIC_MAP = _quadratic_map()
+
+
+@dataclass(frozen=True)
+class VehicleArrays:
+    """Per-drone parameters, each an array over the N drones (SI units)."""
+
+    mass: np.ndarray  # (N,)
+    inertia: np.ndarray  # (N, 3) principal moments
+    thrust_coeff: np.ndarray  # (N,)
+    torque_coeff: np.ndarray  # (N,)
+    arm_length: np.ndarray  # (N,)
+    motor_tau: np.ndarray  # (N,)
+    rotor_min: np.ndarray  # (N,)
+    rotor_max: np.ndarray  # (N,)
+    rotor_radius: np.ndarray  # (N,)
+    body_radius: np.ndarray  # (N,)
+    drag: np.ndarray  # (N, 3) N/(m/s) along body x, y, z
+    # (N, 4, 4): rotor speeds squared -> [T/m, Mx/Ixx, My/Iyy, Mz/Izz] (row vector convention:
+    # u = r2 @ mix_t[i]); and its inverse, used by the controller's mixer.
+    mix_t: np.ndarray
+    mix_t_inv: np.ndarray
+    gyro_coeff: np.ndarray  # (N, 3): ((Iyy-Izz)/Ixx, (Izz-Ixx)/Iyy, (Ixx-Iyy)/Izz)
+
+    @property
+    def n(self) -> int:
+        return len(self.mass)
+
+    @classmethod
+    def from_types(cls, vehicles: list[VehicleType]) -> VehicleArrays:
+        def col(name: str) -> np.ndarray:
+            return np.array([getattr(v, name) for v in vehicles], dtype=float)
+
+        mass, kf, km, arm = col("mass_kg"), col("thrust_coeff"), col("torque_coeff"), col(
+            "arm_length_m")
+        inertia = np.array([v.inertia_kgm2 for v in vehicles], dtype=float)
+        drag = np.array([v.drag_coeff for v in vehicles], dtype=float)
+        x_r, y_r = np.cos(ROTOR_ANGLES), np.sin(ROTOR_ANGLES)
+        wrench = np.empty((len(vehicles), 4, 4))  # [T, Mx, My, Mz] per rotor speed squared
+        wrench[:, 0, :] = kf[:, None]
+        wrench[:, 1, :] = (arm * kf)[:, None] * y_r
+        wrench[:, 2, :] = -(arm * kf)[:, None] * x_r
+        wrench[:, 3, :] = km[:, None] * ROTOR_DIRECTIONS
+        scale = np.column_stack([1.0 / mass, 1.0 / inertia])
+        mix = wrench * scale[:, :, None]
+        ixx, iyy, izz = inertia.T
+        gyro = np.column_stack([(iyy - izz) / ixx, (izz - ixx) / iyy, (ixx - iyy) / izz])
+        return cls(mass, inertia, kf, km, arm, col("motor_time_constant_s"),
+                   col("rotor_speed_min_rad_s"), col("rotor_speed_max_rad_s"),
+                   col("rotor_radius_m"), col("body_radius_m"), drag,
+                   np.ascontiguousarray(mix.transpose(0, 2, 1)),
+                   np.ascontiguousarray(np.linalg.inv(mix).transpose(0, 2, 1)), gyro)
+
+    def hover_rotor_speed(self) -> np.ndarray:
+        """(N,) rad/s: rotor speed whose thrust holds the weight out of ground effect."""
+        return np.sqrt(self.mass * GRAVITY / (4.0 * self.thrust_coeff))
+
+
+def ground_effect_factor(height_m: np.ndarray, rotor_radius: np.ndarray,
+                         max_factor: float = 1.6) -> np.ndarray:
+    """Cheeseman-Bennett thrust ratio T_IGE / T_OGE = 1 / (1 - (R / 4z)^2) for rotor plane height z
+    above a surface (Cheeseman and Bennett 1955, NACA TN 3217), clipped at `max_factor` because
+    the potential-flow formula diverges as z -> R/4 (measured ratios near 1.5 at z ~ R, e.g.
+    Sanchez-Cuevas et al. 2017)."""
+    ratio = rotor_radius / (4.0 * np.maximum(height_m, 1e-6))
+    return np.minimum(1.0 / np.maximum(1.0 - ratio * ratio, 1.0 / max_factor), max_factor)
+
+
+class RigidBodies:
+    """The N-drone state and its fixed-step RK4 integrator.
+
+    `state` is (N, 13): position (0:3), velocity (3:6), quaternion (6:10), body rates (10:13);
+    `rotor_speeds` is (N, 4). Views `positions`, `velocities`, ... alias `state`.
+    """
+
+    def __init__(self, params: VehicleArrays, dt: float):
+        self.params = params
+        self.dt = float(dt)
+        n = params.n
+        self.state = np.zeros((n, 13))
+        self.state[:, 9] = 1.0
+        self.rotor_speeds = np.zeros((n, 4))
+        self.wind = np.zeros((n, 3))  # m/s world frame, air velocity at each drone
+        self.thrust_factor = np.ones(n)  # ground effect multiplier on thrust, set per step
+        self.positions = self.state[:, 0:3]
+        self.velocities = self.state[:, 3:6]
+        self.quaternions = self.state[:, 6:10]
+        self.body_rates = self.state[:, 10:13]
+        # Drag -c v / m with the body coefficients applied along world axes: exact for a level
+        # drone and within (1 - cos tilt) * (c_z - c_xy) otherwise, a few % of a small force.
+        self._drag_world = -params.drag / params.mass[:, None]
+        self._has_drag = bool(np.any(params.drag != 0.0))
+        self._accel_held = np.zeros((n, 3))
+        self._accel_held[:, 2] = -GRAVITY
+        self._steps = 0
+        # Exact motor lag over 0, h/2, h: r(t) = c + (r0 - c) exp(-t / tau).
+        self._decay = np.exp(-np.array([0.0, 0.5, 1.0])[:, None, None] * self.dt
+                             / params.motor_tau[None, :, None])
+        self._k = np.empty((4, n, 13))
+        self._stage = np.empty((n, 13))
+        self._rk_weights = np.array([1.0, 2.0, 2.0, 1.0]) * (self.dt / 6.0)
+        self._gravity = np.array([0.0, 0.0, GRAVITY])
+
+    def derivative(self, x: np.ndarray, thrust: np.ndarray, torque: np.ndarray,
+                   out: np.ndarray) -> np.ndarray:
+        """d(state)/dt at state `x` (N, 13) with specific thrust `thrust` (N, 1) m/s^2 and angular
+        acceleration from the rotors `torque` (N, 3) rad/s^2; `self._accel_held` adds gravity and
+        drag, held over the step."""
+        n = len(x)
+        qw = x[:, 6:13]
+        np.matmul((qw[:, :, None] * qw[:, None, :]).reshape(n, 49), QUADRATIC_MAP, out=out)
+        out[:, 0:3] = x[:, 3:6]
+        acc = out[:, 3:6]
+        acc *= thrust
+        acc += self._accel_held
+        rates = out[:, 10:13]
+        rates *= self.params.gyro_coeff
+        rates += torque
+        return out
+
+    def step(self, rotor_commands: np.ndarray) -> None:
+        """Advance one step of dt with rotor-speed commands (N, 4) rad/s held over the step.
+
+        Commands must lie within [rotor_min, rotor_max] (the controller's mixer clips them).
+        Gravity and drag are evaluated at the start of the step and held over it (drag is
+        < 5 % of weight at our speeds, so this first-order splitting error is ~1e-4 of
+        the force); thrust, torques, attitude and rates are integrated by RK4.
+        """
+        rotors = rotor_commands + (self.rotor_speeds - rotor_commands) * self._decay
+        u = ((rotors * rotors)[:, :, None, :] @ self.params.mix_t)[:, :, 0, :]  # (3, N, 4)
+        thrust = u[:, :, 0:1] * self.thrust_factor[:, None]
+        torque = u[:, :, 1:4]
+        h, x, k, stage = self.dt, self.state, self._k, self._stage
+        if self._has_drag:
+            np.multiply(self.velocities - self.wind, self._drag_world, out=self._accel_held)
+            self._accel_held[:, 2] -= GRAVITY
+        self.derivative(x, thrust[0], torque[0], k[0])
+        np.multiply(k[0], 0.5 * h, out=stage)
+        stage += x
+        self.derivative(stage, thrust[1], torque[1], k[1])
+        np.multiply(k[1], 0.5 * h, out=stage)
+        stage += x
+        self.derivative(stage, thrust[1], torque[1], k[2])
+        np.multiply(k[2], h, out=stage)
+        stage += x
+        self.derivative(stage, thrust[2], torque[2], k[3])
+        x += (self._rk_weights @ k.reshape(4, -1)).reshape(x.shape)
+        self.rotor_speeds[...] = rotors[2]
+        self._steps += 1
+        if self._steps % 8 == 0:  # RK4 keeps |q| within 1e-12 per step; renormalise now and then
+            self.normalize()
+
+    def normalize(self) -> None:
+        q = self.quaternions
+        q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]

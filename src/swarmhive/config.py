@@ -222,10 +222,12 @@ class EstimatorSpec(StrictModel):
 
     # White-noise acceleration PSD of the constant-velocity model, given as its square root in
     # m/s^2 per sqrt(Hz). The robot's acceleration limit is 0.5 m/s^2 and a 2 m circle at 1 m/s
-    # needs 0.5 m/s^2 centripetal. 0.3 balances noise against lag on the synthetic line and
+    # needs 0.5 m/s^2 centripetal. 0.2 balances noise against lag on the synthetic line and
     # circle of tests/estimation (0.1: 19 cm/s velocity lag on the circle; 1.0: 26 cm/s noise).
-    process_accel_std_mps2: PositiveFloat = 0.3
-    process_yaw_accel_std_rad_s2: PositiveFloat = 1.0  # same, for the heading / yaw-rate filter
+    process_accel_std_mps2: PositiveFloat = 0.2
+    # Same for the heading / yaw-rate filter: an S-curve of 1 m amplitude and 6 m wavelength at
+    # 1 m/s needs about 1.2 rad/s^2; 0.5 keeps the yaw-rate noise near 0.05 rad/s on the circle.
+    process_yaw_accel_std_rad_s2: PositiveFloat = 0.5
     # Tag position error, 1 sigma per axis: 0.4 cm at 2 m to 3-4 cm at 4 m (DESIGN.md section 6).
     measurement_std_m: PositiveFloat = 0.02
     predicted_measurement_std_m: PositiveFloat = 0.06  # optical-flow carried poses drift

@@ -1,0 +1,369 @@
+"""One simulated Crazyflie's onboard software, as cflib sees it over CRTP.
+
+`SimulatedCrazyflie.handle(datagram, t)` answers one CRTP packet; `update(t, state)` gives it
+the simulated drone's true state; `setpoint(t)` is what its onboard commander hands the
+simulated controller (a `mission.interface.Mode` and a full-state setpoint); `log_packets(t)`
+the log data due. It touches no socket and no world, so it is testable packet by packet.
+
+Modelled as the firmware does (commander.c, crtp_commander_high_level.c, supervisor.c):
+- low-level setpoints (stop, position, full state) take over from the high-level commander;
+  `notify_setpoint_stop` hands control back to it, holding the last setpoint;
+- the commander watchdog: streamed setpoints older than 2 s stop the motors
+  (COMMANDER_WDT_TIMEOUT_SHUTDOWN); the emergency-stop watchdog, once pinged, locks the drone
+  if the pings stop for 1 s;
+- takeoff / land / go_to / stop from the high-level commander (see `planner`);
+- extpos / extpose / emergency stop on the localization port, arm / emergency stop on the
+  supervisor port; an emergency stop locks the drone (motors off until the sim restarts).
+Simplification: the onboard state estimate is the simulator's true state; extpos feeds only
+the Kalman position variances (a scalar Kalman update per axis), which is what cflib's
+"wait for the estimator" watches. Without extpos the variances grow, and never converge.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmhive.mission.interface import Mode
+from swarmhive.sim.crtp import tables, wire
+from swarmhive.sim.crtp.planner import Segment, wrap_angle
+
+WATCHDOG_SHUTDOWN_S = 2.0  # COMMANDER_WDT_TIMEOUT_SHUTDOWN in commander.h
+INITIAL_POSITION_VARIANCE = (1e4, 1e4, 1.0)  # m^2: stdDevInitialPosition_xy = 100, _z = 1
+ESTOP_WATCHDOG_S = 1.0  # locSrv emergency-stop watchdog timeout (crtp_localization_service.c)
+POSITION_VARIANCE_GROWTH = 0.1  # m^2/s without position measurements (dead reckoning drift)
+
+
+@dataclass(frozen=True)
+class DroneState:
+    """The simulated drone's true state, world frame: position (m), velocity (m/s),
+    quaternion (x, y, z, w)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    quaternion: np.ndarray
+
+
+class SimulatedCrazyflie:
+    """The onboard protocol stack and commanders of one drone; `vbat_v` its battery (V)."""
+
+    def __init__(self, name: str, vbat_v: float = 4.0, extpos_timeout_s: float = 0.5):
+        self.name = name
+        self.vbat_v = vbat_v
+        self.extpos_timeout_s = extpos_timeout_s
+        self.params = {e.full_name: value for e, value in tables.PARAM_TOC}
+        self.log = tables.LogService()
+        self.state = DroneState(np.zeros(3), np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))
+        self.variance = np.array(INITIAL_POSITION_VARIANCE)
+        self.last_extpos: np.ndarray | None = None
+        self.last_extpos_t = -math.inf
+        self.armed = False
+        self.locked = False  # emergency-stopped
+        # commander: "off" motors stopped, "low" streamed setpoints, "high" HL commander
+        self.source = "off"
+        self.low_mode = Mode.IDLE
+        self.low_setpoint = (np.zeros(3), np.zeros(3), np.zeros(3), 0.0)
+        self.last_low_t = -math.inf
+        self.segment: Segment | None = None
+        self.hold = (np.zeros(3), 0.0)  # HL hold position and yaw when no segment runs
+        self.estop_deadline = math.inf  # armed by the first emergency-stop-watchdog packet
+        self.packets_received = 0
+        self._t = 0.0
+
+    # --- the simulator side -----------------------------------------------------------------
+    def update(self, t: float, state: DroneState) -> None:
+        """Advance the onboard estimator and watchdogs to time t (s) with the true state."""
+        dt = max(t - self._t, 0.0)
+        self._t = t
+        self.state = state
+        self.variance = self.variance + POSITION_VARIANCE_GROWTH * dt
+        if self.source == "low" and t - self.last_low_t > WATCHDOG_SHUTDOWN_S:
+            self.source = "off"
+        if t > self.estop_deadline:
+            self._emergency_stop()
+
+    def setpoint(self, t: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, float]:
+        """(mode, position m, velocity m/s, acceleration m/s^2, yaw rad) for the controller."""
+        zero = np.zeros(3)
+        if self.locked:
+            return Mode.CUT, self.state.position.copy(), zero, zero, 0.0
+        if self.source == "low":
+            position, velocity, acceleration, yaw = self.low_setpoint
+            return self.low_mode, position, velocity, acceleration, yaw
+        if self.source == "high":
+            if self.segment is not None:
+                position, velocity, acceleration, yaw = self.segment.evaluate(t)
+                if self.segment.finished(t):
+                    self.hold, self.segment = (self.segment.end.copy(), self.segment.yaw1), None
+                return Mode.FULL_STATE, position, velocity, acceleration, yaw
+            return Mode.FULL_STATE, self.hold[0].copy(), zero, zero, self.hold[1]
+        return Mode.IDLE, self.state.position.copy(), zero, zero, 0.0
+
+    @property
+    def flying(self) -> bool:
+        return self.source != "off" and not self.locked
+
+    def log_values(self) -> dict[str, float]:
+        x, y, z, w = (float(v) for v in self.state.quaternion)
+        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+        yaw = wire.yaw_from_quaternion(x, y, z, w)
+        p, v = self.state.position, self.state.velocity
+        level = min(max((self.vbat_v - 3.0) / 1.2, 0.0), 1.0) * 100  # 3.0 V empty, 4.2 V full
+        low = self.vbat_v < self.params["pm.lowVoltage"]
+        return {
+            "stateEstimate.x": p[0], "stateEstimate.y": p[1], "stateEstimate.z": p[2],
+            "stateEstimate.vx": v[0], "stateEstimate.vy": v[1], "stateEstimate.vz": v[2],
+            # the firmware logs attitude in degrees with pitch sign flipped (legacy convention)
+            "stateEstimate.roll": math.degrees(roll), "stateEstimate.pitch": -math.degrees(pitch),
+            "stateEstimate.yaw": math.degrees(yaw),
+            "stateEstimate.qx": x, "stateEstimate.qy": y, "stateEstimate.qz": z,
+            "stateEstimate.qw": w,
+            "pm.vbat": self.vbat_v, "pm.state": 3 if low else 0, "pm.batteryLevel": level,
+            "kalman.varPX": self.variance[0], "kalman.varPY": self.variance[1],
+            "kalman.varPZ": self.variance[2],
+            "supervisor.info": self.supervisor_bits(), "sys.armed": int(self.armed),
+        }
+
+    def log_packets(self, t: float) -> list[bytes]:
+        return self.log.due_packets(t, self.log_values())
+
+    def supervisor_bits(self) -> int:
+        bits = 0 if self.locked else (1 << wire.SUP_BIT_CAN_BE_ARMED)
+        if self.armed:
+            bits |= 1 << wire.SUP_BIT_IS_ARMED | (0 if self.locked else 1 << wire.SUP_BIT_CAN_FLY)
+        if self.flying:
+            bits |= 1 << wire.SUP_BIT_IS_FLYING
+        if self.locked:
+            bits |= 1 << wire.SUP_BIT_IS_LOCKED
+        return bits
+
+    # --- the radio side ---------------------------------------------------------------------
+    def handle(self, datagram: bytes, t: float) -> list[bytes]:
+        """Answer one CRTP datagram received at time t (s); returns the reply datagrams."""
+        if not datagram:
+            return []
+        self.packets_received += 1
+        if datagram[0] == wire.NULL_HEADER:
+            return [bytes([wire.header(wire.PORT_LINK, 3)])]
+        port, channel = wire.split_header(datagram[0])
+        payload = datagram[1:]
+        handler = {
+            wire.PORT_LINK: self._link, wire.PORT_PLATFORM: self._platform,
+            wire.PORT_LOG: self._log, wire.PORT_PARAM: self._param, wire.PORT_MEM: self._mem,
+            wire.PORT_COMMANDER_GENERIC: self._generic, wire.PORT_SETPOINT_HL: self._high_level,
+            wire.PORT_LOCALIZATION: self._localization, wire.PORT_SUPERVISOR: self._supervisor,
+            wire.PORT_COMMANDER: self._rpyt,
+        }.get(port)
+        if handler is None or (not payload and port != wire.PORT_LINK):
+            return []
+        return handler(channel, payload, t) or []
+
+    def _link(self, channel, payload, t):
+        if channel == wire.LINK_CH_ECHO:
+            return [wire.packet(wire.PORT_LINK, channel, payload)]
+        if channel == wire.LINK_CH_SOURCE:
+            return [wire.packet(wire.PORT_LINK, channel, wire.FIRMWARE_MAGIC)]
+        return []
+
+    def _platform(self, channel, payload, t):
+        if channel == 1 and payload[0] == 0:  # version: protocol
+            return [wire.packet(wire.PORT_PLATFORM, 1, bytes([0, wire.PROTOCOL_VERSION]))]
+        if channel == 1 and payload[0] == 1:  # version: firmware name
+            return [wire.packet(wire.PORT_PLATFORM, 1, b"\x01swarmhive-sim")]
+        if channel == 0 and payload[0] == 1 and len(payload) > 1:  # legacy arming request
+            self.armed = bool(payload[1])
+        return []
+
+    def _log(self, channel, payload, t):
+        if channel == wire.LOG_CH_TOC:
+            reply = tables.toc_reply(wire.PORT_LOG, payload, tables.LOG_ITEMS, tables.LOG_CRC)
+            return [reply] if reply else []
+        if channel == wire.LOG_CH_SETTINGS:
+            return self.log.handle_settings(payload, t)
+        return []
+
+    def _mem(self, channel, payload, t):
+        if channel == wire.MEM_CH_INFO and payload[0] == wire.MEM_CMD_INFO_NBR:
+            return [wire.packet(wire.PORT_MEM, channel, bytes([wire.MEM_CMD_INFO_NBR, 0]))]
+        return []
+
+    def _param(self, channel, payload, t):
+        if channel == wire.PARAM_CH_TOC:
+            reply = tables.toc_reply(wire.PORT_PARAM, payload, tables.PARAM_ITEMS,
+                                     tables.PARAM_CRC)
+            return [reply] if reply else []
+        if channel in (wire.PARAM_CH_READ, wire.PARAM_CH_WRITE) and len(payload) >= 2:
+            index = payload[0] | payload[1] << 8
+            if index >= len(tables.PARAM_TOC):
+                return []
+            entry = tables.PARAM_TOC[index][0]
+            code = wire.PARAM_TYPES[entry.ctype][1]
+            if channel == wire.PARAM_CH_WRITE:
+                if not entry.read_only:
+                    self._set_param(entry.full_name, struct.unpack_from(code, payload, 2)[0], t)
+                return [wire.packet(wire.PORT_PARAM, channel,
+                                    payload[:2] + self._packed(entry, code))]
+            return [wire.packet(wire.PORT_PARAM, channel,
+                                payload[:2] + b"\0" + self._packed(entry, code))]
+        if channel == wire.PARAM_CH_MISC:
+            return self._param_misc(payload, t)
+        return []
+
+    def _packed(self, entry, code):
+        value = self.params[entry.full_name]
+        return struct.pack(code, float(value) if code[-1] == "f" else int(value))
+
+    def _param_misc(self, payload, t):
+        cmd = payload[0]
+        if cmd == wire.PARAM_MISC_SET_BY_NAME:
+            parts = payload[1:].split(b"\0", 2)
+            if len(parts) < 3 or not parts[2]:
+                return []
+            full_name = f"{parts[0].decode()}.{parts[1].decode()}"
+            for index, (entry, _) in enumerate(tables.PARAM_TOC):
+                if entry.full_name == full_name and not entry.read_only:
+                    code = wire.PARAM_CODE_BY_ID.get(parts[2][0] & 0x0F)
+                    if code is None:
+                        return []
+                    self._set_param(full_name, struct.unpack_from(code, parts[2], 1)[0], t)
+                    body = struct.pack("<BH", 1, index) + self._packed(entry, code)
+                    return [wire.packet(wire.PORT_PARAM, wire.PARAM_CH_MISC, body)]
+            return []
+        if cmd in (wire.PARAM_MISC_GET_DEFAULT_V2, wire.PARAM_MISC_GET_EXTENDED_TYPE_V2):
+            index = payload[1] | payload[2] << 8
+            if index >= len(tables.PARAM_TOC):
+                return [wire.packet(wire.PORT_PARAM, wire.PARAM_CH_MISC, payload[:3] + b"\x02")]
+            entry, default = tables.PARAM_TOC[index]
+            code = wire.PARAM_TYPES[entry.ctype][1]
+            value = b"\0" if cmd == wire.PARAM_MISC_GET_EXTENDED_TYPE_V2 else struct.pack(
+                code, float(default) if code[-1] == "f" else int(default))
+            return [wire.packet(wire.PORT_PARAM, wire.PARAM_CH_MISC, payload[:3] + b"\0" + value)]
+        return []
+
+    def _set_param(self, full_name: str, value, t: float) -> None:
+        self.params[full_name] = value
+        if full_name == "kalman.resetEstimation" and value:
+            self.variance = np.array(INITIAL_POSITION_VARIANCE)
+            self.params[full_name] = 0  # the firmware clears the flag once it has reset
+        if full_name == "stabilizer.stop" and value:
+            self.source = "off"
+
+    # --- commanders ---------------------------------------------------------------------------
+    def _accept_low(self, mode: int, setpoint, t: float) -> None:
+        if self.params["stabilizer.stop"]:
+            return
+        self.low_mode, self.low_setpoint, self.last_low_t = mode, setpoint, t
+        self.source = "low"
+        self.segment = None
+
+    def _generic(self, channel, payload, t):
+        zero = np.zeros(3)
+        if channel == wire.GENERIC_CH_META:
+            if payload[0] == wire.META_NOTIFY_SETPOINT_STOP and self.source == "low":
+                position, _, _, yaw = self.low_setpoint
+                self.hold, self.source = (position.copy(), yaw), "high"
+            return []
+        kind = payload[0]
+        if kind == wire.SETPOINT_STOP:
+            self.source, self.segment = "off", None
+        elif kind == wire.SETPOINT_POSITION and len(payload) >= 17:
+            x, y, z, yaw_deg = struct.unpack_from("<ffff", payload, 1)
+            self._accept_low(Mode.POSITION, (np.array([x, y, z]), zero, zero,
+                                             math.radians(yaw_deg)), t)
+        elif kind == wire.SETPOINT_FULL_STATE and len(payload) >= 29:
+            fields = struct.unpack_from("<hhhhhhhhhIhhh", payload, 1)
+            mm = np.array(fields[:9], dtype=float) / 1000.0  # mm, mm/s, mm/s^2 on the wire
+            quaternion = wire.decompress_quaternion(fields[9])
+            self._accept_low(Mode.FULL_STATE, (mm[0:3], mm[3:6], mm[6:9],
+                                               wire.yaw_from_quaternion(*quaternion)), t)
+        return []
+
+    def _rpyt(self, channel, payload, t):
+        # Attitude / thrust setpoints: only the all-zero one cflib sends on close_link (and as
+        # an unlock) is meaningful here; it stops the motors.
+        if len(payload) >= 14 and not any(payload):
+            self.source = "off" if self.source == "low" else self.source
+        return []
+
+    def _start_segment(self, kind, target, yaw, duration_s, t):
+        if self.params["stabilizer.stop"] or not self.params["commander.enHighLevel"]:
+            return
+        if self.source == "high" and self.segment is not None:
+            start, _, _, yaw0 = self.segment.evaluate(t)
+        elif self.source == "high":
+            start, yaw0 = self.hold
+        else:  # start from the state estimate, as crtpCommanderHighLevelTellState does
+            start = self.state.position.copy()
+            yaw0 = wire.yaw_from_quaternion(*self.state.quaternion)
+        yaw1 = yaw0 if yaw is None else yaw
+        self.segment = Segment(t, duration_s, np.array(start, float), np.array(target, float),
+                               yaw0, wrap_angle(yaw1), kind)
+        self.source = "high"
+
+    def _high_level(self, channel, payload, t):
+        cmd = payload[0]
+        position = self.state.position
+        if cmd in (wire.HL_TAKEOFF_2, wire.HL_LAND_2) and len(payload) >= 15:
+            _, height, yaw, use_current_yaw, duration = struct.unpack_from("<Bff?f", payload, 1)
+            target = [position[0], position[1], height]
+            if self.source == "high":
+                base = self.segment.evaluate(t)[0] if self.segment else self.hold[0]
+                target = [base[0], base[1], height]
+            kind = "takeoff" if cmd == wire.HL_TAKEOFF_2 else "land"
+            self._start_segment(kind, target, None if use_current_yaw else yaw, duration, t)
+        elif cmd in (wire.HL_GO_TO, wire.HL_GO_TO_2):
+            linear_offset = 1 if cmd == wire.HL_GO_TO_2 else 0
+            fmt_offset = 3 + linear_offset
+            relative = bool(payload[2])
+            x, y, z, yaw, duration = struct.unpack_from("<fffff", payload, fmt_offset)
+            target = np.array([x, y, z])
+            if relative:
+                target = target + (self.segment.end if self.segment else position)
+            self._start_segment("goto", target, yaw, duration, t)
+        elif cmd == wire.HL_STOP:
+            self.source, self.segment = "off", None
+        return []
+
+    def _localization(self, channel, payload, t):
+        if channel == wire.LOC_CH_POSITION and len(payload) >= 12:
+            self._extpos(np.array(struct.unpack_from("<fff", payload)), t)
+        elif channel == wire.LOC_CH_GENERIC:
+            kind = payload[0]
+            if kind == wire.LOC_EXT_POSE and len(payload) >= 29:
+                values = struct.unpack_from("<fffffff", payload, 1)
+                self._extpos(np.array(values[:3]), t)
+            elif kind == wire.LOC_EMERGENCY_STOP:
+                self._emergency_stop()
+            elif kind == wire.LOC_EMERGENCY_STOP_WATCHDOG:
+                self.estop_deadline = t + ESTOP_WATCHDOG_S
+        return []
+
+    def _extpos(self, position: np.ndarray, t: float) -> None:
+        r = float(self.params["locSrv.extPosStdDev"]) ** 2
+        self.variance = self.variance * r / (self.variance + r)  # scalar Kalman update
+        self.last_extpos, self.last_extpos_t = position, t
+
+    def _emergency_stop(self) -> None:
+        self.locked, self.source, self.segment = True, "off", None
+
+    def _supervisor(self, channel, payload, t):
+        cmd = payload[0]
+        if channel == wire.SUP_CH_INFO and cmd == wire.SUP_GET_STATE_BITFIELD:
+            body = bytes([cmd | 0x80]) + self.supervisor_bits().to_bytes(2, "little")
+            return [wire.packet(wire.PORT_SUPERVISOR, channel, body)]
+        if channel == wire.SUP_CH_COMMAND and cmd == wire.SUP_ARM and len(payload) >= 2:
+            if not self.locked:
+                self.armed = bool(payload[1])
+                if not self.armed:  # disarming stops the motors
+                    self.source, self.segment = "off", None
+            body = bytes([cmd | 0x80, int(not self.locked), int(self.armed)])
+            return [wire.packet(wire.PORT_SUPERVISOR, channel, body)]
+        if channel == wire.SUP_CH_COMMAND and cmd == wire.SUP_EMERGENCY_STOP:
+            self._emergency_stop()
+        if channel == wire.SUP_CH_COMMAND and cmd == wire.SUP_RECOVER:
+            return [wire.packet(wire.PORT_SUPERVISOR, channel, bytes([cmd | 0x80, 0, 0]))]
+        return []

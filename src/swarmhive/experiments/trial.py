@@ -181,10 +181,3 @@ def slot_world_positions(slots: np.ndarray, platform_position: np.ndarray, yaw: 
     """Slots (N,2) on the pad -> world (N,3)."""
     xyz = np.column_stack([slots, np.zeros(len(slots))])
     return xyz @ rot_z(yaw).T + platform_position
-
-
-def write_trial_outputs(record: dict, recording: TrialRecording, out_dir: Path,
-                        scenario: Scenario, slots: np.ndarray) -> None:
-    from swarmhive.experiments.plots import plot_trial
-
-    plot_trial(recording, record, scenario, slots, out_dir / "trajectory.png")

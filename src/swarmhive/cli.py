@@ -1,0 +1,224 @@
+"""The `swarmhive` command line: fly, campaign, scenario, vision-sweep.
+
+Exit codes (DESIGN.md section 5): 0 for a run that completed, whatever the landing outcome;
+2 for bad input, with one line naming what is wrong and nothing written; 1 for an internal
+error. Options are checked before any output folder is created.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import click
+import typer
+from rich.console import Console
+
+from swarmhive.config import Scenario, ScenarioError, default_scenario_text, load_scenario
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="SwarmHive: a drone swarm landing in formation on a moving robot.")
+scenario_app = typer.Typer(no_args_is_help=True, help="Show or check scenario files.")
+app.add_typer(scenario_app, name="scenario")
+console = Console(stderr=True)
+
+
+class BadInput(Exception):
+    """Bad input at the edge: printed as one line, exit code 2."""
+
+
+def _load(path: Path | None) -> Scenario:
+    try:
+        return load_scenario(path)
+    except ScenarioError as err:
+        raise BadInput(str(err)) from None
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out: {out} exists and is not a folder")
+
+
+def _method(scenario: Scenario, method: str) -> str:
+    if method not in scenario.methods:
+        raise BadInput(f"--method: unknown method {method!r} (known: "
+                       f"{', '.join(sorted(scenario.methods))})")
+    return method
+
+
+def _speed_override(scenario: Scenario, speed: float | None) -> Scenario:
+    if speed is None:
+        return scenario
+    if not 0 <= speed <= 10:
+        raise BadInput(f"--speed: {speed} m/s is outside 0 to 10 m/s")
+    from swarmhive.experiments.campaign import scenario_for_speed
+
+    try:
+        return scenario_for_speed(scenario, speed)
+    except ScenarioError as err:
+        raise BadInput(str(err)) from None
+
+
+@scenario_app.command("show")
+def scenario_show(
+    scenario: Annotated[Path | None, typer.Option(help="A scenario file; default: the paper's.")]
+    = None,
+) -> None:
+    """Print a scenario as YAML (the embedded paper scenario by default): edit a copy."""
+    if scenario is None:
+        sys.stdout.write(default_scenario_text())
+        return
+    import yaml
+
+    loaded = _load(scenario)
+    sys.stdout.write(yaml.safe_dump(loaded.model_dump(mode="json"), sort_keys=False))
+
+
+@scenario_app.command("check")
+def scenario_check(path: Annotated[Path, typer.Argument(help="The scenario file to check.")]):
+    """Validate a scenario file; prints `ok` or one line naming the field and the problem."""
+    loaded = _load(path)
+    print(f"ok: {loaded.name} ({len(loaded.drones)} drones)")
+
+
+@app.command()
+def fly(
+    out: Annotated[Path, typer.Option(help="Folder for trial.json, trajectory.png, flight.mcap.")],
+    scenario: Annotated[Path | None, typer.Option(help="Scenario YAML; default: the paper's.")]
+    = None,
+    speed: Annotated[float | None, typer.Option(help="Robot speed in m/s (overrides the "
+                                                     "scenario).")] = None,
+    method: Annotated[str, typer.Option(help="paper or predictive.")] = "paper",
+    seed: Annotated[int, typer.Option(help="Trial seed: same seed, same trial.")] = 0,
+    quiet: Annotated[bool, typer.Option(help="No progress bar, no table.")] = False,
+    backend: Annotated[str, typer.Option(help="sim, or cflib for real Crazyflies.")] = "sim",
+    crazyflies: Annotated[Path | None, typer.Option(help="cflib: the swarm file.")] = None,
+    mocap: Annotated[str | None, typer.Option(help="cflib: TYPE:HOST of motion capture.")]
+    = None,
+    camera: Annotated[str | None, typer.Option(help="cflib: ZeroMQ address of the leader's "
+                                                    "camera node.")] = None,
+    dry_run: Annotated[bool, typer.Option(help="cflib: connect and check, never arm.")] = False,
+) -> None:
+    """Fly one trial with vision in the loop and report each drone's landing."""
+    loaded = _speed_override(_load(scenario), speed)
+    _method(loaded, method)
+    _check_out(out)
+    if backend == "cflib":
+        from swarmhive.hardware.cli import fly_hardware
+
+        fly_hardware(loaded, method, out, crazyflies, mocap, camera, dry_run, quiet)
+        return
+    if backend != "sim":
+        raise BadInput(f"--backend: unknown backend {backend!r} (sim or cflib)")
+    from swarmhive.experiments.fly import fly_sim
+
+    record = fly_sim(loaded, method, seed, out, quiet=quiet)
+    if not quiet:
+        _print_trial(record)
+
+
+def _print_trial(record: dict) -> None:
+    from rich.table import Table
+
+    table = Table(title=f"{record['method']} at {record['platform_speed_mps']} m/s, seed "
+                        f"{record['seed']}: {record['outcome']}")
+    for column in ("drone", "role", "landed", "landing error (cm)"):
+        table.add_column(column)
+    for drone in record["drones"]:
+        error = drone["landing_error_m"]
+        table.add_row(drone["name"], drone["role"], "yes" if drone["landed"] else "no",
+                      "-" if error is None else f"{100 * error:.1f}")
+    Console().print(table)
+
+
+def _parse_list(option: str, text: str, cast) -> list:
+    try:
+        values = [cast(part.strip()) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise BadInput(f"{option}: {text!r} is not a comma-separated list") from None
+    if not values:
+        raise BadInput(f"{option}: empty list")
+    return values
+
+
+@app.command()
+def campaign(
+    out: Annotated[Path | None, typer.Option(help="Folder for results.json, table.md, "
+                                                  "figures.")] = None,
+    scenario: Annotated[Path | None, typer.Option(help="Scenario YAML; default: the paper's.")]
+    = None,
+    speeds: Annotated[str, typer.Option(help="Robot speeds in m/s.")] = "0,0.5,1.0,1.5",
+    trials: Annotated[int, typer.Option(help="Trials per method and speed.")] = 10,
+    methods: Annotated[str, typer.Option(help="Comma-separated methods.")] = "paper",
+    seed: Annotated[int, typer.Option(help="Base seed of the campaign.")] = 0,
+    workers: Annotated[int, typer.Option(help="Local worker processes (default: all cores).")]
+    = 0,
+    dask: Annotated[str | None, typer.Option(help="Dask scheduler address, or 'local'.")] = None,
+    faults: Annotated[str | None, typer.Option(help="A built-in fault profile.")] = None,
+    resume: Annotated[Path | None, typer.Option(help="Finish a campaign folder left "
+                                                     "unfinished.")] = None,
+    quiet: Annotated[bool, typer.Option(help="No progress bar, no table.")] = False,
+) -> None:
+    """Run every (method, speed, trial) with vision in the loop; write the Table I report."""
+    from swarmhive.experiments.run_campaign import CampaignRequest, run_campaign_command
+
+    if resume is not None:
+        if out is not None and out != resume:
+            raise BadInput("--resume: give the campaign folder once, as --resume DIR")
+        request = CampaignRequest.from_folder(resume)
+    else:
+        if out is None:
+            raise BadInput("--out: missing (the folder the report is written to)")
+        _check_out(out)
+        loaded = _load(scenario)
+        speed_list = _parse_list("--speeds", speeds, float)
+        if any(not 0 <= v <= 10 for v in speed_list):
+            raise BadInput("--speeds: each speed must be within 0 to 10 m/s")
+        method_list = _parse_list("--methods", methods, str)
+        for m in method_list:
+            _method(loaded, m)
+        if trials < 1:
+            raise BadInput(f"--trials: must be at least 1, got {trials}")
+        if workers < 0:
+            raise BadInput(f"--workers: must be 0 (all cores) or more, got {workers}")
+        request = CampaignRequest(loaded, method_list, speed_list, trials, seed, out,
+                                  workers, dask, faults)
+    run_campaign_command(request, quiet=quiet)
+
+
+@app.command("vision-sweep")
+def vision_sweep(
+    out: Annotated[Path, typer.Option(help="Folder for the sweep table and plot.")],
+    quick: Annotated[bool, typer.Option(help="Fewer frames per condition.")] = False,
+    seed: Annotated[int, typer.Option()] = 0,
+) -> None:
+    """The simulated sensor's datasheet: detection rate and pose error vs distance, angle, blur."""
+    _check_out(out)
+    from swarmhive.experiments.vision_sweep import run_vision_sweep
+
+    rows = run_vision_sweep(out, quick=quick, seed=seed)
+    print(f"{len(rows)} conditions written to {out}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit code (0 ok, 1 internal error, 2 bad input)."""
+    try:
+        result = app(args=argv, standalone_mode=False, prog_name="swarmhive")
+    except (BadInput, ScenarioError) as err:
+        print(f"swarmhive: error: {err}", file=sys.stderr)
+        return 2
+    except click.exceptions.UsageError as err:
+        message = err.format_message().replace("\n", " ")
+        print(f"swarmhive: error: {message}", file=sys.stderr)
+        return 2
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        print("swarmhive: interrupted", file=sys.stderr)
+        return 130
+    except click.exceptions.Exit as err:
+        return err.exit_code
+    return result if isinstance(result, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -116,15 +116,16 @@ class TagDetector:
                 rotation = np.asarray(found.pose_R, dtype=float)
                 position = np.asarray(found.pose_t, dtype=float).reshape(3)
             else:
-                rotation, position = self._pose_from_corners(corners)
+                rotation, position = self.pose_from_corners(corners)
             if not self._pose_ok(position, rotation):
                 continue
             detections.append(Detection(int(found.tag_id), corners, position, rotation,
                                         float(found.decision_margin)))
         return detections
 
-    def _pose_from_corners(self, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pose from distorted corners: IPPE for a square, refined by Levenberg-Marquardt."""
+    def pose_from_corners(self, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tag pose (rotation (3, 3), position (3,)) from corners (4, 2) in OpenCV pixels, with
+        the camera's distortion: IPPE for a square, refined by Levenberg-Marquardt."""
         cam = self.camera
         ok, rvec, tvec = cv2.solvePnP(self._object_corners, corners.reshape(-1, 1, 2), cam.K,
                                       cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE)

@@ -1,0 +1,261 @@
+"""The flight log: one MCAP file per trial, written with foxglove-sdk, for Foxglove or Lichtblick.
+
+Topics (log time = the backend's clock, so a simulated flight replays on sim time):
+
+    /tf                 foxglove.FrameTransforms  world -> <drone name> (one message per call,
+                                                  all drones), world -> platform (truth),
+                                                  world -> platform_estimate
+    /platform/truth     foxglove.PoseInFrame      the platform's true pose (simulator only)
+    /vision/detections  JSON  tag detections with capture/arrival times and latency_s
+    /setpoints          JSON  per drone: mode, position, velocity
+    /apf/goals          foxglove.SceneUpdate      one sphere per drone at its APF goal
+    /mission/phase      JSON  phase changes with the reason
+    /log                foxglove.Log              the same phase changes, for the Log panel
+    /camera/image       foxglove.CompressedImage  the leader's frames (JPEG), every n-th
+    /estimate           JSON  the estimator's platform position, velocity and yaw
+
+Every FlightLog has its own foxglove Context, so logs written at the same time (trials in
+threads) never share channels. Arrays follow DESIGN.md: (N, 3) over drones in the order of
+`drone_names`, quaternions (x, y, z, w) as Foxglove and scipy both want them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import cv2
+import foxglove
+import numpy as np
+from foxglove.channels import (
+    CompressedImageChannel,
+    FrameTransformsChannel,
+    LogChannel,
+    PoseInFrameChannel,
+    SceneUpdateChannel,
+)
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from foxglove.messages import (
+    Color,
+    CompressedImage,
+    FrameTransform,
+    FrameTransforms,
+    Log,
+    LogLevel,
+    Pose,
+    PoseInFrame,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    SpherePrimitive,
+    Timestamp,
+    Vector3,
+)
+
+WORLD_FRAME = "world"
+PLATFORM_FRAME = "platform"
+ESTIMATE_FRAME = "platform_estimate"
+CAMERA_FRAME = "leader_camera"
+JPEG_QUALITY = 80  # enough to read the tag by eye at a third of the size of PNG
+GOAL_SPHERE_M = 0.05
+_GOAL_COLOR = Color(r=1.0, g=0.6, b=0.0, a=0.8)
+
+_VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+_NUMBER = {"type": "number"}
+
+DETECTION_SCHEMA = {
+    "title": "swarmhive.TagDetection", "type": "object",
+    "properties": {
+        "t_capture": _NUMBER, "t_arrival": _NUMBER, "latency_s": _NUMBER,
+        "tag_id": {"type": "integer"}, "predicted": {"type": "boolean"},
+        "position_m": _VEC3,  # tag centre in the OpenCV camera frame
+        "rotation": {"type": "array", "items": _VEC3},  # tag -> camera, rows of the 3x3 matrix
+        "platform_position": _VEC3, "platform_yaw": _NUMBER,  # derived, world frame
+    },
+}
+SETPOINTS_SCHEMA = {
+    "title": "swarmhive.Setpoints", "type": "object",
+    "properties": {"t": _NUMBER, "drones": {"type": "array", "items": {
+        "type": "object",
+        "properties": {"name": {"type": "string"}, "mode": {"type": "integer"},
+                       "position": _VEC3, "velocity": _VEC3},
+    }}},
+}
+PHASE_SCHEMA = {
+    "title": "swarmhive.PhaseChange", "type": "object",
+    "properties": {"t": _NUMBER, "phase": {"type": "string"}, "reason": {"type": "string"}},
+}
+ESTIMATE_SCHEMA = {
+    "title": "swarmhive.PlatformEstimate", "type": "object",
+    "properties": {"t": _NUMBER, "position": _VEC3, "velocity": _VEC3, "yaw": _NUMBER},
+}
+
+
+def _nanoseconds(t: float) -> int:
+    return round(t * 1e9)
+
+
+def _timestamp(t: float) -> Timestamp:
+    ns = _nanoseconds(t)
+    return Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+
+
+def _yaw_quaternion(yaw: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2)))
+
+
+def _transform(stamp: Timestamp, child: str, position, rotation: Quaternion) -> FrameTransform:
+    return FrameTransform(
+        timestamp=stamp, parent_frame_id=WORLD_FRAME, child_frame_id=child,
+        translation=Vector3(x=float(position[0]), y=float(position[1]), z=float(position[2])),
+        rotation=rotation,
+    )
+
+
+class FlightLog:
+    """An MCAP flight log. Use as a context manager, or call `close()`.
+
+    `path` is overwritten if it exists. `camera_every_n`: keep one camera frame in n (30 fps
+    -> 10 fps at 3), the heaviest topic by far. `metadata` (strings) goes into the file's
+    metadata record "swarmhive" (scenario, method, seed...). Times `t` are backend seconds.
+    """
+
+    def __init__(self, path: Path, drone_names: list[str], camera_every_n: int = 3,
+                 metadata: dict[str, str] | None = None) -> None:
+        if camera_every_n < 1:
+            raise ValueError(f"camera_every_n must be >= 1, got {camera_every_n}")
+        self.path = Path(path)
+        self.drone_names = list(drone_names)
+        self.camera_every_n = camera_every_n
+        self._camera_calls = 0
+        self._context = foxglove.Context()
+        # Single-threaded zstd: trials run one per core, the log must not take a second core.
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0)
+        self._writer = foxglove.open_mcap(self.path, allow_overwrite=True,
+                                          context=self._context, writer_options=options)
+        if metadata:
+            self._writer.write_metadata("swarmhive", dict(metadata))
+        ctx = self._context
+        self._tf = FrameTransformsChannel("/tf", context=ctx)
+        self._truth = PoseInFrameChannel("/platform/truth", context=ctx)
+        self._detections = foxglove.Channel("/vision/detections", schema=DETECTION_SCHEMA,
+                                            context=ctx)
+        self._setpoints = foxglove.Channel("/setpoints", schema=SETPOINTS_SCHEMA, context=ctx)
+        self._goals = SceneUpdateChannel("/apf/goals", context=ctx)
+        self._phase = foxglove.Channel("/mission/phase", schema=PHASE_SCHEMA, context=ctx)
+        self._log = LogChannel("/log", context=ctx)
+        self._camera = CompressedImageChannel("/camera/image", context=ctx)
+        self._estimate = foxglove.Channel("/estimate", schema=ESTIMATE_SCHEMA, context=ctx)
+        self._closed = False
+
+    # --- context manager ---------------------------------------------------------------------
+
+    def __enter__(self) -> FlightLog:
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Finish the file (summary, indexes). Safe to call twice."""
+        if not self._closed:
+            self._closed = True
+            self._writer.close()
+
+    # --- topics ------------------------------------------------------------------------------
+
+    def log_drone_poses(self, t: float, positions: np.ndarray, quaternions: np.ndarray) -> None:
+        """world -> <drone name> on /tf. positions (N, 3) m, quaternions (N, 4) x, y, z, w."""
+        stamp = _timestamp(t)
+        transforms = [
+            _transform(stamp, name, p, Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+            for name, p, q in zip(self.drone_names, np.asarray(positions, float).tolist(),
+                                  np.asarray(quaternions, float).tolist(), strict=True)
+        ]
+        self._tf.log(FrameTransforms(transforms=transforms), log_time=_nanoseconds(t))
+
+    def log_platform_pose(self, t: float, position: np.ndarray, yaw: float) -> None:
+        """The platform's true pose: world -> platform on /tf and a PoseInFrame on
+        /platform/truth. position (3,) m (pad centre), yaw rad."""
+        stamp, ns = _timestamp(t), _nanoseconds(t)
+        rotation = _yaw_quaternion(float(yaw))
+        self._tf.log(FrameTransforms(transforms=[_transform(stamp, PLATFORM_FRAME, position,
+                                                            rotation)]), log_time=ns)
+        p = [float(v) for v in position]
+        pose = Pose(position=Vector3(x=p[0], y=p[1], z=p[2]), orientation=rotation)
+        self._truth.log(PoseInFrame(timestamp=stamp, frame_id=WORLD_FRAME, pose=pose),
+                        log_time=ns)
+
+    def log_detection(self, t_arrival: float, t_capture: float, tag_id: int,
+                      position_m: np.ndarray, rotation: np.ndarray, predicted: bool,
+                      platform_position: np.ndarray, platform_yaw: float) -> None:
+        """One tag detection, logged at its arrival time: camera-frame pose (m; rotation 3x3
+        tag -> camera), the platform pose derived from it (world) and latency_s."""
+        self._detections.log({
+            "t_capture": float(t_capture), "t_arrival": float(t_arrival),
+            "latency_s": float(t_arrival - t_capture), "tag_id": int(tag_id),
+            "predicted": bool(predicted),
+            "position_m": np.asarray(position_m, float).tolist(),
+            "rotation": np.asarray(rotation, float).tolist(),
+            "platform_position": np.asarray(platform_position, float).tolist(),
+            "platform_yaw": float(platform_yaw),
+        }, log_time=_nanoseconds(t_arrival))
+
+    def log_setpoints(self, t: float, modes: np.ndarray, positions: np.ndarray,
+                      velocities: np.ndarray) -> None:
+        """The setpoints sent to the drones: modes (N,) (mission.interface.Mode values),
+        positions (N, 3) m, velocities (N, 3) m/s."""
+        drones = [
+            {"name": name, "mode": int(mode), "position": p, "velocity": v}
+            for name, mode, p, v in zip(self.drone_names, np.asarray(modes).tolist(),
+                                        np.asarray(positions, float).tolist(),
+                                        np.asarray(velocities, float).tolist(), strict=True)
+        ]
+        self._setpoints.log({"t": float(t), "drones": drones}, log_time=_nanoseconds(t))
+
+    def log_goals(self, t: float, goals: np.ndarray) -> None:
+        """The APF goals (N, 3) m, world frame, as one sphere per drone (entity "apf_goals")."""
+        stamp = _timestamp(t)
+        size = Vector3(x=GOAL_SPHERE_M, y=GOAL_SPHERE_M, z=GOAL_SPHERE_M)
+        spheres = [
+            SpherePrimitive(pose=Pose(position=Vector3(x=g[0], y=g[1], z=g[2]),
+                                      orientation=Quaternion(w=1.0)),
+                            size=size, color=_GOAL_COLOR)
+            for g in np.asarray(goals, float).tolist()
+        ]
+        entity = SceneEntity(timestamp=stamp, frame_id=WORLD_FRAME, id="apf_goals",
+                             spheres=spheres)
+        self._goals.log(SceneUpdate(entities=[entity]), log_time=_nanoseconds(t))
+
+    def log_phase(self, t: float, phase: str, reason: str) -> None:
+        """A mission phase change: JSON on /mission/phase and an Info line on /log."""
+        ns = _nanoseconds(t)
+        self._phase.log({"t": float(t), "phase": phase, "reason": reason}, log_time=ns)
+        self._log.log(Log(timestamp=_timestamp(t), level=LogLevel.Info, name="mission",
+                          message=f"{phase}: {reason}"), log_time=ns)
+
+    def log_camera_frame(self, t: float, gray: np.ndarray) -> None:
+        """The leader's camera frame, grey uint8 (H, W), as JPEG; only every n-th call is kept."""
+        keep = self._camera_calls % self.camera_every_n == 0
+        self._camera_calls += 1
+        if not keep:
+            return
+        ok, jpeg = cv2.imencode(".jpg", gray, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+        if not ok:
+            raise ValueError(f"cv2.imencode failed on a frame of shape {gray.shape}")
+        self._camera.log(CompressedImage(timestamp=_timestamp(t), frame_id=CAMERA_FRAME,
+                                         data=jpeg.tobytes(), format="jpeg"),
+                         log_time=_nanoseconds(t))
+
+    def log_estimate(self, t: float, position: np.ndarray, velocity: np.ndarray,
+                     yaw: float) -> None:
+        """The estimator's platform state at t: JSON on /estimate, and world ->
+        platform_estimate on /tf so the 3-D panel shows it beside the truth."""
+        ns = _nanoseconds(t)
+        p = np.asarray(position, float).tolist()
+        self._estimate.log({"t": float(t), "position": p,
+                            "velocity": np.asarray(velocity, float).tolist(),
+                            "yaw": float(yaw)}, log_time=ns)
+        self._tf.log(FrameTransforms(transforms=[_transform(_timestamp(t), ESTIMATE_FRAME, p,
+                                                            _yaw_quaternion(float(yaw)))]),
+                     log_time=ns)

@@ -1,0 +1,297 @@
+"""The paper's artificial potential field (eqs. 3-5), vectorised over the swarm, and the planner
+that integrates it into setpoints every tick.
+
+Per agent i, with every other agent j as an obstacle (DESIGN.md section 1):
+
+    U_i = xi |p_i - g_i|^2 + sum_j 0.5 eta (1/rho_ij - 1/d0_ij)^2   (rho_ij <= d0_ij, else 0)
+    F_i = -dU_i/dp_i = -2 xi (p_i - g_i) + sum_j eta (1/rho_ij - 1/d0_ij) / rho_ij^2 * drho_ij/dp_i
+
+rho_ij is the clearance between the two bodies, |S (p_i - p_j)| - r_i - r_j, not the distance
+between centres: the leader (r ~ 0.12 m) and a Crazyflie (r ~ 0.07 m) differ. S = diag(1, 1,
+1/vertical_stretch). With vertical_stretch > 1 each body is an ellipsoid stretched along z, so
+a drone is held out of the column of downwash above and below another. What it does to the
+landing: drones side by side at the same height (dz = 0, the pad's slots) see exactly the
+spherical clearance, so their horizontal spacing and landing points are unchanged; a drone
+approaching from above or below another is held a vertical gap `vertical_stretch` times larger
+and is pushed sideways apart sooner, so stacked approaches separate before they descend.
+drho/dp_i = S^2 (p_i - p_j) / |S (p_i - p_j)|, which is the unit vector of the paper when S = I.
+
+d0_ij is the paper's d0, except with `goal_aware_influence` (the default): it shrinks to the
+clearance the two goals will have when that is smaller, so neighbouring pad slots closer than
+d0 do not push their drones off the slots (the field then is exactly zero at the formation).
+
+Pairs: all i < j below `DENSE_PAIR_LIMIT` agents, else only pairs within d0 plus the two largest
+radii (scipy cKDTree), since farther pairs contribute exactly nothing: O(N) for a sparse swarm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from swarmhive.config import PlannerSpec
+from swarmhive.planning import failure_modes as fm
+
+DENSE_PAIR_LIMIT = 150  # agents; measured cross-over of triu pairs vs a KD-tree (bench_planning)
+# Clearances below this (m) are treated as this: bodies already touching get the largest push
+# the field can give instead of a division by zero.
+RHO_FLOOR_M = 1e-3
+
+
+@dataclass(frozen=True)
+class PairGeometry:
+    """Candidate pairs i < j (P,) and, for each, d rho/d p_i (P,3) and the clearance rho (P,)."""
+
+    i: np.ndarray
+    j: np.ndarray
+    grad: np.ndarray
+    clearance: np.ndarray
+
+
+@lru_cache(maxsize=8)
+def _dense_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.triu_indices(n, k=1)
+    return i.astype(np.intp), j.astype(np.intp)
+
+
+def candidate_pairs(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
+    """Index pairs (i, j), i < j, that may lie within `cutoff_m` in the stretched metric."""
+    n = len(points)
+    if n <= DENSE_PAIR_LIMIT:
+        return _dense_pairs(n)
+    found = cKDTree(points * scale).query_pairs(cutoff_m, output_type="ndarray")
+    if len(found) == 0:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    return found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
+
+
+def pair_geometry(
+    positions: np.ndarray, radii: np.ndarray, pairs: tuple, scale: np.ndarray
+) -> PairGeometry:
+    i, j = pairs
+    offset = positions[i] - positions[j]
+    scaled = offset * scale
+    distance = np.linalg.norm(scaled, axis=1)
+    # Coincident centres have no direction: push i along +x, deterministic and symmetric.
+    safe = np.maximum(distance, 1e-12)[:, None]
+    grad = np.where(distance[:, None] > 1e-12, scaled * scale / safe, [1.0, 0.0, 0.0])
+    return PairGeometry(i, j, grad, distance - radii[i] - radii[j])
+
+
+def pair_influence(
+    anchors: np.ndarray, radii: np.ndarray, geometry: PairGeometry, spec: PlannerSpec
+) -> np.ndarray:
+    """(P,) radius of influence d0_ij (m) for each pair; see the module docstring."""
+    d0 = np.full(len(geometry.i), spec.d0_m)
+    if not spec.goal_aware_influence or len(d0) == 0:
+        return d0
+    i, j = geometry.i, geometry.j
+    scale = fm.metric_scale(spec.vertical_stretch)
+    goal_clearance = np.linalg.norm((anchors[i] - anchors[j]) * scale, axis=1) - radii[i] - radii[j]
+    return np.clip(goal_clearance, spec.safety_clearance_m + RHO_FLOOR_M, spec.d0_m)
+
+
+def _pair_terms(geometry: PairGeometry, d0: np.ndarray, eta: float):
+    """Per pair: the repulsive potential (P,) and its force magnitude along drho/dp (P,)."""
+    rho = np.maximum(geometry.clearance, RHO_FLOOR_M)
+    inside = rho <= d0
+    excess = np.where(inside, 1.0 / rho - 1.0 / d0, 0.0)
+    return 0.5 * eta * excess**2, eta * excess / rho**2
+
+
+def _scatter3(i: np.ndarray, j: np.ndarray, per_pair: np.ndarray, n: int) -> np.ndarray:
+    """(n,3): per_pair (P,3) added to agent i and subtracted from agent j."""
+    index = np.concatenate([i, j])
+    values = np.concatenate([per_pair, -per_pair])
+    return np.stack([np.bincount(index, weights=values[:, k], minlength=n) for k in range(3)], 1)
+
+
+def _field(positions, goals, radii, spec, anchors, pairs=None):
+    positions = np.asarray(positions, dtype=float)
+    goals = np.asarray(goals, dtype=float)
+    radii = np.asarray(radii, dtype=float)
+    scale = fm.metric_scale(spec.vertical_stretch)
+    if pairs is None:
+        pairs = candidate_pairs(positions, spec.d0_m + 2.0 * radii.max(initial=0.0), scale)
+    geometry = pair_geometry(positions, radii, pairs, scale)
+    d0 = pair_influence(anchors, radii, geometry, spec)
+    potential, magnitude = _pair_terms(geometry, d0, spec.eta)
+    attraction = -2.0 * spec.xi * (positions - goals)
+    n = len(positions)
+    repulsion = _scatter3(geometry.i, geometry.j, magnitude[:, None] * geometry.grad, n)
+    u_rep = np.bincount(
+        np.concatenate([geometry.i, geometry.j]), np.concatenate([potential, potential]), n
+    )
+    u_att = spec.xi * np.einsum("nk,nk->n", positions - goals, positions - goals)
+    return u_att + u_rep, attraction, repulsion, geometry
+
+
+def apf_potential(positions, goals, radii, spec: PlannerSpec) -> np.ndarray:
+    """(N,) potential U_i of each agent (paper eqs. 3-5) at positions (N,3) with goals (N,3), m.
+
+    radii (N,) m. Every other agent is an obstacle; with goal_aware_influence the goals set
+    each pair's radius of influence (module docstring)."""
+    return _field(positions, goals, radii, spec, np.asarray(goals, float))[0]
+
+
+def apf_force(positions, goals, radii, spec: PlannerSpec) -> np.ndarray:
+    """(N,3) force F_i = -dU_i/dp_i, the other agents held fixed (paper eq. 5)."""
+    _, attraction, repulsion, _ = _field(positions, goals, radii, spec, np.asarray(goals, float))
+    return attraction + repulsion
+
+
+@dataclass(frozen=True)
+class PlannerOutput:
+    """Setpoints for one tick, world frame: position (N,3) m, velocity (N,3) m/s, acceleration
+    (N,3) m/s^2; per-agent flags (N,) bool; goals (N,3): the goals actually steered to (an
+    unreachable goal moved to its closest feasible point)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    oscillating: np.ndarray
+    local_minimum: np.ndarray
+    unreachable: np.ndarray
+    goals: np.ndarray
+
+
+def _clip_norm(vectors: np.ndarray, limit: float) -> np.ndarray:
+    norm = np.linalg.norm(vectors, axis=1, keepdims=True)
+    return vectors * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
+
+
+class ApfPlanner:
+    """The paper's planner: the field integrated into the motion of a modelled point per agent.
+
+    Every tick: force F from the measured positions; velocity setpoint v = goal velocity (feed-
+    forward) + velocity_gain * F, saturated at max_velocity, its change limited to max_accel
+    * dt; then every pair's closing speed capped so both can brake before the safety clearance
+    (the one step allowed past max_accel). The acceleration setpoint is the applied change of v
+    over dt. The position setpoint is the modelled point, integrated from v and held within
+    max_lead of the measured drone, so it never runs away from a drone that cannot follow.
+
+    Inactive agents (landed, or not planned) stay obstacles but get no setpoint change: their
+    position setpoint is held, velocity and acceleration are zero; on becoming active again they
+    restart from their measured position at rest. Failure modes, per agent: unreachable goals
+    are moved to the closest feasible point; force reversals beyond oscillation_flips per
+    window cut the gain by oscillation_damping; a stall away from the goal for local_min_time_s
+    adds a tangential push (failure_modes.escape_direction) for escape_hold_s.
+    """
+
+    def __init__(self, spec: PlannerSpec, radii: np.ndarray):
+        self.spec = spec
+        self.radii = np.asarray(radii, dtype=float)
+        if self.radii.ndim != 1 or (self.radii <= 0).any():
+            raise ValueError(f"radii must be a 1-D array of positive metres, got {self.radii}")
+        self.reset()
+
+    def reset(self) -> None:
+        n = len(self.radii)
+        self._model: np.ndarray | None = None
+        self._velocity = np.zeros((n, 3))
+        self._previous_force = np.zeros((n, 3))
+        self._reversals = np.zeros(n)
+        self._oscillating = np.zeros(n, dtype=bool)
+        self._stalled_s = np.zeros(n)
+        self._escape_left_s = np.zeros(n)
+        self._was_active = np.zeros(n, dtype=bool)
+
+    def step(
+        self,
+        positions: np.ndarray,
+        goals: np.ndarray,
+        dt: float,
+        goal_velocities: np.ndarray | None = None,
+        active: np.ndarray | None = None,
+    ) -> PlannerOutput:
+        """One tick. positions, goals, goal_velocities (N,3) world frame; dt s; active (N,)."""
+        spec, radii = self.spec, self.radii
+        n = len(radii)
+        positions = np.asarray(positions, dtype=float).reshape(n, 3)
+        goals = np.asarray(goals, dtype=float).reshape(n, 3)
+        if not dt > 0:
+            raise ValueError(f"dt must be positive, got {dt}")
+        feed_forward = (
+            np.zeros((n, 3)) if goal_velocities is None
+            else np.asarray(goal_velocities, dtype=float).reshape(n, 3)
+        )
+        active = np.ones(n, bool) if active is None else np.asarray(active, bool).reshape(n)
+        if self._model is None:
+            self._model = positions.copy()
+        woken = active & ~self._was_active
+        self._model[woken] = positions[woken]
+        self._velocity[woken] = 0.0
+        self._was_active = active.copy()
+
+        scale = fm.metric_scale(spec.vertical_stretch)
+        cutoff = max(spec.d0_m, spec.safety_clearance_m) + 2.0 * radii.max()
+        anchors = np.where(active[:, None], goals, positions)
+        anchor_pairs = candidate_pairs(anchors, cutoff, scale)
+        anchors, unreachable = fm.resolve_unreachable(
+            anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
+        )
+        pairs = candidate_pairs(positions, cutoff, scale)
+        _, attraction, repulsion, geometry = _field(
+            positions, anchors, radii, spec, anchors, pairs
+        )
+        force = attraction + repulsion
+        local_minimum = self._update_escape(positions, anchors, feed_forward, active, dt)
+        if spec.escape_gain > 0:
+            push = spec.escape_gain * np.linalg.norm(attraction, axis=1, keepdims=True)
+            force += (local_minimum[:, None] * push) * fm.escape_direction(attraction)
+        gain = spec.velocity_gain * np.where(self._update_oscillation(force, active, dt),
+                                             spec.oscillation_damping, 1.0)
+
+        desired = _clip_norm(feed_forward + gain[:, None] * force, spec.max_velocity_mps)
+        velocity = self._velocity + _clip_norm(desired - self._velocity, spec.max_accel_mps2 * dt)
+        # Inactive agents stand still; the cap must see them so.
+        velocity[~active] = 0.0
+        velocity = fm.cap_closing_speed(
+            velocity, active, (geometry.i, geometry.j), geometry.grad,
+            geometry.clearance - spec.safety_clearance_m,
+            spec.braking_accel_fraction * spec.max_accel_mps2, dt,
+        )
+        acceleration = np.where(active[:, None], (velocity - self._velocity) / dt, 0.0)
+        self._velocity = velocity
+
+        model = self._model + velocity * dt
+        model = positions + _clip_norm(model - positions, spec.max_lead_m)
+        self._model = np.where(active[:, None], model, self._model)
+        return PlannerOutput(
+            position=self._model.copy(), velocity=velocity.copy(), acceleration=acceleration,
+            oscillating=self._oscillating.copy(), local_minimum=local_minimum,
+            unreachable=unreachable & active, goals=anchors,
+        )
+
+    def _update_escape(self, positions, goals, feed_forward, active, dt) -> np.ndarray:
+        """Local minimum: the last setpoint barely moved the agent relative to its goal's own
+        motion for local_min_time_s while it is away from the goal. Returns escaping (N,)."""
+        spec = self.spec
+        slow = np.linalg.norm(self._velocity - feed_forward, axis=1) < spec.local_min_speed_mps
+        away = np.linalg.norm(positions - goals, axis=1) > spec.local_min_goal_distance_m
+        stalled = active & slow & away & (self._escape_left_s <= 0)
+        self._stalled_s = np.where(stalled, self._stalled_s + dt, 0.0)
+        trigger = self._stalled_s >= spec.local_min_time_s
+        self._escape_left_s = np.where(
+            trigger, spec.escape_hold_s, np.maximum(self._escape_left_s - dt, 0.0)
+        )
+        self._stalled_s[trigger] = 0.0
+        return active & (self._escape_left_s > 0)
+
+    def _update_oscillation(self, force, active, dt) -> np.ndarray:
+        """Oscillating (N,): decayed count of force reversals, on at oscillation_flips, off
+        below half of it (hysteresis). Forces too weak to move the agent are not counted."""
+        spec = self.spec
+        strong = spec.local_min_speed_mps / spec.velocity_gain
+        significant = np.linalg.norm(force, axis=1) > strong
+        decay = np.exp(-dt / spec.oscillation_window_s)
+        counted = fm.count_reversals(self._reversals, force, self._previous_force, decay)
+        self._reversals = np.where(active & significant, counted, self._reversals * decay)
+        self._previous_force = np.where(significant[:, None], force, self._previous_force)
+        threshold = np.where(self._oscillating, 0.5 * spec.oscillation_flips,
+                             spec.oscillation_flips)
+        self._oscillating = active & (self._reversals >= threshold)
+        return self._oscillating

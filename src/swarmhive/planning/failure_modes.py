@@ -1,0 +1,146 @@
+"""The APF's known failure modes, detected and handled on arrays over the swarm.
+
+Pure functions of pair arrays (i < j index pairs with their geometry), so they know nothing of
+the planner's state. All positions in the world frame (m), velocities in m/s.
+
+- Unreachable goals: a goal inside another body's safety clearance can never be reached;
+  `resolve_unreachable` moves it to the closest feasible point and flags the agent.
+- Collisions the field alone cannot prevent (a repulsion that starts at d0 cannot stop two
+  drones closing at 2 m/s with a bounded acceleration): `cap_closing_speed` limits every pair's
+  closing speed to what both can brake away before the safety clearance.
+- Oscillation: force reversals counted with exponential forgetting (`count_reversals`).
+- Local minima: `escape_direction` gives the deterministic tangential push.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Below this a vector has no usable direction (m or m/s).
+_TINY = 1e-9
+
+
+def metric_scale(vertical_stretch: float) -> np.ndarray:
+    """(3,) axis scales of the stretched metric |S d|: vertical gaps count 1/stretch as much."""
+    return np.array([1.0, 1.0, 1.0 / vertical_stretch])
+
+
+def resolve_unreachable(
+    anchors: np.ndarray,
+    radii: np.ndarray,
+    movable: np.ndarray,
+    clearance_m: float,
+    scale: np.ndarray,
+    pairs: tuple[np.ndarray, np.ndarray],
+    iterations: int = 3,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Move goals that lie inside another agent's clearance to the closest feasible point.
+
+    anchors (N,3): where each agent will rest (its goal if planned, its position if not).
+    movable (N,) bool: planned agents, whose anchor may move. pairs: candidate (i, j), i < j.
+    A conflicting pair (stretched clearance below `clearance_m`) moves the anchor of the
+    movable one radially away from the other, onto the clearance surface (the closest point of
+    the feasible set for one blocker); when both are movable the higher index yields, so the
+    result is deterministic. Returns (effective anchors (N,3), unreachable (N,) bool).
+    """
+    anchors = np.array(anchors, dtype=float)
+    unreachable = np.zeros(len(anchors), dtype=bool)
+    i, j = pairs
+    if len(i) == 0:
+        return anchors, unreachable
+    required = radii[i] + radii[j] + clearance_m
+    for _ in range(iterations):
+        offset = (anchors[i] - anchors[j]) * scale
+        distance = np.linalg.norm(offset, axis=1)
+        conflict = (distance < required * (1.0 - 1e-9)) & (movable[i] | movable[j])
+        if not conflict.any():
+            break
+        # The yielding agent and the one it yields to.
+        mover = np.where(movable[j], j, i)[conflict]
+        other = np.where(movable[j], i, j)[conflict]
+        sign = np.where(mover == i[conflict], 1.0, -1.0)[:, None]
+        direction = sign * offset[conflict]
+        norm = distance[conflict][:, None]
+        # Coincident anchors: push along +y, a fixed choice keeps it deterministic.
+        fallback = np.tile([0.0, 1.0, 0.0], (len(mover), 1))
+        unit = np.where(norm > _TINY, direction / np.maximum(norm, _TINY), fallback)
+        target = anchors[other] + unit * required[conflict][:, None] / scale
+        # One mover with several blockers takes the last; the next iteration sees the rest.
+        anchors[mover] = target
+        unreachable[mover] = True
+    return anchors, unreachable
+
+
+def braking_speed_limit(gap_m: np.ndarray, brake_accel: float, dt: float) -> np.ndarray:
+    """Largest closing speed (m/s) from which two agents, each braking at `brake_accel`, stop
+    within `gap_m`; and no more than half the gap per tick, so one tick never crosses it."""
+    gap = np.maximum(gap_m, 0.0)
+    return np.minimum(2.0 * np.sqrt(brake_accel * gap), gap / (2.0 * dt))
+
+
+def cap_closing_speed(
+    velocities: np.ndarray,
+    movable: np.ndarray,
+    pairs: tuple[np.ndarray, np.ndarray],
+    grad: np.ndarray,
+    gap_m: np.ndarray,
+    brake_accel: float,
+    dt: float,
+    iterations: int = 4,
+) -> np.ndarray:
+    """Limit each pair's closing speed -d(rho)/dt to `braking_speed_limit(gap_m)`.
+
+    velocities (N,3); grad (P,3) = d rho / d p_i for each pair (unit-length or shorter in the
+    stretched metric); gap_m (P,) = clearance minus the safety clearance. The excess is removed
+    along grad, shared equally by two movable agents, all by the one movable agent otherwise;
+    a few Jacobi passes settle agents with several neighbours, and any agent still closing too
+    fast after them is stopped. This is the planner's last word: it may exceed max_accel.
+    """
+    v = np.array(velocities, dtype=float)
+    i, j = pairs
+    if len(i) == 0:
+        return v
+    limit = braking_speed_limit(gap_m, brake_accel, dt)
+    grad_sq = np.maximum(np.einsum("pk,pk->p", grad, grad), _TINY)
+    share_i = np.where(movable[j], 0.5, 1.0) * movable[i]
+    share_j = np.where(movable[i], 0.5, 1.0) * movable[j]
+    n = len(v)
+    for _ in range(iterations):
+        closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])
+        excess = np.maximum(closing - limit, 0.0)
+        if not (excess > 1e-12).any():
+            return v
+        push = (excess / grad_sq)[:, None] * grad
+        v += _scatter(i, push * share_i[:, None], n) - _scatter(j, push * share_j[:, None], n)
+    closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])
+    offending = closing > limit + 1e-9
+    stopped = np.zeros(n, dtype=bool)
+    stopped[i[offending]] = True
+    stopped[j[offending]] = True
+    v[stopped & movable] = 0.0
+    return v
+
+
+def count_reversals(
+    count: np.ndarray, force: np.ndarray, previous_force: np.ndarray, decay: float
+) -> np.ndarray:
+    """Decayed count of force reversals (the force turning by more than 90 degrees in a tick).
+
+    count (N,), forces (N,3); decay = exp(-dt / window) in (0, 1)."""
+    reversed_ = np.einsum("nk,nk->n", force, previous_force) < 0.0
+    return count * decay + reversed_
+
+
+def escape_direction(attraction: np.ndarray) -> np.ndarray:
+    """(N,3) unit push for agents in a local minimum: the horizontal attraction turned 90 degrees
+    to the left (z x a), so two drones stuck head-on both keep right and pass each other. A
+    purely vertical attraction (a drone stacked over its goal's blocker) pushes along +x."""
+    left = np.stack([-attraction[:, 1], attraction[:, 0], np.zeros(len(attraction))], axis=1)
+    norm = np.linalg.norm(left, axis=1, keepdims=True)
+    fallback = np.tile([1.0, 0.0, 0.0], (len(attraction), 1))
+    return np.where(norm > _TINY, left / np.maximum(norm, _TINY), fallback)
+
+
+def _scatter(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Sum rows of values (P,3) into (n,3) by index (P,): np.add.at, but with bincount's speed."""
+    return np.stack([np.bincount(index, weights=values[:, k], minlength=n) for k in range(3)], 1)

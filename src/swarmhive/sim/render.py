@@ -33,6 +33,9 @@ _SKY_RAY_Z = -0.02  # rays rising above this world-z slope show the background (
 _SIDES = 32  # facets of the robot's cylinder
 _SUBPIXEL_BITS = 4  # fillConvexPoly fixed-point vertices: 1/16 px
 _TEXELS_PER_CELL = (1, 2, 4, 8, 16, 32, 64)  # tag texture pyramid ("mipmaps")
+# Samples per pixel (per axis) for the tag by its projected size (px): area integration where
+# the tag is small and its corners' sub-pixel accuracy matters, cheap where it fills the frame.
+_SUPERSAMPLING = ((120.0, 4), (300.0, 2), (np.inf, 1))
 _REFERENCE_EXPOSURE_S = 0.008  # exposure at which scene grey levels below are reached
 # Scene grey levels (0-255) at the reference exposure: a lit lab with a matte tag print.
 _TAG_WHITE, _TAG_BLACK = 210, 30
@@ -128,6 +131,7 @@ class FrameRenderer:
         self._tag_outer = np.array([[-half_outer, half_outer, 0], [half_outer, half_outer, 0],
                                     [half_outer, -half_outer, 0], [-half_outer, -half_outer, 0]])
         self._k_inv = np.linalg.inv(cam.K)
+        self._tag_textures: dict[int, np.ndarray] = {}
         self._ideal = np.zeros((cam.height, cam.width), np.uint8)
         self._mask = np.zeros((cam.height, cam.width), np.uint8)
 
@@ -282,22 +286,34 @@ class FrameRenderer:
         if x1 - x0 < 2 or y1 - y0 < 2:
             return None
         edge_px = float(np.max(np.linalg.norm(pixels - np.roll(pixels, 1, axis=0), axis=1)))
-        # Smallest texture with at most one texel per pixel: sharp edges, little aliasing.
-        per_cell = next((k for k in _TEXELS_PER_CELL if k * CELLS_TOTAL >= edge_px),
+        # Each pixel integrates the light over its area: the tag is warped at `ss` x `ss`
+        # samples per pixel and box-filtered down (INTER_AREA). Without it, point-sampled
+        # edges alias and bias AprilTag's corners by ~0.3 px at 2 m (1-2 cm in range).
+        ss = next(f for limit, f in _SUPERSAMPLING if edge_px <= limit)
+        # Smallest texture with at most one texel per sample: sharp edges, little aliasing.
+        per_cell = next((k for k in _TEXELS_PER_CELL if k * CELLS_TOTAL >= edge_px * ss),
                         _TEXELS_PER_CELL[-1])
-        texture = tag36h11_texture(self.scenario.tag.tag_id, per_cell)
+        texture = self._tag_textures.get(per_cell)
+        if texture is None:  # the bitmap printed: matte white and black, not 255 and 0
+            bitmap = tag36h11_texture(self.scenario.tag.tag_id, per_cell).astype(np.float32)
+            texture = np.rint(_TAG_BLACK + bitmap * ((_TAG_WHITE - _TAG_BLACK) / 255.0))
+            texture = self._tag_textures.setdefault(per_cell, texture.astype(np.uint8))
         cell = self.scenario.tag.size_m / 8
         # Texel (u, v) centre -> tag-frame (x, y): x = ((u + 0.5) / k - 5) cells.
         tag_from_texel = np.array([[cell / per_cell, 0, (0.5 / per_cell - 5) * cell],
                                    [0, cell / per_cell, (0.5 / per_cell - 5) * cell], [0, 0, 1]])
         plane = np.column_stack([r[:, 0], r[:, 1], t])
-        shift = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], float)
+        # Frame pixel x (centre) -> sample xs = ss (x - x0 + 0.5) - 0.5 of the patch.
+        offset = 0.5 * (ss - 1)
+        shift = np.array([[ss, 0, offset - ss * x0], [0, ss, offset - ss * y0], [0, 0, 1]])
         homography = shift @ self.camera.K @ plane @ tag_from_texel
         box = frame[y0:y1, x0:x1]
-        patch = np.ascontiguousarray(box)
-        cv2.warpPerspective(texture, homography, (x1 - x0, y1 - y0), dst=patch,
-                            flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_TRANSPARENT)
-        box[:] = patch
+        size = ((x1 - x0) * ss, (y1 - y0) * ss)
+        patch = cv2.resize(box, size, interpolation=cv2.INTER_NEAREST) if ss > 1 else box.copy()
+        cv2.warpPerspective(texture, homography, size, dst=patch, flags=cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_TRANSPARENT)
+        box[:] = cv2.resize(patch, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA) if ss > 1 \
+            else patch
         return int(x0), int(y0), int(x1), int(y1)
 
     # --- the frame ----------------------------------------------------------------------------
@@ -389,3 +405,28 @@ class FrameRenderer:
         region = frame[y0:y1, x0:x1]
         region[:] = cv2.filter2D(region, -1, _line_kernel(motion_px),
                                  borderType=cv2.BORDER_REPLICATE)
+
+
+def leader_pose_viewing_tag(renderer: FrameRenderer, platform_position, platform_yaw: float,
+                            range_m: float, azimuth_rad: float = 0.0
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """A leader pose (position (3,), quaternion (4,) x, y, z, w) whose camera sees the tag's
+    centre on its optical axis from `range_m`, the body level and yawed toward the tag.
+
+    `azimuth_rad` is the viewing angle: the horizontal angle between the tag's outward face
+    normal and the line from the tag to the camera (0: straight in front). The camera sits on
+    its own optical axis, so it is above the tag by the camera's pitch. For the sweep, the
+    tests and the benchmark: poses at a chosen range and angle."""
+    yaw_p = float(platform_yaw)
+    c, s = np.cos(yaw_p), np.sin(yaw_p)
+    r_wp = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    tag_world = np.asarray(platform_position, float) + r_wp @ renderer._p_pt
+    pitch = np.radians(renderer.scenario.camera.pitch_down_deg)
+    outward = yaw_p + np.pi + azimuth_rad  # direction from the tag toward the camera
+    direction = np.array([np.cos(outward) * np.cos(pitch), np.sin(outward) * np.cos(pitch),
+                          np.sin(pitch)])
+    camera_world = tag_world + range_m * direction
+    yaw_leader = outward - np.pi
+    quat = np.array([0.0, 0.0, np.sin(yaw_leader / 2), np.cos(yaw_leader / 2)])
+    leader_position = camera_world - _quat_matrix(quat) @ renderer._p_bc
+    return leader_position, quat

@@ -34,7 +34,7 @@ from swarmhive.sim.crtp.planner import Segment, wrap_angle
 WATCHDOG_SHUTDOWN_S = 2.0  # COMMANDER_WDT_TIMEOUT_SHUTDOWN in commander.h
 INITIAL_POSITION_VARIANCE = (1e4, 1e4, 1.0)  # m^2: stdDevInitialPosition_xy = 100, _z = 1
 ESTOP_WATCHDOG_S = 1.0  # locSrv emergency-stop watchdog timeout (crtp_localization_service.c)
-POSITION_VARIANCE_GROWTH = 0.1  # m^2/s without position measurements (dead reckoning drift)
+POSITION_VARIANCE_GROWTH = 0.01  # m^2/s without position measurements (dead-reckoning drift)
 
 
 @dataclass(frozen=True)

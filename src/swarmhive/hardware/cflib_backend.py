@@ -1,0 +1,239 @@
+"""The lab as a `mission.interface.Backend`: Crazyflies over cflib, motion capture, the camera.
+
+    backend = CflibBackend(load_swarm_file("crazyflies.yaml"),
+                           MotionCaptureSource.from_spec("vicon:10.0.0.5", bodies, clock=...),
+                           DetectionReceiver("tcp://leader-pi:5556"))
+    backend.prepare()            # reset and wait for every estimator (mocap must be streaming)
+    ... ground-station loop: backend.send(cmd); obs = backend.advance(t + dt) ...
+    backend.close()              # lands whoever is airborne, then cuts motors
+
+A pump thread (every `pump_period_s`) forwards each motion-capture pose to its drone
+(extpose), keeps the frames for `advance`, runs the safety watchdogs and carries out a safety
+landing or cut even when the ground-station loop is stuck. While the safety state is not
+NOMINAL the ground station's commands are ignored. When every drone is down (landed and
+stopped, or cut, or unreachable with its firmware watchdog stopping it) `advance` raises
+`SafetyStop`, which the caller reports as an aborted flight.
+The backend's clock is `time.monotonic()` less its start time.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from swarmhive.hardware.link import CrazyflieLink, LinkError
+from swarmhive.hardware.mocap import PoseSource
+from swarmhive.hardware.safety import SafetyLimits, SafetyMonitor, SafetyState
+from swarmhive.hardware.swarm_file import SwarmFile
+from swarmhive.mission.interface import MocapFrame, Mode, Observations, SwarmCommand
+
+
+class SafetyStop(RuntimeError):
+    """Every drone is down after a safety landing or cut; `reason` says what triggered it."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+class CflibBackend:
+    """Fly the swarm in `swarm` with poses from `poses` and the leader's `detections`."""
+
+    def __init__(self, swarm: SwarmFile, poses: PoseSource | None, detections=None,
+                 limits: SafetyLimits | None = None, *, use_extpose: bool = True,
+                 pump_period_s: float = 0.01, connect_timeout_s: float = 15.0,
+                 rw_cache: str | None = None, install_sigint: bool = True,
+                 t0_monotonic: float | None = None):
+        import cflib.crtp
+
+        cflib.crtp.init_drivers()
+        self.swarm = swarm
+        self.drone_names = swarm.names
+        self.t0 = time.monotonic() if t0_monotonic is None else t0_monotonic
+        self.poses, self.detections = poses, detections
+        limits = limits or SafetyLimits()
+        self.limits, self.use_extpose = limits, use_extpose
+        self.pump_period_s = pump_period_s
+        self.safety = SafetyMonitor(limits, len(swarm.drones),
+                                    watch_detections=detections is not None)
+        self.links = [CrazyflieLink(d, self.now, rw_cache) for d in swarm.drones]
+        self.ground_z = np.array([d.initial_position[2] for d in swarm.drones])
+        self._frames: deque[MocapFrame] = deque(maxlen=5000)
+        self._last_pose: MocapFrame | None = None
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._safety_done = False
+        self._connect_all(connect_timeout_s)
+        self._pump = threading.Thread(target=self._pump_loop, name="cflib-pump", daemon=True)
+        self._pump.start()
+        self._previous_sigint = None
+        if install_sigint and threading.current_thread() is threading.main_thread():
+            self._previous_sigint = signal.signal(signal.SIGINT, self._on_sigint)
+
+    # --- setup ----------------------------------------------------------------------------------
+    def _connect_all(self, timeout_s: float) -> None:
+        """Open every link in parallel; one line naming each drone that failed."""
+        pool = ThreadPoolExecutor(max_workers=len(self.links), thread_name_prefix="cf-connect")
+        futures = [pool.submit(link.open) for link in self.links]
+        deadline = time.monotonic() + timeout_s
+        errors = []
+        for link, future in zip(self.links, futures, strict=True):
+            try:
+                future.result(timeout=max(0.0, deadline - time.monotonic()))
+            except LinkError as err:
+                errors.append(str(err))
+            except TimeoutError:
+                errors.append(f"{link.entry.name} ({link.entry.uri}): no answer in {timeout_s} s")
+        pool.shutdown(wait=False)
+        if errors:
+            for link in self.links:
+                link.close()
+            raise LinkError("; ".join(errors))
+
+    def prepare(self, timeout_s: float = 10.0) -> None:
+        """Reset every onboard estimator and wait until all have converged on the mocap poses."""
+        for link in self.links:
+            link.reset_estimator()
+        deadline = time.monotonic() + timeout_s
+        while not all(link.estimator_converged() for link in self.links):
+            if time.monotonic() > deadline:
+                names = [k.entry.name for k in self.links if not k.estimator_converged()]
+                raise LinkError(f"estimator did not converge in {timeout_s} s on "
+                                f"{', '.join(names)} (is motion capture reaching them?)")
+            time.sleep(0.05)
+
+    def takeoff(self, height_m: float, duration_s: float) -> None:
+        """Arm and take every drone off with the onboard high-level commander (for tests and
+        a first hover; the mission usually takes off with streamed setpoints)."""
+        self.safety.start_flight(self.now())
+        for link, ground in zip(self.links, self.ground_z, strict=True):
+            link.takeoff(ground + height_m, duration_s)
+
+    # --- the Backend interface ------------------------------------------------------------------
+    def now(self) -> float:
+        return time.monotonic() - self.t0
+
+    def advance(self, until_t: float) -> Observations:
+        while self.now() < until_t:
+            time.sleep(min(0.005, max(0.0, until_t - self.now())))
+        with self._lock:
+            frames = list(self._frames)
+            self._frames.clear()
+        detections = self.detections.poll() if self.detections is not None else []
+        t = self.now()
+        if self._safety_done:
+            raise SafetyStop(self.safety.reason)
+        return Observations(t, frames, [d for d in detections if d.t_arrival <= t],
+                            self.link_ok(t))
+
+    def send(self, command: SwarmCommand) -> None:
+        t = self.now()
+        with self._lock:
+            if self.safety.state != SafetyState.NOMINAL:
+                return  # the safety landing or cut owns the drones now
+            command = self.safety.filter_command(t, command)
+            if self.safety.state != SafetyState.NOMINAL:
+                return
+            if np.any(command.modes != Mode.IDLE) and not self.safety.flying:
+                self.safety.start_flight(t)
+            for i, link in enumerate(self.links):
+                mode = int(command.modes[i])
+                if mode == Mode.FULL_STATE:
+                    link.arm()
+                    link.send_full_state(command.positions[i], command.velocities[i],
+                                         command.accelerations[i], float(command.yaws[i]))
+                elif mode == Mode.POSITION:
+                    link.arm()
+                    link.send_position(command.positions[i], float(command.yaws[i]))
+                elif mode == Mode.CUT:
+                    link.emergency_stop()
+                elif not link.motors_off:  # IDLE after flight: motors off (touchdown)
+                    link.stop_motors()
+
+    def link_ok(self, t: float | None = None) -> np.ndarray:
+        t = self.now() if t is None else t
+        return np.array([k.link_ok(t, self.limits.link_timeout_s) for k in self.links])
+
+    def close(self) -> None:
+        """Land whoever is airborne (bounded by the landing time), cut motors, release all."""
+        with self._lock:
+            if self.safety.state == SafetyState.NOMINAL and self.safety.flying:
+                self.safety._trigger(self.now(), SafetyState.LANDING, "backend closed")
+        deadline = time.monotonic() + 3.0 / max(self.limits.land_speed_mps, 0.1) + 2.0
+        while self.safety.flying and not self._safety_done and time.monotonic() < deadline:
+            time.sleep(0.02)
+        self._stop.set()
+        self._pump.join(timeout=1.0)
+        for link in self.links:
+            link.stop_motors()
+            link.close()
+        if self.poses is not None:
+            self.poses.close()
+        if self._previous_sigint is not None:
+            signal.signal(signal.SIGINT, self._previous_sigint)
+            self._previous_sigint = None
+
+    # --- safety ---------------------------------------------------------------------------------
+    def interrupt(self) -> SafetyState:
+        """What Ctrl-C does: the first lands every drone, the second cuts every motor."""
+        with self._lock:
+            state = self.safety.interrupt(self.now())
+        if state == SafetyState.CUT:
+            self._cut_all()  # at once, not at the next pump tick
+        return state
+
+    def _on_sigint(self, signum, frame) -> None:
+        self.interrupt()
+
+    def _cut_all(self) -> None:
+        with self._lock:
+            for link in self.links:
+                link.emergency_stop()
+            self._safety_done = True
+
+    def _pump_loop(self) -> None:
+        while not self._stop.wait(self.pump_period_s):
+            t = self.now()
+            frames = self.poses.poll() if self.poses is not None else []
+            with self._lock:
+                self._frames.extend(frames)
+                if frames:
+                    self._last_pose = frames[-1]
+                    self.safety.mocap_arrived(frames[-1].t_capture)
+                if self.detections is not None and self.detections.last_message_t is not None:
+                    self.safety.detection_arrived(self.detections.last_message_t)
+                self.safety.links(t, self.link_ok(t))
+            for frame in frames[-1:]:  # the newest pose is what the estimator needs
+                for i in np.flatnonzero(frame.valid):
+                    quaternion = frame.quaternions[i] if self.use_extpose else None
+                    self.links[i].send_pose(frame.positions[i], quaternion)
+            with self._lock:
+                positions = self._last_pose.positions if self._last_pose is not None else None
+                state = self.safety.check(t, positions)
+                if state == SafetyState.LANDING:
+                    self._run_landing(t)
+                elif state == SafetyState.CUT and not self._safety_done:
+                    self._cut_all()
+
+    def _run_landing(self, t: float) -> None:
+        down = []
+        for i, link in enumerate(self.links):
+            if not link.link_ok(t, self.limits.link_timeout_s):
+                down.append(True)  # unreachable: its firmware watchdog stops its motors
+            elif link.motors_off:
+                down.append(True)
+            elif link.landing_until is None:
+                link.begin_landing(t, float(self.ground_z[i]), self.limits.land_speed_mps)
+                down.append(False)
+            elif t >= link.landing_until:
+                link.stop_motors()
+                down.append(True)
+            else:
+                down.append(False)
+        if all(down):
+            self._safety_done = True

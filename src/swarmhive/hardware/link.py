@@ -1,0 +1,202 @@
+"""One Crazyflie over cflib: connect, log its state, send it poses and setpoints, land, stop.
+
+The same code serves `radio://` (a Crazyradio to a real drone) and `udp://` (the simulator's
+CRTP endpoint, swarmhive.sim.crtp). Units SI and radians everywhere except at the cflib calls
+that take degrees (`send_position_setpoint`'s yaw), converted here and only here.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+
+import numpy as np
+
+from swarmhive.hardware.swarm_file import CrazyflieEntry
+
+logger = logging.getLogger(__name__)
+
+ESTIMATOR_KALMAN = 2  # stabilizer.estimator value of the extended Kalman filter
+LOG_PERIOD_MS = 100  # state and battery log: also the link's heartbeat
+# cflib's examples/autonomy "wait for position estimator": 10 samples within 1e-3 m^2
+VARIANCE_WINDOW = 10
+VARIANCE_SPREAD_M2 = 1e-3
+
+
+class LinkError(RuntimeError):
+    """A Crazyflie could not be reached or set up (one line naming it)."""
+
+
+class CrazyflieLink:
+    """The ground station's handle on one drone. `clock` is the backend's clock (s)."""
+
+    def __init__(self, entry: CrazyflieEntry, clock: Callable[[], float],
+                 rw_cache: str | None = None):
+        from cflib.crazyflie import Crazyflie
+        from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+
+        self.entry, self.clock = entry, clock
+        self.cf = Crazyflie(rw_cache=rw_cache)
+        self.scf = SyncCrazyflie(entry.uri, cf=self.cf)
+        self.connected = False
+        self.lost = False
+        self.last_log_t: float | None = None
+        self.position = np.full(3, np.nan)  # onboard estimate, m
+        self.vbat_v = math.nan
+        self.variances: deque[np.ndarray] = deque(maxlen=VARIANCE_WINDOW)
+        self.supervisor_info = 0
+        self.armed_sent = False
+        self.streaming = False  # low-level setpoints sent since the last hand-off
+        self.landing_until: float | None = None
+        self.motors_off = True
+        self._lock = threading.Lock()
+
+    # --- connection -----------------------------------------------------------------------------
+    def open(self) -> None:
+        """Open the link (TOCs fetched), switch to the Kalman estimator, start logging."""
+        try:
+            self.scf.open_link()
+        except Exception as err:
+            raise LinkError(f"{self.entry.name} ({self.entry.uri}): cannot connect: "
+                            f"{str(err).splitlines()[0] if str(err) else type(err).__name__}"
+                            ) from None
+        self.connected = True
+        self.cf.connection_lost.add_callback(self._on_lost)
+        self.cf.disconnected.add_callback(self._on_lost)
+        self.cf.param.set_value("stabilizer.estimator", str(ESTIMATOR_KALMAN))
+        self.cf.param.set_value("commander.enHighLevel", "1")
+        self._start_logs()
+
+    def _start_logs(self) -> None:
+        from cflib.crazyflie.log import LogConfig
+
+        state = LogConfig(name="swarmhive_state", period_in_ms=LOG_PERIOD_MS)
+        for name in ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "pm.vbat"):
+            state.add_variable(name, "float")
+        kalman = LogConfig(name="swarmhive_kalman", period_in_ms=LOG_PERIOD_MS)
+        for name in ("kalman.varPX", "kalman.varPY", "kalman.varPZ"):
+            kalman.add_variable(name, "float")
+        kalman.add_variable("supervisor.info", "uint16_t")
+        for config, callback in ((state, self._on_state), (kalman, self._on_kalman)):
+            self.cf.log.add_config(config)
+            config.data_received_cb.add_callback(callback)
+            config.start()
+
+    def _on_state(self, timestamp, data, config) -> None:
+        with self._lock:
+            self.position = np.array([data["stateEstimate.x"], data["stateEstimate.y"],
+                                      data["stateEstimate.z"]])
+            self.vbat_v = float(data["pm.vbat"])
+            self.last_log_t = self.clock()
+
+    def _on_kalman(self, timestamp, data, config) -> None:
+        with self._lock:
+            self.variances.append(np.array([data["kalman.varPX"], data["kalman.varPY"],
+                                            data["kalman.varPZ"]]))
+            self.supervisor_info = int(data["supervisor.info"])
+            self.last_log_t = self.clock()
+
+    def _on_lost(self, uri, *message) -> None:
+        if self.connected:
+            logger.warning("link to %s lost: %s", self.entry.name, message[0] if message else "")
+        self.lost = True
+
+    def link_ok(self, now: float, timeout_s: float) -> bool:
+        return (self.connected and not self.lost and self.last_log_t is not None
+                and now - self.last_log_t <= timeout_s)
+
+    # --- estimator ------------------------------------------------------------------------------
+    def reset_estimator(self) -> None:
+        self.cf.param.set_value("kalman.resetEstimation", "1")
+        time.sleep(0.1)
+        self.cf.param.set_value("kalman.resetEstimation", "0")
+        with self._lock:
+            self.variances.clear()
+
+    def estimator_converged(self) -> bool:
+        with self._lock:
+            if len(self.variances) < VARIANCE_WINDOW:
+                return False
+            window = np.array(self.variances)
+        return bool(np.all(window.max(axis=0) - window.min(axis=0) < VARIANCE_SPREAD_M2))
+
+    # --- streaming ------------------------------------------------------------------------------
+    def send_pose(self, position: np.ndarray, quaternion: np.ndarray | None) -> None:
+        """Motion-capture pose to the onboard estimator (quaternion x, y, z, w)."""
+        if not self._usable():
+            return
+        if quaternion is None:
+            self.cf.extpos.send_extpos(*map(float, position))
+        else:
+            self.cf.extpos.send_extpose(*map(float, position), *map(float, quaternion))
+
+    def arm(self) -> None:
+        if self._usable() and not self.armed_sent:
+            self.cf.supervisor.send_arming_request(True)
+            self.armed_sent = True
+
+    def send_full_state(self, position, velocity, acceleration, yaw_rad: float) -> None:
+        if not self._usable():
+            return
+        half = 0.5 * yaw_rad
+        orientation = [0.0, 0.0, math.sin(half), math.cos(half)]
+        self.cf.commander.send_full_state_setpoint(
+            list(map(float, position)), list(map(float, velocity)),
+            list(map(float, acceleration)), orientation, 0.0, 0.0, 0.0)
+        self.streaming, self.motors_off = True, False
+
+    def send_position(self, position, yaw_rad: float) -> None:
+        if not self._usable():
+            return
+        x, y, z = map(float, position)
+        self.cf.commander.send_position_setpoint(x, y, z, math.degrees(yaw_rad))  # cflib: deg
+        self.streaming, self.motors_off = True, False
+
+    def stop_motors(self) -> None:
+        """Motors off now (the drone falls if airborne): the stop setpoint and HL stop."""
+        if self._usable():
+            self.cf.commander.send_stop_setpoint()
+            self.cf.high_level_commander.stop()
+        self.streaming, self.landing_until, self.motors_off = False, None, True
+
+    def emergency_stop(self) -> None:
+        """Motors off and the drone locked until it is power-cycled."""
+        if self._usable():
+            self.cf.commander.send_stop_setpoint()
+            self.cf.supervisor.send_emergency_stop()
+        self.streaming, self.landing_until, self.motors_off = False, None, True
+
+    def begin_landing(self, now: float, ground_z_m: float, speed_mps: float) -> None:
+        """Hand control to the onboard high-level commander and land at `speed_mps`."""
+        if not self._usable():
+            return
+        with self._lock:
+            z = float(self.position[2]) if np.isfinite(self.position[2]) else 1.0
+        duration = max(1.0, (z - ground_z_m) / speed_mps)
+        # notify_setpoint_stop: the low-level stream ends, the high-level commander takes
+        # over from the current setpoint instead of the commander watchdog timing out.
+        self.cf.commander.send_notify_setpoint_stop()
+        self.cf.high_level_commander.land(ground_z_m, duration)
+        self.streaming, self.landing_until = False, now + duration + 0.5
+
+    def takeoff(self, height_m: float, duration_s: float) -> None:
+        """High-level takeoff to `height_m` (absolute, m) over `duration_s`."""
+        if self._usable():
+            self.arm()
+            self.cf.high_level_commander.takeoff(height_m, duration_s)
+            self.motors_off = False
+
+    def _usable(self) -> bool:
+        return self.connected and not self.lost and self.cf.link is not None
+
+    def close(self) -> None:
+        if self.connected:
+            self.connected = False  # before close_link, whose 'disconnected' is not a loss
+            try:
+                self.scf.close_link()
+            except Exception as err:  # closing a dead link must not mask what killed it
+                logger.info("closing %s: %s", self.entry.name, err)

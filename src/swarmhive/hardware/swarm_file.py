@@ -1,0 +1,138 @@
+"""The lab's swarm file, in the style of crazyswarm2's `crazyflies.yaml`.
+
+    robots:
+      leader:                       # the drone's name; also its rigid body unless `rigid_body`
+        enabled: true
+        uri: radio://0/80/2M/E7E7E7E701
+        initial_position: [0.0, 0.0, 0.0]   # m, world frame (z up)
+        type: leader_quad           # key into robot_types
+        role: leader                # swarmhive: leader | follower
+      cf2: {uri: radio://0/80/2M/E7E7E7E702, initial_position: [0.3, 0.3, 0], type: cf21,
+            role: follower}
+    robot_types:
+      cf21:
+        vehicle: crazyflie21        # swarmhive: key into the scenario's vehicles
+        battery: {voltage_warning: 3.8, voltage_critical: 3.7}   # V, per cell as crazyswarm2
+
+`radio://` and `udp://` URIs are flown by the same code. Errors are `SwarmFileError`, one line
+naming the robot and the field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+URI_SCHEMES = ("radio://", "udp://", "usb://", "tcp://")
+
+
+class SwarmFileError(ValueError):
+    """The swarm file is invalid; `str(err)` is one line naming the file, robot and field."""
+
+
+@dataclass(frozen=True)
+class CrazyflieEntry:
+    name: str
+    role: str  # "leader" | "follower"
+    uri: str
+    vehicle: str  # key into Scenario.vehicles
+    initial_position: tuple[float, float, float]  # m, world frame
+    rigid_body: str  # the motion-capture rigid body's name
+    voltage_warning_v: float = 3.8  # V, crazyswarm2's default
+    voltage_critical_v: float = 3.7  # V, crazyswarm2's default
+
+
+@dataclass(frozen=True)
+class SwarmFile:
+    drones: list[CrazyflieEntry]
+
+    @property
+    def names(self) -> list[str]:
+        return [d.name for d in self.drones]
+
+    @property
+    def uris(self) -> list[str]:
+        return [d.uri for d in self.drones]
+
+
+def _fail(where: str, message: str) -> SwarmFileError:
+    return SwarmFileError(f"{where}: {message}")
+
+
+def _float3(value: Any, where: str) -> tuple[float, float, float]:
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise _fail(where, f"must be three numbers [x, y, z], got {value!r}") from None
+    if len(out) != 3:
+        raise _fail(where, f"must be three numbers [x, y, z], got {len(out)}")
+    return out  # type: ignore[return-value]
+
+
+def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
+    """Build a `SwarmFile` from the parsed YAML `document`; `source` names it in errors."""
+    if not isinstance(document, dict) or not isinstance(document.get("robots"), dict):
+        raise _fail(source, "needs a 'robots:' mapping of drone name to its settings")
+    types = document.get("robot_types") or {}
+    if not isinstance(types, dict):
+        raise _fail(source, "'robot_types' must be a mapping")
+    drones = []
+    for name, robot in document["robots"].items():
+        where = f"{source}: robots.{name}"
+        if not isinstance(robot, dict):
+            raise _fail(where, "must be a mapping")
+        if not robot.get("enabled", True):
+            continue
+        unknown = set(robot) - {"enabled", "uri", "initial_position", "type", "role",
+                                "rigid_body", "vehicle"}
+        if unknown:
+            raise _fail(where, f"unknown key {sorted(unknown)[0]!r}")
+        uri = robot.get("uri")
+        if not isinstance(uri, str) or not uri.startswith(URI_SCHEMES):
+            raise _fail(f"{where}.uri", f"must be a cflib URI (radio://, udp://...), got {uri!r}")
+        type_name = robot.get("type")
+        if type_name is not None and type_name not in types:
+            raise _fail(f"{where}.type", f"{type_name!r} is not in robot_types")
+        robot_type = types.get(type_name, {}) or {}
+        role = robot.get("role", "follower")
+        if role not in ("leader", "follower"):
+            raise _fail(f"{where}.role", f"must be 'leader' or 'follower', got {role!r}")
+        vehicle = robot.get("vehicle") or robot_type.get("vehicle") or type_name
+        if not vehicle:
+            raise _fail(where, "needs a 'type' (or 'vehicle') naming its vehicle")
+        battery = robot_type.get("battery", {}) or {}
+        drones.append(CrazyflieEntry(
+            name=str(name), role=role, uri=uri, vehicle=str(vehicle),
+            initial_position=_float3(robot.get("initial_position", (0, 0, 0)),
+                                     f"{where}.initial_position"),
+            rigid_body=str(robot.get("rigid_body", name)),
+            voltage_warning_v=float(battery.get("voltage_warning", 3.8)),
+            voltage_critical_v=float(battery.get("voltage_critical", 3.7)),
+        ))
+    if not drones:
+        raise _fail(source, "no enabled robots")
+    for field_name in ("uri", "rigid_body"):
+        values = [getattr(d, field_name) for d in drones]
+        duplicates = sorted({v for v in values if values.count(v) > 1})
+        if duplicates:
+            raise _fail(source, f"two robots share the {field_name} {duplicates[0]!r}")
+    if [d.role for d in drones].count("leader") != 1:
+        raise _fail(source, "exactly one robot must have role: leader")
+    return SwarmFile(drones)
+
+
+def load_swarm_file(path: str | Path) -> SwarmFile:
+    """Read and check a crazyflies.yaml-style swarm file."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise _fail(str(path), f"cannot read ({err.strerror})") from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        line = f" at line {mark.line + 1}" if mark else ""
+        raise _fail(str(path), f"not valid YAML{line}") from None
+    return parse_swarm(document, str(path))

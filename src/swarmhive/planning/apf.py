@@ -91,7 +91,7 @@ def pair_influence(
     i, j = geometry.i, geometry.j
     scale = fm.metric_scale(spec.vertical_stretch)
     goal_clearance = np.linalg.norm((anchors[i] - anchors[j]) * scale, axis=1) - radii[i] - radii[j]
-    return np.clip(goal_clearance, spec.safety_clearance_m + RHO_FLOOR_M, spec.d0_m)
+    return np.clip(goal_clearance, 2.0 * RHO_FLOOR_M, spec.d0_m)
 
 
 def _pair_terms(geometry: PairGeometry, d0: np.ndarray, eta: float):
@@ -254,6 +254,8 @@ class ApfPlanner:
             geometry.clearance - spec.safety_clearance_m,
             spec.braking_accel_fraction * spec.max_accel_mps2, dt,
         )
+        # The cap's passes for agents with several neighbours may lengthen v a little.
+        velocity = _clip_norm(velocity, spec.max_velocity_mps)
         acceleration = np.where(active[:, None], (velocity - self._velocity) / dt, 0.0)
         self._velocity = velocity
 

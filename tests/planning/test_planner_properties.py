@@ -1,0 +1,110 @@
+"""Property tests of the APF planner over random swarms: safe, and every drone arrives."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from swarmhive.config import PlannerSpec
+from swarmhive.planning import ApfPlanner
+from point_swarm import clearances, fly
+
+LEADER_RADIUS_M = 0.12  # paper.yaml leader262.body_radius_m
+FOLLOWER_RADIUS_M = 0.07  # paper.yaml crazyflie21.body_radius_m
+ARRIVAL_BOUND_S = 15.0  # 3 m of the box at 1 m/s plus settling and detours, doubled
+
+
+def _spread_points(rng, radii, low, high, gap_m):
+    """Random points in a box, every pair of bodies at least gap_m apart (rejection)."""
+    points = []
+    while len(points) < len(radii):
+        q = rng.uniform(low, high)
+        k = len(points)
+        if all(np.linalg.norm(q - p) - radii[k] - radii[i] >= gap_m for i, p in enumerate(points)):
+            points.append(q)
+    return np.array(points)
+
+
+@st.composite
+def swarms(draw):
+    n = draw(st.integers(2, 20))
+    seed = draw(st.integers(0, 2**32 - 1))
+    planar = draw(st.booleans())
+    rng = np.random.default_rng(seed)
+    radii = np.where(rng.random(n) < 0.3, LEADER_RADIUS_M, FOLLOWER_RADIUS_M)
+    radii[0] = LEADER_RADIUS_M
+    high = [1.0, 1.0, 1.0 if planar else 2.0]
+    # Goals mutually feasible: clearance beyond the safety clearance (0.03 m) with a margin.
+    start = _spread_points(rng, radii, [-1.0, -1.0, 1.0], high, 0.05)
+    goals = _spread_points(rng, radii, [-1.0, -1.0, 1.0], high, 0.05)
+    return start, goals, radii
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(swarms())
+def test_random_swarms_stay_clear_and_reach_their_goals(swarm) -> None:
+    start, goals, radii = swarm
+    spec = PlannerSpec()
+    flight = fly(start, goals, radii, spec, duration_s=ARRIVAL_BOUND_S)
+    assert flight.min_clearance_m >= spec.safety_clearance_m
+    assert flight.reached_s is not None, np.linalg.norm(flight.positions[-1] - goals, axis=1)
+    speeds = np.linalg.norm(flight.velocities, axis=2)
+    assert speeds.max() <= spec.max_velocity_mps + 1e-9
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_setpoints_respect_limits_and_lead_bound(seed) -> None:
+    rng = np.random.default_rng(seed)
+    n = 6
+    radii = np.full(n, FOLLOWER_RADIUS_M)
+    spec = PlannerSpec()
+    planner = ApfPlanner(spec, radii)
+    positions = _spread_points(rng, radii, [-1, -1, 0.5], [1, 1, 1.5], 0.1)
+    goals = _spread_points(rng, radii, [-1, -1, 0.5], [1, 1, 1.5], 0.1)
+    dt = 0.02
+    previous = np.zeros((n, 3))
+    for _ in range(100):
+        out = planner.step(positions, goals, dt)
+        # A drone that follows at only 70 % of the commanded speed: the modelled point leads.
+        positions = positions + 0.7 * out.velocity * dt
+        assert (np.linalg.norm(out.velocity, axis=1) <= spec.max_velocity_mps + 1e-9).all()
+        np.testing.assert_allclose(out.acceleration, (out.velocity - previous) / dt, atol=1e-9)
+        assert (np.linalg.norm(out.position - positions, axis=1) <= spec.max_lead_m + 0.02).all()
+        previous = out.velocity
+    accel = np.linalg.norm(np.array(out.acceleration), axis=1)
+    # Far apart at the end (clearance > 0.1 m): the braking cap is idle, the limit holds.
+    if clearances(positions, radii).min() > 0.1:
+        assert (accel <= spec.max_accel_mps2 + 1e-9).all()
+
+
+def test_goal_velocity_is_fed_forward_to_a_moving_formation() -> None:
+    """Three drones already at their goals on a platform moving at 0.5 m/s along +x keep the
+    formation: velocity setpoint = the goal velocity, and they stay on their goals."""
+    radii = np.array([LEADER_RADIUS_M, FOLLOWER_RADIUS_M, FOLLOWER_RADIUS_M])
+    goals = np.array([[0.0, 0.0, 1.0], [0.0, 0.22, 1.0], [0.0, -0.22, 1.0]])
+    platform_velocity = np.tile([0.5, 0.0, 0.0], (3, 1))
+    spec = PlannerSpec()
+    flight = fly(goals, goals, radii, spec, duration_s=4.0, goal_velocities=platform_velocity)
+    # After the 0.17 s acceleration ramp the setpoint equals the feed-forward.
+    np.testing.assert_allclose(flight.velocities[-1], platform_velocity, atol=1e-3)
+    final_goals = goals + platform_velocity * 4.0
+    error = np.linalg.norm(flight.positions[-1] - final_goals, axis=1)
+    assert error.max() < 0.05  # m: the lag of the ramp, 0.5^2 / (2 * 3) = 4 cm, then held
+    assert flight.min_clearance_m >= spec.safety_clearance_m
+
+
+def test_inactive_agents_get_no_setpoint_but_still_repel() -> None:
+    radii = np.array([FOLLOWER_RADIUS_M, FOLLOWER_RADIUS_M])
+    landed = np.array([0.5, 0.0, 0.7])
+    start = np.array([[0.0, 0.0, 0.7], landed])
+    # The active drone's goal is beyond the landed one, on the line: it must go around.
+    goals = np.array([[1.0, 0.0, 0.7], [3.0, 3.0, 3.0]])
+    spec = PlannerSpec()
+    flight = fly(start, goals, radii, spec, duration_s=10.0, active=np.array([True, False]))
+    np.testing.assert_array_equal(flight.positions[:, 1], np.tile(landed, (501, 1)))
+    assert all((out.velocity[1] == 0).all() for out in flight.outputs)
+    assert all((out.position[1] == landed).all() for out in flight.outputs)
+    assert flight.min_clearance_m >= spec.safety_clearance_m
+    assert flight.reached_s is not None

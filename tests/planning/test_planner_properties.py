@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from point_swarm import clearances, fly
 
 from swarmhive.config import PlannerSpec
 from swarmhive.planning import ApfPlanner
-from point_swarm import clearances, fly
 
 LEADER_RADIUS_M = 0.12  # paper.yaml leader262.body_radius_m
 FOLLOWER_RADIUS_M = 0.07  # paper.yaml crazyflie21.body_radius_m

@@ -65,17 +65,26 @@ class VehicleType(StrictModel):
 
 
 class ControllerGains(StrictModel):
-    """The onboard cascaded controller (position -> attitude -> rate), per vehicle type."""
+    """The onboard cascaded controller (position -> velocity -> attitude -> rate), per vehicle.
+
+    Defaults are the Crazyflie firmware's PID defaults converted to SI (position_controller_pid.c:
+    pos kp 2; vel kp 25 deg/(m/s) -> g tan(25 deg) = 4.6 m/s^2 per m/s, ki 1 deg/(m s) -> 0.17;
+    z vel kp 25 / ki 15 thrust units -> ~7 / ~4 m/s^2; xyVelMax = zVelMax = 1 m/s; rpLimit
+    20 deg), with attitude and rate gains tuned for the simulated 30 ms motor lag (sim.controller).
+    """
 
     kp_pos: Vector3 = (2.0, 2.0, 2.0)  # 1/s, position error -> velocity command
-    ki_pos: Vector3 = (0.0, 0.0, 0.0)
-    kp_vel: Vector3 = (8.0, 8.0, 8.0)  # 1/s, velocity error -> acceleration
-    ki_vel: Vector3 = (1.0, 1.0, 2.0)
-    kp_att: Vector3 = (10.0, 10.0, 6.0)  # 1/s, attitude error -> body-rate command
-    kp_rate: Vector3 = (60.0, 60.0, 30.0)  # 1/s, rate error -> angular acceleration
-    max_tilt_rad: PositiveFloat = 0.6
-    max_velocity_mps: PositiveFloat = 1.0
-    max_yaw_rate_rad_s: PositiveFloat = 3.5
+    ki_pos: Vector3 = (0.0, 0.0, 0.0)  # 1/s^2 (firmware z 0.5 winds up while vel-limited)
+    kp_vel: Vector3 = (4.6, 4.6, 7.0)  # 1/s, velocity error -> acceleration
+    ki_vel: Vector3 = (0.17, 0.17, 2.0)  # 1/s^2
+    kp_att: Vector3 = (8.0, 8.0, 4.0)  # 1/s, attitude error -> body-rate command
+    kp_rate: Vector3 = (25.0, 25.0, 15.0)  # 1/s, rate error -> angular acceleration
+    max_tilt_rad: PositiveFloat = 0.35  # firmware rpLimit 20 deg
+    max_velocity_mps: PositiveFloat = 1.0  # firmware xyVelMax
+    max_climb_rate_mps: PositiveFloat = 1.0  # firmware zVelMax
+    max_yaw_rate_rad_s: PositiveFloat = 3.5  # ~200 deg/s
+    pos_integral_limit_m: PositiveFloat = 2.0  # anti-windup, m s
+    vel_integral_limit_mps: PositiveFloat = 1.0  # anti-windup, m
 
 
 class DroneSpec(StrictModel):
@@ -101,6 +110,9 @@ class PadSpec(StrictModel):
     radius_m: PositiveFloat = 0.40
     layout: Literal["delta", "line", "disc", "grid"] = "delta"
     slot_spacing_m: PositiveFloat = 0.22  # centre to centre between neighbouring slots
+    # A drone whose centre touches down farther than radius_m - edge_margin_m from the pad
+    # centre tips over the edge (sim.contact): about half a Crazyflie's body radius.
+    edge_margin_m: NonNegativeFloat = 0.03
     # Explicit slots (x, y) in the platform frame override `layout` when given.
     slots_xy: list[tuple[float, float]] | None = None
 
@@ -114,6 +126,7 @@ class RobotPath(StrictModel):
     s_curve_wavelength_m: PositiveFloat = 6.0
     stop_period_s: PositiveFloat = 4.0  # stop-and-go: drive, then stop, each this long
     start_delay_s: NonNegativeFloat = 0.0
+    arc_angle_rad: PositiveFloat = 1.5708  # arc: turn left this much on radius_m, then straight
 
 
 class RobotSpec(StrictModel):
@@ -294,9 +307,13 @@ class SwarmStart(StrictModel):
 
 
 class SimSpec(StrictModel):
-    rate_hz: PositiveFloat = 500.0
-    ground_effect: bool = True
+    rate_hz: PositiveFloat = 500.0  # dynamics and attitude/rate control (Crazyflie: 500 Hz)
+    ground_effect: bool = True  # Cheeseman-Bennett, near the floor and the pad
+    ground_effect_max: Annotated[float, Field(ge=1)] = 1.6  # clip of T_IGE / T_OGE
     integrator: Literal["rk4"] = "rk4"
+    # Touching a surface faster than this (relative to it) breaks the drone: a Crazyflie
+    # survives drops of ~20 cm (2 m/s), landing legs absorb no more.
+    crash_speed_mps: PositiveFloat = 2.0
 
 
 class FaultSpec(StrictModel):

@@ -92,7 +92,8 @@ class TagDetector:
             # decimated pixels as in the full frame (the ROI pose then equals the full one).
             x0 = max(int(roi[0]) // _ROI_ALIGN_PX * _ROI_ALIGN_PX, 0)
             y0 = max(int(roi[1]) // _ROI_ALIGN_PX * _ROI_ALIGN_PX, 0)
-            x1, y1 = min(int(roi[2]), width), min(int(roi[3]), height)
+            x1 = min(-(-int(roi[2]) // _ROI_ALIGN_PX) * _ROI_ALIGN_PX, width)
+            y1 = min(-(-int(roi[3]) // _ROI_ALIGN_PX) * _ROI_ALIGN_PX, height)
             if x1 - x0 < 16 or y1 - y0 < 16:
                 return []
             image = np.ascontiguousarray(gray[y0:y1, x0:x1])

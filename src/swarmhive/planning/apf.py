@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 from swarmhive.config import PlannerSpec
 from swarmhive.planning import failure_modes as fm
 
-DENSE_PAIR_LIMIT = 150  # agents; measured cross-over of triu pairs vs a KD-tree (bench_planning)
+DENSE_PAIR_LIMIT = 50  # agents; measured cross-over of triu pairs vs a KD-tree (bench_planning)
 # Clearances below this (m) are treated as this: bodies already touching get the largest push
 # the field can give instead of a division by zero.
 RHO_FLOOR_M = 1e-3
@@ -61,7 +61,10 @@ def candidate_pairs(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> t
     """Index pairs (i, j), i < j, that may lie within `cutoff_m` in the stretched metric."""
     n = len(points)
     if n <= DENSE_PAIR_LIMIT:
-        return _dense_pairs(n)
+        i, j = _dense_pairs(n)
+        # Keep only pairs that can interact, so everything downstream is O(close pairs).
+        near = np.einsum("pk,pk->p", *(2 * [(points[i] - points[j]) * scale])) <= cutoff_m**2
+        return i[near], j[near]
     found = cKDTree(points * scale).query_pairs(cutoff_m, output_type="ndarray")
     if len(found) == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
@@ -104,9 +107,7 @@ def _pair_terms(geometry: PairGeometry, d0: np.ndarray, eta: float):
 
 def _scatter3(i: np.ndarray, j: np.ndarray, per_pair: np.ndarray, n: int) -> np.ndarray:
     """(n,3): per_pair (P,3) added to agent i and subtracted from agent j."""
-    index = np.concatenate([i, j])
-    values = np.concatenate([per_pair, -per_pair])
-    return np.stack([np.bincount(index, weights=values[:, k], minlength=n) for k in range(3)], 1)
+    return fm.scatter_rows(i, per_pair, n) - fm.scatter_rows(j, per_pair, n)
 
 
 def _field(positions, goals, radii, spec, anchors, pairs=None):

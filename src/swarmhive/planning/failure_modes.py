@@ -105,15 +105,24 @@ def cap_closing_speed(
     share_i = np.where(movable[j], 0.5, 1.0) * movable[i]
     share_j = np.where(movable[i], 0.5, 1.0) * movable[j]
     n = len(v)
+    # Only pairs touching an agent whose velocity changed can newly violate: work on those.
+    work = np.flatnonzero(movable[i] | movable[j])
     for _ in range(iterations):
-        closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])
-        excess = np.maximum(closing - limit, 0.0)
-        if not (excess > 1e-12).any():
+        wi, wj = i[work], j[work]
+        closing = -np.einsum("pk,pk->p", grad[work], v[wi] - v[wj])
+        excess = closing - limit[work]
+        violated = excess > 1e-12
+        if not violated.any():
             return v
-        push = (excess / grad_sq)[:, None] * grad
-        v += _scatter(i, push * share_i[:, None], n) - _scatter(j, push * share_j[:, None], n)
-    closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])
-    offending = closing > limit + 1e-9
+        k = work[violated]
+        push = (excess[violated] / grad_sq[k])[:, None] * grad[k]
+        v += scatter_rows(i[k], push * share_i[k, None], n)
+        v -= scatter_rows(j[k], push * share_j[k, None], n)
+        changed = np.zeros(n, dtype=bool)
+        changed[i[k]] = changed[j[k]] = True
+        work = np.flatnonzero(changed[i] | changed[j])
+    closing = -np.einsum("pk,pk->p", grad[work], v[i[work]] - v[j[work]])
+    offending = work[closing > limit[work] + 1e-9]
     stopped = np.zeros(n, dtype=bool)
     stopped[i[offending]] = True
     stopped[j[offending]] = True
@@ -141,6 +150,7 @@ def escape_direction(attraction: np.ndarray) -> np.ndarray:
     return np.where(norm > _TINY, left / np.maximum(norm, _TINY), fallback)
 
 
-def _scatter(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+def scatter_rows(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
     """Sum rows of values (P,3) into (n,3) by index (P,): np.add.at, but with bincount's speed."""
-    return np.stack([np.bincount(index, weights=values[:, k], minlength=n) for k in range(3)], 1)
+    flat = (3 * index[:, None] + np.arange(3)).ravel()
+    return np.bincount(flat, weights=values.ravel(), minlength=3 * n).reshape(n, 3)

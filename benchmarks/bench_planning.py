@@ -1,0 +1,83 @@
+"""One planner tick (formation goals + APF step) for N = 3, 10, 100, 1000 drones, each beside a
+plain-Python loop over pairs computing the same field, measured in the same run.
+
+Run: .venv/bin/python benchmarks/bench_planning.py
+Targets (issue 4): N = 100 <= 0.5 ms, N = 1000 <= 20 ms per tick.
+
+The swarm hovers on a disc formation (slots 0.22 m apart) with 3 cm of jitter, so nearly every
+neighbour is inside the radius of influence: the dense, worst realistic case for the field.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from swarmhive.config import PlannerSpec
+from swarmhive.planning import ApfPlanner, formation_goals, pad_slots
+
+SIZES = (3, 10, 100, 1000)
+
+
+def python_loop_force(positions, goals, radii, spec: PlannerSpec) -> list:
+    """The reference: eq. 5 pair by pair in plain Python (spherical metric, one d0)."""
+    n = len(positions)
+    force = [[-2 * spec.xi * (positions[i][k] - goals[i][k]) for k in range(3)] for i in range(n)]
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = [positions[i][k] - positions[j][k] for k in range(3)]
+            dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            rho = max(dist - radii[i] - radii[j], 1e-3)
+            if rho <= spec.d0_m:
+                mag = spec.eta * (1 / rho - 1 / spec.d0_m) / rho**2 / dist
+                for k in range(3):
+                    force[i][k] += mag * d[k]
+                    force[j][k] -= mag * d[k]
+    return force
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def measure(n: int, spec: PlannerSpec, rng: np.random.Generator) -> tuple[int, float, float]:
+    """(pairs within d0, median planner tick s, median Python-loop force s) for n drones."""
+    radii = np.full(n, 0.07)
+    radii[0] = 0.12
+    slots = pad_slots(n, "delta" if n == 3 else "disc", 0.22, 100.0, radii)
+    leader_goal, heading = np.array([0.0, 0.0, 1.0]), 0.3
+    positions = formation_goals(leader_goal, heading, slots, 0) + rng.normal(0, 0.03, (n, 3))
+    planner = ApfPlanner(spec, radii)
+
+    def tick():
+        goals = formation_goals(leader_goal, heading, slots, 0)
+        return planner.step(positions, goals, 0.02)
+
+    tick()  # warm caches (pair indices, allocations)
+    t_tick = _median_time(tick, 200 if n <= 100 else 30)
+    goals = formation_goals(leader_goal, heading, slots, 0).tolist()
+    args = (positions.tolist(), goals, radii.tolist(), spec)
+    t_loop = _median_time(lambda: python_loop_force(*args), 20 if n <= 100 else 1)
+    d = np.linalg.norm(positions[:, None] - positions[None], axis=2) - radii[:, None] - radii
+    return int(np.triu(d <= spec.d0_m, 1).sum()), t_tick, t_loop
+
+
+def main() -> None:
+    spec = PlannerSpec()
+    rng = np.random.default_rng(0)
+    print(f"{'N':>5} {'pairs in d0':>11} {'planner tick':>13} {'python loop':>12} {'speed-up':>9}")
+    for n in SIZES:
+        close, t_tick, t_loop = measure(n, spec, rng)
+        print(f"{n:>5} {close:>11} {t_tick * 1e3:>10.3f} ms {t_loop * 1e3:>9.3f} ms "
+              f"{t_loop / t_tick:>8.1f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -53,12 +53,12 @@ def _quat_matrix(quat) -> np.ndarray:
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def _tileable_texture(rng: np.random.Generator, size: int, mean: float, std: float,
+def _tileable_texture(rng: np.random.Generator, shape: tuple[int, int], mean: float, std: float,
                       cutoff: float) -> np.ndarray:
-    """Band-limited noise, periodic over `size` texels (filtered in the Fourier domain)."""
-    spectrum = np.fft.fft2(rng.standard_normal((size, size)))
-    f = np.fft.fftfreq(size)
-    radius = np.hypot(f[:, None], f[None, :])
+    """Band-limited noise, periodic over `shape` texels (filtered in the Fourier domain);
+    `cutoff` in cycles per texel."""
+    spectrum = np.fft.fft2(rng.standard_normal(shape))
+    radius = np.hypot(np.fft.fftfreq(shape[0])[:, None], np.fft.fftfreq(shape[1])[None, :])
     field = np.real(np.fft.ifft2(spectrum * np.exp(-(radius / cutoff) ** 2)))
     field = (field - field.mean()) / field.std()
     return np.clip(mean + std * field, 0, 255).astype(np.uint8)
@@ -115,10 +115,16 @@ class FrameRenderer:
         # Scene assets are fixed, not random draws of a trial: a fixed seed makes them the
         # same in every trial, so they take nothing from the trial's generator.
         assets = np.random.default_rng(20240611)
-        self._floor = _tileable_texture(assets, _FLOOR_TEXELS, 105.0, 28.0, 0.08)
-        pan_width = int(np.ceil(2 * np.pi * cam.fx))  # one turn of yaw, in pixels
-        self._panorama = _tileable_texture(assets, max(pan_width, 3 * cam.height) + cam.width,
-                                           140.0, 25.0, 0.02)[: 3 * cam.height]
+        self._floor = _tileable_texture(assets, (_FLOOR_TEXELS, _FLOOR_TEXELS), 105.0, 28.0,
+                                        0.08)
+        # Background: a cylindrical panorama, one turn of yaw wide, 3 frames high, drawn at a
+        # quarter of the resolution (it is smooth) and wrapped by one frame width.
+        pan_width = 4 * int(np.ceil(2 * np.pi * cam.fx / 4))
+        coarse = _tileable_texture(assets, (3 * cam.height // 4, pan_width // 4), 140.0, 25.0,
+                                   0.08)
+        panorama = cv2.resize(coarse, (pan_width, 3 * cam.height // 4 * 4),
+                              interpolation=cv2.INTER_LINEAR)
+        self._panorama = np.hstack([panorama, panorama[:, : cam.width]])
         self._pan_width = pan_width
         self._floor_from_texel = np.array(
             [[_FLOOR_TEXEL_M, 0, -0.5 * _FLOOR_TEXELS * _FLOOR_TEXEL_M],
@@ -384,10 +390,10 @@ class FrameRenderer:
         if self.gain != 1.0:
             cv2.convertScaleAbs(frame, dst=frame, alpha=self.gain)
         if self.scenario.camera.noise_std > 0:
+            # One offset for both halves of the same signed table: frame + noise, saturated.
             dx, dy = rng.integers(0, _NOISE_MARGIN, size=2)
             h, w = frame.shape
             cv2.add(frame, self._noise_pos[dy: dy + h, dx: dx + w], dst=frame)
-            dx, dy = rng.integers(0, _NOISE_MARGIN, size=2)
             cv2.subtract(frame, self._noise_neg[dy: dy + h, dx: dx + w], dst=frame)
         return frame
 

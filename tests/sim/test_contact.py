@@ -131,14 +131,17 @@ def test_drone_drone_contact_is_recorded_once_per_episode():
     fly_over_pad(world, SLOTS + [-1.0, 0.0], 0.5, 4.0)
     assert world.collisions == []
     assert world.min_separation_m == pytest.approx(0.22 - 0.19, abs=0.005)  # slots - radii
-    meet = SLOTS + [-1.0, 0.0]
-    meet[2] = meet[1] + [0.0, -0.1]  # follower 3R flies into 2L: 10 cm apart < 0.14 m radii
+    apart = SLOTS + [-1.0, 0.0]
+    apart[0] = [-0.2, 0.0]  # the leader out of the way first
+    fly_over_pad(world, apart, 0.5, 2.0)
+    meet = apart.copy()
+    meet[1], meet[2] = [-1.0, 0.05], [-1.0, -0.05]  # followers 10 cm apart < 0.14 m radii
     fly_over_pad(world, meet, 0.5, 3.0)
     assert len(world.collisions) == 1
     t, i, j = world.collisions[0]
     assert (i, j) == (1, 2) and 0.0 < t < world.t
     assert world.min_separation_m == pytest.approx(0.1 - 0.14, abs=0.01)
-    fly_over_pad(world, SLOTS + [-1.0, 0.0], 0.5, 3.0)  # apart again
+    fly_over_pad(world, apart, 0.5, 3.0)  # apart again
     fly_over_pad(world, meet, 0.5, 3.0)  # and a second contact
     assert len(world.collisions) == 2
 

@@ -3,11 +3,11 @@ pupil-apriltags, AprilTag 3's reference decoder)."""
 
 import numpy as np
 import pytest
-from pupil_apriltags import Detector
 
 from swarmhive.config import load_scenario
 from swarmhive.sim.render import FrameRenderer
 from swarmhive.vision import tag_in_platform
+from swarmhive.vision.detector import PupilDetector
 from swarmhive.vision.tags import tag36h11_cells
 
 from .conftest import Scene
@@ -18,7 +18,7 @@ def test_rendered_bitmap_decodes_as_its_id_with_apriltag_corner_order(tag_id):
     renderer = FrameRenderer(load_scenario().with_overrides(**{"tag.tag_id": tag_id}))
     scene = Scene(renderer)
     frame = scene.frame(1.0, 20.0)
-    found = Detector(families="tag36h11").detect(frame)
+    found = PupilDetector(families="tag36h11").detect(frame)
     assert [d.tag_id for d in found] == [tag_id]
     _, corners = scene.truth(1.0, 20.0)
     # Same corner order: a bitmap rotated by 90 or 180 degrees would decode but shift it.

@@ -26,6 +26,25 @@ _APRILTAG_PIXEL_OFFSET = 0.5
 _ROI_ALIGN_PX = 8  # a multiple of every practical quad_decimate (1, 2, 4)
 
 
+class PupilDetector(Detector):
+    """pupil-apriltags' Detector with its destructor fixed: the original destroys the tag
+    families before the detector, whose destructor still reads them, and crashes the process
+    now and then (pupil-labs/apriltags issues #46 and #52; the order fixed as in
+    duckietown/lib-dt-apriltags pull request #26)."""
+
+    def __del__(self):
+        if getattr(self, "tag_detector_ptr", None) is None:
+            return
+        self.libc.apriltag_detector_destroy.restype = None
+        self.libc.apriltag_detector_destroy(self.tag_detector_ptr)
+        self.tag_detector_ptr = None
+        for family, tag_family in self.tag_families.items():
+            destroy = getattr(self.libc, f"{family}_destroy")
+            destroy.restype = None
+            destroy(tag_family)
+        self.tag_families = {}
+
+
 @dataclass(frozen=True)
 class Detection:
     """One tag seen in one frame.
@@ -73,7 +92,7 @@ class TagDetector:
         self.min_view_cos = float(min_view_cos)
         self.min_edge_px = float(min_edge_px)
         # refine_edges and decode_sharpening as AprilTag 3's defaults (apriltag.h).
-        self._detector = Detector(families=family, nthreads=self.threads,
+        self._detector = PupilDetector(families=family, nthreads=self.threads,
                                   quad_decimate=self.quad_decimate, quad_sigma=0.0,
                                   refine_edges=1, decode_sharpening=0.25)
         self._object_corners = tag_corners_tag_frame(self.tag_size_m)

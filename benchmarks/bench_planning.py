@@ -4,8 +4,8 @@ plain-Python loop over pairs computing the same field, measured in the same run.
 Run: .venv/bin/python benchmarks/bench_planning.py
 Targets (issue 4): N = 100 <= 0.5 ms, N = 1000 <= 20 ms per tick.
 
-The swarm hovers on a disc formation (slots 0.22 m apart) with 3 cm of jitter, so nearly every
-neighbour is inside the radius of influence: the dense, worst realistic case for the field.
+The swarm flies from a lattice toward a disc formation (slots 0.22 m apart, so at the end nearly
+every neighbour is inside the radius of influence); see `measure`.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from swarmhive.config import PlannerSpec
 from swarmhive.planning import ApfPlanner, formation_goals, pad_slots
 
 SIZES = (3, 10, 100, 1000)
+TICKS = 150  # 3 s of flight at 50 Hz
 
 
 def python_loop_force(positions, goals, radii, spec: PlannerSpec) -> list:
@@ -48,25 +49,31 @@ def _median_time(fn, repeats: int) -> float:
 
 
 def measure(n: int, spec: PlannerSpec, rng: np.random.Generator) -> tuple[int, float, float]:
-    """(pairs within d0, median planner tick s, median Python-loop force s) for n drones."""
+    """(pairs within d0 at the end, median planner tick s, Python-loop force s) for n drones.
+
+    The swarm starts as a jittered lattice (0.5 m) 1.5 m behind its formation and flies in as
+    ideal points for `TICKS` ticks at 50 Hz; every tick (formation goals + planner step) is
+    timed, and the Python loop is timed on the final, most crowded state."""
     radii = np.full(n, 0.07)
     radii[0] = 0.12
     slots = pad_slots(n, "delta" if n == 3 else "disc", 0.22, 100.0, radii)
-    leader_goal, heading = np.array([0.0, 0.0, 1.0]), 0.3
-    positions = formation_goals(leader_goal, heading, slots, 0) + rng.normal(0, 0.03, (n, 3))
+    leader_goal, heading, dt = np.array([0.0, 0.0, 1.0]), 0.3, 0.02
+    side = int(np.ceil(n ** (1 / 3)))
+    lattice = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    positions = lattice[:n] * 0.5 + rng.uniform(-0.05, 0.05, (n, 3))
+    positions += leader_goal - [1.5 + positions[:, 0].max(), positions[:, 1].mean(), 0.0]
     planner = ApfPlanner(spec, radii)
-
-    def tick():
+    times = []
+    for _ in range(TICKS):
+        start = time.perf_counter()
         goals = formation_goals(leader_goal, heading, slots, 0)
-        return planner.step(positions, goals, 0.02)
-
-    tick()  # warm caches (pair indices, allocations)
-    t_tick = _median_time(tick, 200 if n <= 100 else 30)
-    goals = formation_goals(leader_goal, heading, slots, 0).tolist()
-    args = (positions.tolist(), goals, radii.tolist(), spec)
-    t_loop = _median_time(lambda: python_loop_force(*args), 20 if n <= 100 else 1)
+        out = planner.step(positions, goals, dt)
+        times.append(time.perf_counter() - start)
+        positions = positions + out.velocity * dt
+    args = (positions.tolist(), goals.tolist(), radii.tolist(), spec)
+    t_loop = _median_time(lambda: python_loop_force(*args), 10 if n <= 100 else 1)
     d = np.linalg.norm(positions[:, None] - positions[None], axis=2) - radii[:, None] - radii
-    return int(np.triu(d <= spec.d0_m, 1).sum()), t_tick, t_loop
+    return int(np.triu(d <= spec.d0_m, 1).sum()), float(np.median(times[5:])), t_loop
 
 
 def main() -> None:

@@ -77,7 +77,7 @@ def pair_geometry(
     i, j = pairs
     offset = positions[i] - positions[j]
     scaled = offset * scale
-    distance = np.linalg.norm(scaled, axis=1)
+    distance = fm.row_norm(scaled)
     # Coincident centres have no direction: push i along +x, deterministic and symmetric.
     safe = np.maximum(distance, 1e-12)[:, None]
     grad = np.where(distance[:, None] > 1e-12, scaled * scale / safe, [1.0, 0.0, 0.0])
@@ -93,7 +93,7 @@ def pair_influence(
         return d0
     i, j = geometry.i, geometry.j
     scale = fm.metric_scale(spec.vertical_stretch)
-    goal_clearance = np.linalg.norm((anchors[i] - anchors[j]) * scale, axis=1) - radii[i] - radii[j]
+    goal_clearance = fm.row_norm((anchors[i] - anchors[j]) * scale) - radii[i] - radii[j]
     return np.clip(goal_clearance, 2.0 * RHO_FLOOR_M, spec.d0_m)
 
 
@@ -118,6 +118,12 @@ def _field(positions, goals, radii, spec, anchors, pairs=None):
     if pairs is None:
         pairs = candidate_pairs(positions, spec.d0_m + 2.0 * radii.max(initial=0.0), scale)
     geometry = pair_geometry(positions, radii, pairs, scale)
+    if (geometry.clearance > spec.d0_m).any():  # the braking cap's wider pairs: not the field's
+        near = geometry.clearance <= spec.d0_m
+        geometry_all, geometry = geometry, PairGeometry(
+            geometry.i[near], geometry.j[near], geometry.grad[near], geometry.clearance[near])
+    else:
+        geometry_all = geometry
     d0 = pair_influence(anchors, radii, geometry, spec)
     potential, magnitude = _pair_terms(geometry, d0, spec.eta)
     attraction = -2.0 * spec.xi * (positions - goals)
@@ -127,7 +133,7 @@ def _field(positions, goals, radii, spec, anchors, pairs=None):
         np.concatenate([geometry.i, geometry.j]), np.concatenate([potential, potential]), n
     )
     u_att = spec.xi * np.einsum("nk,nk->n", positions - goals, positions - goals)
-    return u_att + u_rep, attraction, repulsion, geometry
+    return u_att + u_rep, attraction, repulsion, geometry_all
 
 
 def apf_potential(positions, goals, radii, spec: PlannerSpec) -> np.ndarray:
@@ -160,7 +166,7 @@ class PlannerOutput:
 
 
 def _clip_norm(vectors: np.ndarray, limit: float) -> np.ndarray:
-    norm = np.linalg.norm(vectors, axis=1, keepdims=True)
+    norm = fm.row_norm(vectors)[:, None]
     return vectors * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
 
 
@@ -229,19 +235,24 @@ class ApfPlanner:
 
         scale = fm.metric_scale(spec.vertical_stretch)
         cutoff = max(spec.d0_m, spec.safety_clearance_m) + 2.0 * radii.max()
+        # The braking cap must see every pair that could close faster than it can brake:
+        # beyond a gap of v_max^2 / a_brake even a head-on pair at 2 v_max is within its limit.
+        brake = spec.braking_accel_fraction * spec.max_accel_mps2
+        cap_cutoff = max(cutoff, spec.safety_clearance_m + spec.max_velocity_mps**2 / brake
+                         + 2.0 * radii.max())
         anchors = np.where(active[:, None], goals, positions)
         anchor_pairs = candidate_pairs(anchors, cutoff, scale)
         anchors, unreachable = fm.resolve_unreachable(
             anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
         )
-        pairs = candidate_pairs(positions, cutoff, scale)
+        pairs = candidate_pairs(positions, cap_cutoff, scale)
         _, attraction, repulsion, geometry = _field(
             positions, anchors, radii, spec, anchors, pairs
         )
         force = attraction + repulsion
         local_minimum = self._update_escape(positions, anchors, feed_forward, active, dt)
         if spec.escape_gain > 0:
-            push = spec.escape_gain * np.linalg.norm(attraction, axis=1, keepdims=True)
+            push = spec.escape_gain * fm.row_norm(attraction)[:, None]
             force += (local_minimum[:, None] * push) * fm.escape_direction(attraction)
         gain = spec.velocity_gain * np.where(self._update_oscillation(force, active, dt),
                                              spec.oscillation_damping, 1.0)
@@ -253,7 +264,7 @@ class ApfPlanner:
         velocity = fm.cap_closing_speed(
             velocity, active, (geometry.i, geometry.j), geometry.grad,
             geometry.clearance - spec.safety_clearance_m,
-            spec.braking_accel_fraction * spec.max_accel_mps2, dt,
+            brake, dt,
         )
         # The cap's passes for agents with several neighbours may lengthen v a little.
         velocity = _clip_norm(velocity, spec.max_velocity_mps)
@@ -273,8 +284,8 @@ class ApfPlanner:
         """Local minimum: the last setpoint barely moved the agent relative to its goal's own
         motion for local_min_time_s while it is away from the goal. Returns escaping (N,)."""
         spec = self.spec
-        slow = np.linalg.norm(self._velocity - feed_forward, axis=1) < spec.local_min_speed_mps
-        away = np.linalg.norm(positions - goals, axis=1) > spec.local_min_goal_distance_m
+        slow = fm.row_norm(self._velocity - feed_forward) < spec.local_min_speed_mps
+        away = fm.row_norm(positions - goals) > spec.local_min_goal_distance_m
         stalled = active & slow & away & (self._escape_left_s <= 0)
         self._stalled_s = np.where(stalled, self._stalled_s + dt, 0.0)
         trigger = self._stalled_s >= spec.local_min_time_s
@@ -289,7 +300,7 @@ class ApfPlanner:
         below half of it (hysteresis). Forces too weak to move the agent are not counted."""
         spec = self.spec
         strong = spec.local_min_speed_mps / spec.velocity_gain
-        significant = np.linalg.norm(force, axis=1) > strong
+        significant = fm.row_norm(force) > strong
         decay = np.exp(-dt / spec.oscillation_window_s)
         counted = fm.count_reversals(self._reversals, force, self._previous_force, decay)
         self._reversals = np.where(active & significant, counted, self._reversals * decay)

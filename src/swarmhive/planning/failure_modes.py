@@ -20,6 +20,11 @@ import numpy as np
 _TINY = 1e-9
 
 
+def row_norm(vectors: np.ndarray) -> np.ndarray:
+    """(P,) Euclidean norms of rows (P,3): np.linalg.norm's result at a fraction of its cost."""
+    return np.sqrt(np.einsum("pk,pk->p", vectors, vectors))
+
+
 def metric_scale(vertical_stretch: float) -> np.ndarray:
     """(3,) axis scales of the stretched metric |S d|: vertical gaps count 1/stretch as much."""
     return np.array([1.0, 1.0, 1.0 / vertical_stretch])
@@ -51,7 +56,7 @@ def resolve_unreachable(
     required = radii[i] + radii[j] + clearance_m
     for _ in range(iterations):
         offset = (anchors[i] - anchors[j]) * scale
-        distance = np.linalg.norm(offset, axis=1)
+        distance = row_norm(offset)
         conflict = (distance < required * (1.0 - 1e-9)) & (movable[i] | movable[j])
         if not conflict.any():
             break
@@ -105,8 +110,10 @@ def cap_closing_speed(
     share_i = np.where(movable[j], 0.5, 1.0) * movable[i]
     share_j = np.where(movable[i], 0.5, 1.0) * movable[j]
     n = len(v)
-    # Only pairs touching an agent whose velocity changed can newly violate: work on those.
-    work = np.flatnonzero(movable[i] | movable[j])
+    # A pair closes no faster than the sum of its speeds: pairs within their limit at those
+    # speeds are skipped, and later passes see only pairs touching an agent just pushed.
+    speed = np.sqrt(np.einsum("nk,nk->n", v, v))
+    work = np.flatnonzero((movable[i] | movable[j]) & (speed[i] + speed[j] > limit))
     for _ in range(iterations):
         wi, wj = i[work], j[work]
         closing = -np.einsum("pk,pk->p", grad[work], v[wi] - v[wj])
@@ -121,8 +128,8 @@ def cap_closing_speed(
         changed = np.zeros(n, dtype=bool)
         changed[i[k]] = changed[j[k]] = True
         work = np.flatnonzero(changed[i] | changed[j])
-    closing = -np.einsum("pk,pk->p", grad[work], v[i[work]] - v[j[work]])
-    offending = work[closing > limit[work] + 1e-9]
+    closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])  # once over all pairs, to be sure
+    offending = closing > limit + 1e-9
     stopped = np.zeros(n, dtype=bool)
     stopped[i[offending]] = True
     stopped[j[offending]] = True
@@ -145,7 +152,7 @@ def escape_direction(attraction: np.ndarray) -> np.ndarray:
     to the left (z x a), so two drones stuck head-on both keep right and pass each other. A
     purely vertical attraction (a drone stacked over its goal's blocker) pushes along +x."""
     left = np.stack([-attraction[:, 1], attraction[:, 0], np.zeros(len(attraction))], axis=1)
-    norm = np.linalg.norm(left, axis=1, keepdims=True)
+    norm = row_norm(left)[:, None]
     fallback = np.tile([1.0, 0.0, 0.0], (len(attraction), 1))
     return np.where(norm > _TINY, left / np.maximum(norm, _TINY), fallback)
 

@@ -194,5 +194,9 @@ class DetectionReceiver:
                     predicted=bool(message["predicted"]),
                     decision_margin=float(message["decision_margin"])))
 
+    def bind_clock(self, clock: Callable[[], float]) -> None:
+        """Stamp arrivals with `clock` (s) from now on: the backend binds its own clock."""
+        self.clock = clock
+
     def close(self) -> None:
         self.socket.close()

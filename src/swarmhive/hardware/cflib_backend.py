@@ -18,6 +18,7 @@ The backend's clock is `time.monotonic()` less its start time.
 
 from __future__ import annotations
 
+import logging
 import signal
 import threading
 import time
@@ -32,6 +33,8 @@ from swarmhive.hardware.safety import SafetyLimits, SafetyMonitor, SafetyState
 from swarmhive.hardware.swarm_file import SwarmFile
 from swarmhive.mission.interface import MocapFrame, Mode, Observations, SwarmCommand
 
+logger = logging.getLogger(__name__)
+
 
 class SafetyStop(RuntimeError):
     """Every drone is down after a safety landing or cut; `reason` says what triggered it."""
@@ -42,7 +45,9 @@ class SafetyStop(RuntimeError):
 
 
 class CflibBackend:
-    """Fly the swarm in `swarm` with poses from `poses` and the leader's `detections`."""
+    """Fly the swarm in `swarm` with poses from `poses` and the leader's `detections`.
+
+    `limits` default to the swarm file's `safety:` section."""
 
     def __init__(self, swarm: SwarmFile, poses: PoseSource | None, detections=None,
                  limits: SafetyLimits | None = None, *, use_extpose: bool = True,
@@ -56,7 +61,10 @@ class CflibBackend:
         self.drone_names = swarm.names
         self.t0 = time.monotonic() if t0_monotonic is None else t0_monotonic
         self.poses, self.detections = poses, detections
-        limits = limits or SafetyLimits()
+        for source in (poses, detections):  # stamp arrivals on this backend's clock
+            if hasattr(source, "bind_clock"):
+                source.bind_clock(self.now)
+        limits = limits or swarm.safety
         self.limits, self.use_extpose = limits, use_extpose
         self.pump_period_s = pump_period_s
         self.safety = SafetyMonitor(limits, len(swarm.drones),
@@ -68,6 +76,7 @@ class CflibBackend:
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._safety_done = False
+        self.pump_error: BaseException | None = None
         self._connect_all(connect_timeout_s)
         self._pump = threading.Thread(target=self._pump_loop, name="cflib-pump", daemon=True)
         self._pump.start()
@@ -171,7 +180,12 @@ class CflibBackend:
         self._pump.join(timeout=1.0)
         for link in self.links:
             link.stop_motors()
-            link.close()
+        # cflib's close_link waits up to 1 s for its receive thread: close all at once
+        closers = [threading.Thread(target=link.close, daemon=True) for link in self.links]
+        for closer in closers:
+            closer.start()
+        for closer in closers:
+            closer.join(timeout=3.0)
         if self.poses is not None:
             self.poses.close()
         if self._previous_sigint is not None:
@@ -198,27 +212,34 @@ class CflibBackend:
 
     def _pump_loop(self) -> None:
         while not self._stop.wait(self.pump_period_s):
-            t = self.now()
-            frames = self.poses.poll() if self.poses is not None else []
-            with self._lock:
-                self._frames.extend(frames)
-                if frames:
-                    self._last_pose = frames[-1]
-                    self.safety.mocap_arrived(frames[-1].t_capture)
-                if self.detections is not None and self.detections.last_message_t is not None:
-                    self.safety.detection_arrived(self.detections.last_message_t)
-                self.safety.links(t, self.link_ok(t))
-            for frame in frames[-1:]:  # the newest pose is what the estimator needs
-                for i in np.flatnonzero(frame.valid):
-                    quaternion = frame.quaternions[i] if self.use_extpose else None
-                    self.links[i].send_pose(frame.positions[i], quaternion)
-            with self._lock:
-                positions = self._last_pose.positions if self._last_pose is not None else None
-                state = self.safety.check(t, positions)
-                if state == SafetyState.LANDING:
-                    self._run_landing(t)
-                elif state == SafetyState.CUT and not self._safety_done:
-                    self._cut_all()
+            try:
+                self._pump_once()
+            except Exception as err:  # keep the safety loop alive whatever one tick hit
+                logger.exception("pump tick failed")
+                self.pump_error = err
+
+    def _pump_once(self) -> None:
+        t = self.now()
+        frames = self.poses.poll() if self.poses is not None else []
+        with self._lock:
+            self._frames.extend(frames)
+            if frames:
+                self._last_pose = frames[-1]
+                self.safety.mocap_arrived(frames[-1].t_capture)
+            if self.detections is not None and self.detections.last_message_t is not None:
+                self.safety.detection_arrived(self.detections.last_message_t)
+            self.safety.links(t, self.link_ok(t))
+        for frame in frames[-1:]:  # the newest pose is what the estimator needs
+            for i in np.flatnonzero(frame.valid):
+                quaternion = frame.quaternions[i] if self.use_extpose else None
+                self.links[i].send_pose(frame.positions[i], quaternion)
+        with self._lock:
+            positions = self._last_pose.positions if self._last_pose is not None else None
+            state = self.safety.check(t, positions)
+            if state == SafetyState.LANDING:
+                self._run_landing(t)
+            elif state == SafetyState.CUT and not self._safety_done:
+                self._cut_all()
 
     def _run_landing(self, t: float) -> None:
         down = []

@@ -118,6 +118,10 @@ class MotionCaptureSource:
         """Drones' rigid bodies not seen in any frame so far (for the dry run)."""
         return [name for name in self.body_names if name not in self.seen_bodies]
 
+    def bind_clock(self, clock: Callable[[], float]) -> None:
+        """Stamp arrivals with `clock` (s) from now on: the backend binds its own clock."""
+        self.clock = clock
+
     def close(self) -> None:
         # waitForNextFrame cannot be interrupted; the daemon thread ends with the next frame
         self._stop.set()

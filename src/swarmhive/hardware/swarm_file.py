@@ -14,17 +14,24 @@
         vehicle: crazyflie21        # swarmhive: key into the scenario's vehicles
         battery: {voltage_warning: 3.8, voltage_critical: 3.7}   # V, per cell as crazyswarm2
 
+    safety:                         # swarmhive: SafetyLimits fields (hardware.safety), optional
+      fence_min_m: [-2.5, -2.5, -0.1]
+      fence_max_m: [2.5, 2.5, 2.0]
+      breach_action: land
+
 `radio://` and `udp://` URIs are flown by the same code. Errors are `SwarmFileError`, one line
 naming the robot and the field.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from swarmhive.hardware.safety import SafetyLimits
 
 URI_SCHEMES = ("radio://", "udp://", "usb://", "tcp://")
 
@@ -48,6 +55,7 @@ class CrazyflieEntry:
 @dataclass(frozen=True)
 class SwarmFile:
     drones: list[CrazyflieEntry]
+    safety: SafetyLimits = field(default_factory=SafetyLimits)
 
     @property
     def names(self) -> list[str]:
@@ -121,7 +129,31 @@ def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
             raise _fail(source, f"two robots share the {field_name} {duplicates[0]!r}")
     if [d.role for d in drones].count("leader") != 1:
         raise _fail(source, "exactly one robot must have role: leader")
-    return SwarmFile(drones)
+    return SwarmFile(drones, _parse_safety(document.get("safety") or {}, f"{source}: safety"))
+
+
+def _parse_safety(section: Any, where: str) -> SafetyLimits:
+    if not isinstance(section, dict):
+        raise _fail(where, "must be a mapping of SafetyLimits fields")
+    known = {f.name for f in fields(SafetyLimits)}
+    unknown = sorted(set(section) - known)
+    if unknown:
+        raise _fail(where, f"unknown key {unknown[0]!r} (known: {', '.join(sorted(known))})")
+    values = {}
+    for key, value in section.items():
+        if key.startswith("fence_"):
+            values[key] = _float3(value, f"{where}.{key}")
+        elif key == "breach_action":
+            values[key] = str(value)
+        else:
+            try:
+                values[key] = float(value)
+            except (TypeError, ValueError):
+                raise _fail(f"{where}.{key}", f"must be a number, got {value!r}") from None
+    try:
+        return SafetyLimits(**values)
+    except ValueError as err:
+        raise _fail(where, str(err)) from None
 
 
 def load_swarm_file(path: str | Path) -> SwarmFile:

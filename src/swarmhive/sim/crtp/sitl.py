@@ -76,7 +76,10 @@ class SitlSimulator:
                 "enabled": True, "uri": self.server.uris[i], "type": drone.vehicle,
                 "role": drone.role, "initial_position": self.start_positions[i].tolist()}
         types = {d.vehicle: {"vehicle": d.vehicle} for d in self.scenario.drones}
-        return {"robots": robots, "robot_types": types}
+        # No walls in the simulator: a fence around everywhere a trial can go (the robot
+        # drives at most a few tens of metres), with a lab's ceiling.
+        safety = {"fence_min_m": [-60.0, -60.0, -0.1], "fence_max_m": [60.0, 60.0, 3.0]}
+        return {"robots": robots, "robot_types": types, "safety": safety}
 
     def pose_source(self) -> _SimPoses:
         return _SimPoses(self.server)

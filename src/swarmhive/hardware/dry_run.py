@@ -1,0 +1,76 @@
+"""Dry run: connect and check everything a flight needs, without arming anything.
+
+Checks, each one line in the report: every radio link answers and streams its log; every
+battery (pm.vbat, V) is above its `voltage_warning` from the swarm file; every drone's rigid
+body is in the motion-capture frames; the leader's camera stream is alive (any message,
+detection or heartbeat). Nothing is armed and no setpoint is sent.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    ok: bool
+    detail: str
+
+    def line(self) -> str:
+        return f"[{'ok' if self.ok else 'FAIL'}] {self.name}: {self.detail}"
+
+
+@dataclass(frozen=True)
+class DryRunReport:
+    checks: list[Check]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+    def text(self) -> str:
+        return "\n".join(c.line() for c in self.checks)
+
+
+def dry_run(backend, wait_s: float = 2.0) -> DryRunReport:
+    """Watch `backend` (a connected CflibBackend, not flying) for `wait_s` and report."""
+    assert not backend.safety.flying, "dry run on a flying swarm"
+    deadline = time.monotonic() + wait_s
+    valid_seen = np.zeros(len(backend.links), dtype=bool)
+    frames = 0
+    while time.monotonic() < deadline:
+        obs = backend.advance(backend.now() + 0.05)
+        for frame in obs.mocap:
+            frames += 1
+            valid_seen |= frame.valid
+    checks = []
+    link_ok = backend.link_ok()
+    for link, ok in zip(backend.links, link_ok, strict=True):
+        entry = link.entry
+        checks.append(Check(f"link {entry.name}", bool(ok),
+                            f"{entry.uri} {'streaming' if ok else 'silent or lost'}"))
+        vbat = link.vbat_v
+        battery_ok = bool(np.isfinite(vbat) and vbat >= entry.voltage_warning_v)
+        checks.append(Check(f"battery {entry.name}", battery_ok,
+                            f"{vbat:.2f} V (warning below {entry.voltage_warning_v:.2f} V)"))
+    if backend.poses is None:
+        checks.append(Check("motion capture", False, "no motion-capture source configured"))
+    else:
+        missing = [k.entry.rigid_body for k, seen in zip(backend.links, valid_seen, strict=True)
+                   if not seen]
+        checks.append(Check("motion capture", frames > 0 and not missing,
+                            f"{frames} frames in {wait_s:.1f} s"
+                            + (f"; rigid bodies not seen: {', '.join(missing)}" if missing else
+                               "; every rigid body seen")))
+    receiver = backend.detections
+    if receiver is None:
+        checks.append(Check("leader camera", False, "no camera stream configured"))
+    else:
+        alive = receiver.messages_received > 0
+        checks.append(Check("leader camera", alive,
+                            f"{receiver.messages_received} messages received"))
+    return DryRunReport(checks)

@@ -1,0 +1,61 @@
+"""Fixtures for the hardware path: the simulator served as Crazyflies, flown through cflib."""
+
+from __future__ import annotations
+
+import signal
+import socket
+
+import numpy as np
+import pytest
+
+START = np.array([[-3.0, 0.0, 0.0], [-3.4, 0.4, 0.0], [-3.4, -0.4, 0.0]])  # m, on the floor
+
+
+def free_base_port(n: int, first: int = 20950) -> int:
+    """A base port with n consecutive free UDP ports on loopback (tests may run in parallel)."""
+    for base in range(first, first + 10000, 10):
+        sockets = []
+        try:
+            for i in range(n):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                sockets.append(s)
+                s.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in sockets:
+                s.close()
+    raise RuntimeError("no free UDP ports")
+
+
+def free_tcp_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(autouse=True)
+def time_limit():
+    """Bound every hardware test (no pytest-timeout here): fail after 30 s."""
+    def expired(signum, frame):
+        raise TimeoutError("test ran past its 30 s bound")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, 30.0)
+    yield
+    signal.setitimer(signal.ITIMER_REAL, 0.0)
+    signal.signal(signal.SIGALRM, previous)
+
+
+@pytest.fixture
+def sitl():
+    """The paper's three drones in the simulator, served on free UDP ports, in real time."""
+    from swarmhive.config import load_scenario
+    from swarmhive.sim.crtp.sitl import SitlSimulator
+
+    sim = SitlSimulator(load_scenario(), seed=3, start_positions=START,
+                        base_port=free_base_port(3))
+    with sim:
+        yield sim
+    assert sim.server.error is None, f"server loop raised {sim.server.error!r}"

@@ -1,0 +1,81 @@
+"""The crazyflies.yaml-style swarm file: parsed into drones, errors one line naming the field."""
+
+from __future__ import annotations
+
+import pytest
+
+from swarmhive.hardware.swarm_file import SwarmFileError, load_swarm_file, parse_swarm
+
+GOOD = """
+robots:
+  leader:
+    uri: radio://0/80/2M/E7E7E7E701
+    initial_position: [0.0, 0.0, 0.0]
+    type: leader_quad
+    role: leader
+  cf2:
+    uri: radio://0/80/2M/E7E7E7E702
+    initial_position: [0.3, 0.3, 0.0]
+    type: cf21
+    rigid_body: cf2_markers
+  cf3:
+    enabled: false
+    uri: radio://0/80/2M/E7E7E7E703
+    type: cf21
+robot_types:
+  leader_quad: {vehicle: leader262}
+  cf21:
+    vehicle: crazyflie21
+    battery: {voltage_warning: 3.75, voltage_critical: 3.6}
+safety:
+  fence_min_m: [-2, -2, -0.1]
+  fence_max_m: [2, 2, 1.8]
+  breach_action: land
+"""
+
+
+def test_swarm_file_gives_drones_in_order_with_types_and_safety(tmp_path):
+    path = tmp_path / "crazyflies.yaml"
+    path.write_text(GOOD)
+    swarm = load_swarm_file(path)
+    assert swarm.names == ["leader", "cf2"], "disabled robots are left out"
+    leader, follower = swarm.drones
+    assert (leader.role, leader.vehicle, leader.rigid_body) == ("leader", "leader262", "leader")
+    assert (follower.role, follower.vehicle, follower.rigid_body) == (
+        "follower", "crazyflie21", "cf2_markers")
+    assert follower.initial_position == (0.3, 0.3, 0.0)
+    assert follower.voltage_warning_v == 3.75
+    assert swarm.safety.fence_max_m == (2.0, 2.0, 1.8)
+    assert swarm.safety.breach_action == "land"
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (("radio://0/80/2M/E7E7E7E702", "serial:/dev/tty"), "robots.cf2.uri"),
+    (("type: cf21\n    rigid", "type: cf99\n    rigid"), "robots.cf2.type: 'cf99' is not in"),
+    (("role: leader", "role: pilot"), "robots.leader.role"),
+    (("role: leader", "role: follower"), "exactly one robot must have role: leader"),
+    (("initial_position: [0.3, 0.3, 0.0]", "initial_position: [0.3, 0.3]"),
+     "robots.cf2.initial_position"),
+    (("E7E7E7E702", "E7E7E7E701"), "share the uri"),
+    (("breach_action: land", "breach_action: hover"), "safety: breach_action"),
+    (("breach_action: land", "max_sped_mps: 2"), "unknown key 'max_sped_mps'"),
+])
+def test_a_bad_swarm_file_is_one_line_naming_the_field(tmp_path, edit, message):
+    path = tmp_path / "crazyflies.yaml"
+    path.write_text(GOOD.replace(*edit))
+    with pytest.raises(SwarmFileError) as err:
+        load_swarm_file(path)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+    assert str(path) in str(err.value)
+
+
+def test_unreadable_and_non_yaml_files_are_explained(tmp_path):
+    with pytest.raises(SwarmFileError, match="cannot read"):
+        load_swarm_file(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robots: [unclosed\n")
+    with pytest.raises(SwarmFileError, match="not valid YAML at line"):
+        load_swarm_file(bad)
+    with pytest.raises(SwarmFileError, match="needs a 'robots:' mapping"):
+        parse_swarm({"crazyflies": []})

@@ -153,11 +153,13 @@ class CameraSpec(StrictModel):
 
 
 class LatencyModel(StrictModel):
-    """Processing time of the leader's Pi per frame and the link to the ground station."""
+    """Processing time of the leader's Pi per frame and the link to the ground station.
+    Defaults are estimates (the paper reports none); their derivation is in
+    swarmhive/vision/latency.py. Measure on the Pi and override."""
 
-    processing_mean_s: NonNegativeFloat = 0.040
+    processing_mean_s: NonNegativeFloat = 0.040  # 1 frame of buffering + AprilTag 3 on a Pi 4
     processing_std_s: NonNegativeFloat = 0.008
-    link_mean_s: NonNegativeFloat = 0.005
+    link_mean_s: NonNegativeFloat = 0.005  # one local Wi-Fi hop
     link_std_s: NonNegativeFloat = 0.002
 
 

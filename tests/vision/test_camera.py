@@ -26,3 +26,9 @@ def test_projection_through_distortion_inverts_to_rays():
     ideal = Camera.paper().project(points)
     assert np.linalg.norm(pixels[1] - ideal[1]) > 1.0
     np.testing.assert_allclose(pixels[2], ideal[2], atol=1e-9)
+
+
+def test_frames_are_stamped_at_mid_exposure_at_the_frame_rate():
+    cam = Camera.paper()
+    times = cam.capture_time(np.arange(3), t_first_s=10.0)
+    np.testing.assert_allclose(times, 10.0 + np.arange(3) / 30.0 + 0.004)

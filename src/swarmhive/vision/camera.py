@@ -67,6 +67,11 @@ class Camera:
     def frame_period_s(self) -> float:
         return 1.0 / self.fps
 
+    def capture_time(self, frame_index: int | np.ndarray, t_first_s: float = 0.0):
+        """Mid-exposure time (s) of frame `frame_index` whose exposure starts at
+        `t_first_s + frame_index / fps`: the time a detection from it is stamped with."""
+        return t_first_s + np.asarray(frame_index) / self.fps + 0.5 * self.exposure_s
+
     def project(self, points_cam: np.ndarray) -> np.ndarray:
         """Camera-frame points (M, 3), z > 0, -> pixel coordinates (M, 2), distortion applied."""
         points = np.asarray(points_cam, dtype=float).reshape(-1, 3)

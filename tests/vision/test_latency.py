@@ -22,3 +22,11 @@ def test_latency_is_never_negative_and_reproducible_from_the_seed():
     assert first == again
     model = PiLatencyModel(spec, np.random.default_rng(1))
     assert min(model.sample() for _ in range(500)) >= 0.0
+
+
+def test_split_draws_processing_then_link_with_their_own_means():
+    spec = LatencyModel(processing_mean_s=0.030, processing_std_s=0.001, link_mean_s=0.010,
+                        link_std_s=0.001)
+    model = PiLatencyModel(spec, np.random.default_rng(4))
+    processing, link = np.array([model.sample_split() for _ in range(2000)]).T
+    assert abs(processing.mean() - 0.030) < 2e-4 and abs(link.mean() - 0.010) < 2e-4

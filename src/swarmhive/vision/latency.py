@@ -35,6 +35,10 @@ class PiLatencyModel:
         """Link delay to the ground station (s), >= 0."""
         return max(0.0, float(self.rng.normal(self.spec.link_mean_s, self.spec.link_std_s)))
 
+    def sample_split(self) -> tuple[float, float]:
+        """(processing, link) delays (s), drawn in that order."""
+        return self.sample_processing(), self.sample_link()
+
     def sample(self) -> float:
         """Processing plus link (s): `t_arrival = t_capture + sample()`."""
-        return self.sample_processing() + self.sample_link()
+        return sum(self.sample_split())

@@ -97,7 +97,7 @@ def pair_influence(
     return np.clip(goal_clearance, 2.0 * RHO_FLOOR_M, spec.d0_m)
 
 
-def _pair_terms(geometry: PairGeometry, d0: np.ndarray, eta: float):
+def _pair_terms(geometry: PairGeometry, d0: np.ndarray, eta: np.ndarray):
     """Per pair: the repulsive potential (P,) and its force magnitude along drho/dp (P,)."""
     rho = np.maximum(geometry.clearance, RHO_FLOOR_M)
     inside = rho <= d0
@@ -125,7 +125,9 @@ def _field(positions, goals, radii, spec, anchors, pairs=None):
     else:
         geometry_all = geometry
     d0 = pair_influence(anchors, radii, geometry, spec)
-    potential, magnitude = _pair_terms(geometry, d0, spec.eta)
+    # A shrunken zone keeps the paper's stiffness at its edge: eta scaled by (d0_ij / d0)^4
+    # makes the field a scaled copy of the paper's, so the planner's step stays as stable.
+    potential, magnitude = _pair_terms(geometry, d0, spec.eta * (d0 / spec.d0_m) ** 4)
     attraction = -2.0 * spec.xi * (positions - goals)
     n = len(positions)
     repulsion = _scatter3(geometry.i, geometry.j, magnitude[:, None] * geometry.grad, n)
@@ -264,10 +266,8 @@ class ApfPlanner:
         velocity = fm.cap_closing_speed(
             velocity, active, (geometry.i, geometry.j), geometry.grad,
             geometry.clearance - spec.safety_clearance_m,
-            brake, dt,
+            brake, dt, max_speed=spec.max_velocity_mps,
         )
-        # The cap's passes for agents with several neighbours may lengthen v a little.
-        velocity = _clip_norm(velocity, spec.max_velocity_mps)
         acceleration = np.where(active[:, None], (velocity - self._velocity) / dt, 0.0)
         self._velocity = velocity
 

@@ -91,6 +91,7 @@ def cap_closing_speed(
     gap_m: np.ndarray,
     brake_accel: float,
     dt: float,
+    max_speed: float = np.inf,
     iterations: int = 4,
 ) -> np.ndarray:
     """Limit each pair's closing speed -d(rho)/dt to `braking_speed_limit(gap_m)`.
@@ -98,8 +99,9 @@ def cap_closing_speed(
     velocities (N,3); grad (P,3) = d rho / d p_i for each pair (unit-length or shorter in the
     stretched metric); gap_m (P,) = clearance minus the safety clearance. The excess is removed
     along grad, shared equally by two movable agents, all by the one movable agent otherwise;
-    a few Jacobi passes settle agents with several neighbours, and any agent still closing too
-    fast after them is stopped. This is the planner's last word: it may exceed max_accel.
+    a few Jacobi passes settle agents with several neighbours, speeds are clipped back to
+    max_speed, and any agent still closing too fast after that is stopped. This is the
+    planner's last word: it may exceed max_accel, never max_speed.
     """
     v = np.array(velocities, dtype=float)
     i, j = pairs
@@ -120,7 +122,7 @@ def cap_closing_speed(
         excess = closing - limit[work]
         violated = excess > 1e-12
         if not violated.any():
-            return v
+            break
         k = work[violated]
         push = (excess[violated] / grad_sq[k])[:, None] * grad[k]
         v += scatter_rows(i[k], push * share_i[k, None], n)
@@ -128,12 +130,20 @@ def cap_closing_speed(
         changed = np.zeros(n, dtype=bool)
         changed[i[k]] = changed[j[k]] = True
         work = np.flatnonzero(changed[i] | changed[j])
-    closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])  # once over all pairs, to be sure
-    offending = closing > limit + 1e-9
-    stopped = np.zeros(n, dtype=bool)
-    stopped[i[offending]] = True
-    stopped[j[offending]] = True
-    v[stopped & movable] = 0.0
+    # The passes may lengthen v a little where several pushes add up: back to max_speed.
+    v *= np.minimum(1.0, max_speed / np.maximum(row_norm(v), _TINY))[:, None]
+    # Any pair still closing too fast (a squeeze the passes did not settle) stops its movable
+    # agents; stopping one may make a neighbour's approach too fast, so repeat until none is.
+    for _ in range(n):
+        closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])
+        offending = closing > limit + 1e-9
+        stop = np.zeros(n, dtype=bool)
+        stop[i[offending]] = True
+        stop[j[offending]] = True
+        stop &= movable & (v != 0.0).any(axis=1)
+        if not stop.any():
+            break
+        v[stop] = 0.0
     return v
 
 

@@ -18,6 +18,7 @@ def bodies(names=("crazyflie21",), drag=True) -> RigidBodies:
 
 
 def run(b: RigidBodies, commands: np.ndarray, seconds: float) -> None:
+    """Hold rotor commands (4, N) rad/s for `seconds`."""
     for _ in range(int(round(seconds / DT))):
         b.step(commands)
 
@@ -25,7 +26,7 @@ def run(b: RigidBodies, commands: np.ndarray, seconds: float) -> None:
 def test_free_fall_follows_gravity_exactly():
     b = bodies(drag=False)
     b.positions[:] = [0.0, 0.0, 10.0]
-    run(b, np.zeros((1, 4)), 1.0)
+    run(b, np.zeros((4, 1)), 1.0)
     # RK4 is exact for constant acceleration: only round-off remains.
     assert b.positions[0, 2] == pytest.approx(10.0 - 0.5 * GRAVITY, abs=1e-9)
     assert b.velocities[0, 2] == pytest.approx(-GRAVITY, abs=1e-9)
@@ -49,7 +50,7 @@ def test_energy_and_angular_momentum_conserved_with_motors_off_and_no_drag():
         return Rotation.from_quat(b.quaternions[0]).apply(inertia * b.body_rates[0])
 
     e0, l0 = energy(), world_momentum()
-    run(b, np.zeros((1, 4)), 2.0)
+    run(b, np.zeros((4, 1)), 2.0)
     assert energy() == pytest.approx(e0, rel=1e-8)
     np.testing.assert_allclose(world_momentum(), l0, rtol=0, atol=1e-8 * np.linalg.norm(l0))
     assert np.linalg.norm(b.quaternions[0]) == pytest.approx(1.0, abs=1e-9)
@@ -60,7 +61,7 @@ def test_hover_rotor_speed_balances_weight():
     hover = np.repeat(b.params.hover_rotor_speed()[:, None], 4, axis=1)
     b.rotor_speeds[:] = hover
     b.positions[:, 2] = 1.0
-    run(b, hover, 1.0)
+    run(b, hover.T, 1.0)
     np.testing.assert_allclose(b.positions[:, 2], 1.0, atol=1e-9)
 
 
@@ -68,7 +69,7 @@ def test_motor_lag_is_first_order_with_its_time_constant():
     b = bodies()
     b.positions[:] = [0.0, 0.0, 100.0]
     tau = b.params.motor_tau[0]
-    run(b, np.full((1, 4), 2000.0), tau)
+    run(b, np.full((4, 1), 2000.0), tau)
     # After one time constant a first-order lag covers 1 - 1/e of the step.
     np.testing.assert_allclose(b.rotor_speeds, 2000.0 * (1 - np.exp(-1.0)), rtol=1e-3)
 
@@ -79,7 +80,7 @@ def test_yaw_torque_from_spin_direction_gives_expected_yaw_acceleration():
     speeds = np.array([[w_hi, w_lo, w_hi, w_lo]])  # rotors 0 and 2 spin the +z-torque way
     b.rotor_speeds[:] = speeds
     b.positions[:, 2] = 10.0
-    run(b, speeds, 0.1)
+    run(b, speeds.T, 0.1)
     p = b.params
     yaw_acc = 2 * p.torque_coeff[0] * (w_hi**2 - w_lo**2) / p.inertia[0, 2]
     assert b.body_rates[0, 2] == pytest.approx(yaw_acc * 0.1, rel=1e-6)
@@ -94,11 +95,11 @@ def test_mixed_types_in_one_swarm_match_each_type_alone():
     for _ in range(200):
         cmd = np.repeat(swarm.params.hover_rotor_speed()[:, None], 4, 1) * (
             1 + 0.05 * rng.standard_normal((3, 4)))
-        swarm.step(cmd)
+        swarm.step(cmd.T)
         for i, single in enumerate(alone):
-            single.step(cmd[i:i + 1])
+            single.step(cmd[i:i + 1].T)
     for i, single in enumerate(alone):
-        np.testing.assert_allclose(swarm.state[i], single.state[0], atol=1e-12)
+        np.testing.assert_allclose(swarm.state[:, i], single.state[:, 0], atol=1e-12)
 
 
 def test_ground_effect_increases_thrust_near_the_surface_and_vanishes_far_away():

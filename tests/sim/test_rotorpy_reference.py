@@ -59,7 +59,7 @@ def test_same_rotor_inputs_give_the_same_trajectory_as_rotorpy():
         0.05 + 0.02 * np.sin(7 * t), 0.03 * np.sin(5 * t + 1), 0.04 * np.cos(3 * t),
         -0.02 * np.sin(11 * t)]))
     for cmd in commands:
-        ours.step(cmd[None, :])
+        ours.step(cmd[:, None])
         state = reference.step(state, {"cmd_motor_speeds": cmd[OURS_TO_ROTORPY]}, DT)
     # After 0.8 s the drone has turned ~110 degrees and moved over a metre. Measured agreement
     # is ~2e-9 in every state; tolerances: 1 um, 1 um/s, 1e-7 in the quaternion, 1e-6 rad/s.

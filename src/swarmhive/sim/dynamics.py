@@ -64,6 +64,11 @@ def _quadratic_map() -> np.ndarray:
 
 
 QUADRATIC_MAP = _quadratic_map()
+QUADRATIC_MAP_T = np.ascontiguousarray(QUADRATIC_MAP.T)  # (13, 49) for the (13, N) layout
+# Per rotor: thrust, roll moment arm (y), pitch moment arm (-x), yaw torque sign; unit arm.
+MIX_GEOMETRY = np.vstack([np.ones(4), np.sin(ROTOR_ANGLES), -np.cos(ROTOR_ANGLES),
+                          ROTOR_DIRECTIONS])
+MIX_GEOMETRY_INV = np.linalg.inv(MIX_GEOMETRY)
 
 
 @dataclass(frozen=True)
@@ -81,10 +86,9 @@ class VehicleArrays:
     rotor_radius: np.ndarray  # (N,)
     body_radius: np.ndarray  # (N,)
     drag: np.ndarray  # (N, 3) N/(m/s) along body x, y, z
-    # (N, 4, 4): rotor speeds squared -> [T/m, Mx/Ixx, My/Iyy, Mz/Izz] (row vector convention:
-    # u = r2 @ mix_t[i]); and its inverse, used by the controller's mixer.
-    mix_t: np.ndarray
-    mix_t_inv: np.ndarray
+    # Rotor speeds squared r2 (4, N) -> u = [T/m, Mx/Ixx, My/Iyy, Mz/Izz] (4, N) is
+    # u = (MIX_GEOMETRY @ r2) * mix_scale: the X geometry is shared, the scale per drone.
+    mix_scale: np.ndarray  # (4, N): k_f/m, l k_f/Ixx, l k_f/Iyy, k_m/Izz
     gyro_coeff: np.ndarray  # (N, 3): ((Iyy-Izz)/Ixx, (Izz-Ixx)/Iyy, (Ixx-Iyy)/Izz)
 
     @property
@@ -100,21 +104,12 @@ class VehicleArrays:
             "arm_length_m")
         inertia = np.array([v.inertia_kgm2 for v in vehicles], dtype=float)
         drag = np.array([v.drag_coeff for v in vehicles], dtype=float)
-        x_r, y_r = np.cos(ROTOR_ANGLES), np.sin(ROTOR_ANGLES)
-        wrench = np.empty((len(vehicles), 4, 4))  # [T, Mx, My, Mz] per rotor speed squared
-        wrench[:, 0, :] = kf[:, None]
-        wrench[:, 1, :] = (arm * kf)[:, None] * y_r
-        wrench[:, 2, :] = -(arm * kf)[:, None] * x_r
-        wrench[:, 3, :] = km[:, None] * ROTOR_DIRECTIONS
-        scale = np.column_stack([1.0 / mass, 1.0 / inertia])
-        mix = wrench * scale[:, :, None]
         ixx, iyy, izz = inertia.T
+        scale = np.vstack([kf / mass, arm * kf / ixx, arm * kf / iyy, km / izz])
         gyro = np.column_stack([(iyy - izz) / ixx, (izz - ixx) / iyy, (ixx - iyy) / izz])
         return cls(mass, inertia, kf, km, arm, col("motor_time_constant_s"),
                    col("rotor_speed_min_rad_s"), col("rotor_speed_max_rad_s"),
-                   col("rotor_radius_m"), col("body_radius_m"), drag,
-                   np.ascontiguousarray(mix.transpose(0, 2, 1)),
-                   np.ascontiguousarray(np.linalg.inv(mix).transpose(0, 2, 1)), gyro)
+                   col("rotor_radius_m"), col("body_radius_m"), drag, scale, gyro)
 
     def hover_rotor_speed(self) -> np.ndarray:
         """(N,) rad/s: rotor speed whose thrust holds the weight out of ground effect."""
@@ -134,71 +129,78 @@ def ground_effect_factor(height_m: np.ndarray, rotor_radius: np.ndarray,
 class RigidBodies:
     """The N-drone state and its fixed-step RK4 integrator.
 
-    `state` is (N, 13): position (0:3), velocity (3:6), quaternion (6:10), body rates (10:13);
-    `rotor_speeds` is (N, 4). Views `positions`, `velocities`, ... alias `state`.
+    `state` is (13, N), one row per component so that every operation runs on contiguous rows:
+    position (0:3), velocity (3:6), quaternion (6:10), body rates (10:13). `rotor` is (4, N).
+    The (N, k) views `positions`, `velocities`, `quaternions`, `body_rates`, `rotor_speeds`
+    alias them (writes go through).
     """
 
     def __init__(self, params: VehicleArrays, dt: float):
         self.params = params
         self.dt = float(dt)
         n = params.n
-        self.state = np.zeros((n, 13))
-        self.state[:, 9] = 1.0
-        self.rotor_speeds = np.zeros((n, 4))
-        self.wind = np.zeros((n, 3))  # m/s world frame, air velocity at each drone
+        self.state = np.zeros((13, n))
+        self.state[9] = 1.0
+        self.rotor = np.zeros((4, n))
+        self.wind = np.zeros((3, n))  # m/s world frame, air velocity at each drone
         self.thrust_factor = np.ones(n)  # ground effect multiplier on thrust, set per step
-        self.positions = self.state[:, 0:3]
-        self.velocities = self.state[:, 3:6]
-        self.quaternions = self.state[:, 6:10]
-        self.body_rates = self.state[:, 10:13]
+        self.positions = self.state[0:3].T
+        self.velocities = self.state[3:6].T
+        self.quaternions = self.state[6:10].T
+        self.body_rates = self.state[10:13].T
+        self.rotor_speeds = self.rotor.T
+        self._gyro = np.ascontiguousarray(params.gyro_coeff.T)
         # Drag -c v / m with the body coefficients applied along world axes: exact for a level
         # drone and within (1 - cos tilt) * (c_z - c_xy) otherwise, a few % of a small force.
-        self._drag_world = -params.drag / params.mass[:, None]
+        self._drag_world = np.ascontiguousarray((-params.drag / params.mass[:, None]).T)
         self._has_drag = bool(np.any(params.drag != 0.0))
-        self._accel_held = np.zeros((n, 3))
-        self._accel_held[:, 2] = -GRAVITY
+        self._accel_held = np.zeros((3, n))
+        self._accel_held[2] = -GRAVITY
         self._steps = 0
         # Exact motor lag over 0, h/2, h: r(t) = c + (r0 - c) exp(-t / tau).
         self._decay = np.exp(-np.array([0.0, 0.5, 1.0])[:, None, None] * self.dt
-                             / params.motor_tau[None, :, None])
-        self._k = np.empty((4, n, 13))
-        self._stage = np.empty((n, 13))
+                             / params.motor_tau[None, None, :])
+        self._k = np.empty((4, 13, n))
+        self._k_flat = self._k.reshape(4, 13 * n)
+        self._stage = np.empty((13, n))
         self._rk_weights = np.array([1.0, 2.0, 2.0, 1.0]) * (self.dt / 6.0)
-        self._gravity = np.array([0.0, 0.0, GRAVITY])
 
     def derivative(self, x: np.ndarray, thrust: np.ndarray, torque: np.ndarray,
                    out: np.ndarray) -> np.ndarray:
-        """d(state)/dt at state `x` (N, 13) with specific thrust `thrust` (N, 1) m/s^2 and angular
-        acceleration from the rotors `torque` (N, 3) rad/s^2; `self._accel_held` adds gravity and
+        """d(state)/dt at state `x` (13, N) with specific thrust `thrust` (N,) m/s^2 and angular
+        acceleration from the rotors `torque` (3, N) rad/s^2; `self._accel_held` adds gravity and
         drag, held over the step."""
-        n = len(x)
-        qw = x[:, 6:13]
-        np.matmul((qw[:, :, None] * qw[:, None, :]).reshape(n, 49), QUADRATIC_MAP, out=out)
-        out[:, 0:3] = x[:, 3:6]
-        acc = out[:, 3:6]
+        qw = x[6:13]
+        np.matmul(QUADRATIC_MAP_T, (qw[:, None, :] * qw[None, :, :]).reshape(49, -1), out=out)
+        out[0:3] = x[3:6]
+        acc = out[3:6]
         acc *= thrust
         acc += self._accel_held
-        rates = out[:, 10:13]
-        rates *= self.params.gyro_coeff
+        rates = out[10:13]
+        rates *= self._gyro
         rates += torque
         return out
 
+    def specific_wrench(self, rotor_speeds: np.ndarray) -> np.ndarray:
+        """Rotor speeds (..., 4, N) rad/s -> (..., 4, N) [T/m (no ground effect), angular acc]."""
+        return (MIX_GEOMETRY @ (rotor_speeds * rotor_speeds)) * self.params.mix_scale
+
     def step(self, rotor_commands: np.ndarray) -> None:
-        """Advance one step of dt with rotor-speed commands (N, 4) rad/s held over the step.
+        """Advance one step of dt with rotor-speed commands (4, N) rad/s held over the step.
 
         Commands must lie within [rotor_min, rotor_max] (the controller's mixer clips them).
         Gravity and drag are evaluated at the start of the step and held over it (drag is
         < 5 % of weight at our speeds, so this first-order splitting error is ~1e-4 of
         the force); thrust, torques, attitude and rates are integrated by RK4.
         """
-        rotors = rotor_commands + (self.rotor_speeds - rotor_commands) * self._decay
-        u = ((rotors * rotors)[:, :, None, :] @ self.params.mix_t)[:, :, 0, :]  # (3, N, 4)
-        thrust = u[:, :, 0:1] * self.thrust_factor[:, None]
-        torque = u[:, :, 1:4]
+        rotors = rotor_commands + (self.rotor - rotor_commands) * self._decay  # t, t+h/2, t+h
+        u = self.specific_wrench(rotors)
+        thrust = u[:, 0] * self.thrust_factor
+        torque = u[:, 1:4]
         h, x, k, stage = self.dt, self.state, self._k, self._stage
         if self._has_drag:
-            np.multiply(self.velocities - self.wind, self._drag_world, out=self._accel_held)
-            self._accel_held[:, 2] -= GRAVITY
+            np.multiply(x[3:6] - self.wind, self._drag_world, out=self._accel_held)
+            self._accel_held[2] -= GRAVITY
         self.derivative(x, thrust[0], torque[0], k[0])
         np.multiply(k[0], 0.5 * h, out=stage)
         stage += x
@@ -209,12 +211,12 @@ class RigidBodies:
         np.multiply(k[2], h, out=stage)
         stage += x
         self.derivative(stage, thrust[2], torque[2], k[3])
-        x += (self._rk_weights @ k.reshape(4, -1)).reshape(x.shape)
-        self.rotor_speeds[...] = rotors[2]
+        x += (self._rk_weights @ self._k_flat).reshape(x.shape)
+        self.rotor[...] = rotors[2]
         self._steps += 1
         if self._steps % 8 == 0:  # RK4 keeps |q| within 1e-12 per step; renormalise now and then
             self.normalize()
 
     def normalize(self) -> None:
-        q = self.quaternions
-        q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+        q = self.state[6:10]
+        q /= np.sqrt(np.einsum("ij,ij->j", q, q))

@@ -66,7 +66,7 @@ class World:
         self.rotor_speeds = b.rotor_speeds
         self.positions[...] = np.asarray(start_positions, dtype=float).reshape(n, 3)
         self.quaternions[...] = quat_from_yaw(np.asarray(start_yaws, dtype=float).reshape(n))
-        self.bodies.wind[...] = self.wind.velocity
+        self.bodies.wind[...] = self.wind.velocity[:, None]
         self.t = 0.0
         self._steps = 0
         self.status = np.full(n, int(DroneStatus.IDLE))
@@ -158,7 +158,7 @@ class World:
             return
         if self.commander.active.any() and c._tick % c.position_every == 0:
             self._apply_high_level()
-        commands = c.compute(b.positions, b.velocities, b.quaternions, b.body_rates)
+        commands = c.compute(b.state)
         near = self._near_surface(self._near_margin)
         if near and self._ground_effect:
             self._update_ground_effect()
@@ -166,7 +166,7 @@ class World:
             b.thrust_factor[:] = 1.0
             self._ge_set = False
         if self.wind.active and self._steps % self._wind_every == 0:
-            b.wind[...] = self.wind.update(self._wind_every * self.dt)
+            b.wind[...] = self.wind.update(self._wind_every * self.dt)[:, None]
         b.step(commands)
         self._advance_clock()
         if self._resting_any:

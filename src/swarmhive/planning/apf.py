@@ -243,7 +243,8 @@ class ApfPlanner:
         cap_cutoff = max(cutoff, spec.safety_clearance_m + spec.max_velocity_mps**2 / brake
                          + 2.0 * radii.max())
         anchors = np.where(active[:, None], goals, positions)
-        anchor_pairs = candidate_pairs(anchors, cutoff, scale)
+        # Goals conflict only within the safety clearance of another body.
+        anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + 2.0 * radii.max(), scale)
         anchors, unreachable = fm.resolve_unreachable(
             anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
         )

@@ -171,10 +171,11 @@ class CflibBackend:
     def close(self) -> None:
         """Land whoever is airborne (bounded by the landing time), cut motors, release all."""
         with self._lock:
-            if self.safety.state == SafetyState.NOMINAL and self.safety.flying:
+            airborne = any(not link.motors_off for link in self.links)
+            if self.safety.state == SafetyState.NOMINAL and airborne:
                 self.safety._trigger(self.now(), SafetyState.LANDING, "backend closed")
         deadline = time.monotonic() + 3.0 / max(self.limits.land_speed_mps, 0.1) + 2.0
-        while self.safety.flying and not self._safety_done and time.monotonic() < deadline:
+        while airborne and not self._safety_done and time.monotonic() < deadline:
             time.sleep(0.02)
         self._stop.set()
         self._pump.join(timeout=1.0)

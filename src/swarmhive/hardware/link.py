@@ -53,6 +53,7 @@ class CrazyflieLink:
         self.streaming = False  # low-level setpoints sent since the last hand-off
         self.landing_until: float | None = None
         self.motors_off = True
+        self.cut = False  # emergency-stopped: locked until power-cycled
         self._lock = threading.Lock()
 
     # --- connection -----------------------------------------------------------------------------
@@ -164,10 +165,11 @@ class CrazyflieLink:
         self.streaming, self.landing_until, self.motors_off = False, None, True
 
     def emergency_stop(self) -> None:
-        """Motors off and the drone locked until it is power-cycled."""
-        if self._usable():
+        """Motors off and the drone locked until it is power-cycled (sent once)."""
+        if self._usable() and not self.cut:
             self.cf.commander.send_stop_setpoint()
             self.cf.supervisor.send_emergency_stop()
+            self.cut = True
         self.streaming, self.landing_until, self.motors_off = False, None, True
 
     def begin_landing(self, now: float, ground_z_m: float, speed_mps: float) -> None:

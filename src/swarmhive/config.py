@@ -286,7 +286,9 @@ class MethodSpec(StrictModel):
     # tag-derived poses (no extrapolation of the position), or the estimator's state.
     goal_velocity: Literal["none", "finite_difference", "estimate"] = "finite_difference"
     predict_to_now: bool = False  # latency compensation: goals at the present, not capture time
-    lead_touchdown: bool = False  # aim the descent where the slot will be at touchdown
+    # Aim this far ahead of the present (s), to cover the command link and the drones' tracking
+    # lag. Not the fall after the motor cut: a falling drone keeps the pad's horizontal velocity.
+    lead_s: NonNegativeFloat = 0.0
     descend_when_confident: bool = False  # also require the estimator's covariance under bound
     confidence_std_m: PositiveFloat = 0.05
 
@@ -295,7 +297,7 @@ def _default_methods() -> dict[str, MethodSpec]:
     return {
         "paper": MethodSpec(),
         "predictive": MethodSpec(estimator="kalman", goal_velocity="estimate",
-                                 predict_to_now=True, lead_touchdown=True,
+                                 predict_to_now=True,
                                  descend_when_confident=True),
     }
 

@@ -63,7 +63,7 @@ def start_positions(scenario: Scenario, rng: np.random.Generator):
 def _outcome(gs: GroundStation, status: np.ndarray, finished: bool) -> str:
     if np.any(status == DroneStatus.CRASHED):
         return "crashed"
-    if gs.phase == Phase.LANDED and np.all(status == DroneStatus.LANDED):
+    if gs.phase == Phase.LANDED and np.all(status == DroneStatus.LANDED_PAD):
         return "landed"
     if gs.phase == Phase.DONE or gs.phase == Phase.ABORT:
         return "aborted"
@@ -120,7 +120,7 @@ def _trial_record(scenario, method, seed, gs, world, finished) -> dict:
     drones = []
     for i, spec in enumerate(scenario.drones):
         slot = gs.formation.slots[i]
-        landed = bool(status[i] == DroneStatus.LANDED)
+        landed = bool(status[i] == DroneStatus.LANDED_PAD)
         touchdown = world.touchdown_xy[i]
         has_touchdown = landed and np.all(np.isfinite(touchdown))
         drones.append({

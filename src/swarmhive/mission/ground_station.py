@@ -17,12 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarmhive.config import MethodSpec, Scenario
-from swarmhive.estimation import (
-    HoldLastEstimator,
-    KalmanPlatformEstimator,
-    PlatformEstimate,
-    PlatformMeasurement,
-)
+from swarmhive.estimation import PlatformEstimate, PlatformMeasurement, make_estimator
 from swarmhive.geometry import camera_in_body, rot_z, yaw_of
 from swarmhive.mission.formation_plan import FormationPlan
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand
@@ -31,7 +26,6 @@ from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
 from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
 
-GRAVITY = 9.81
 SEARCH_YAW_RATE = 0.4  # rad/s, the leader's slow scan while it looks for the tag
 MOCAP_STALE_S = 0.3  # a drone unseen this long is flown blind: hold it and land it
 HOLD_CLIMB_M = 0.3  # extra height while the tag is lost, to widen the camera's view
@@ -67,11 +61,9 @@ class GroundStation:
                                for d in scenario.drones])
         self.formation = FormationPlan(scenario, self.radii)
         self.planner = ApfPlanner(scenario.planner, self.radii)
-        self.estimator = (KalmanPlatformEstimator(scenario.estimator)
-                          if self.method.estimator == "kalman" else
-                          HoldLastEstimator(
-                              finite_difference_velocity=self.method.goal_velocity
-                              == "finite_difference"))
+        self.estimator = make_estimator(
+            self.method.estimator, scenario.estimator,
+            finite_difference_velocity=self.method.goal_velocity == "finite_difference")
         self.mocap = MocapHistory(self.n)
         self.log = MissionLog()
         self.phase = Phase.TAKEOFF
@@ -204,10 +196,7 @@ class GroundStation:
         """The platform pose and velocity the swarm aims at, as the method sees it."""
         if not self.method.predict_to_now:
             return self.estimator.estimate(t)  # hold-last: the last measured pose
-        lead = 0.0
-        if self.method.lead_touchdown and self.phase == Phase.DESCEND:
-            lead = np.sqrt(2 * self.scenario.mission.touchdown_height_m / GRAVITY)
-        return self.estimator.estimate(t + lead)
+        return self.estimator.estimate(t + self.method.lead_s)
 
     # --- the tick --------------------------------------------------------------------------
 
@@ -231,10 +220,13 @@ class GroundStation:
         estimate = self._platform_goal(t)
         if estimate is not None and estimate.valid:
             self.last_estimate = estimate
-        self._goals_xy = self._compute_goals_xy(estimate, positions, yaws)
+        # Phases judge the estimate's freshness; goals fall back on the last valid estimate
+        # (a committed descent finishes blind on it).
+        goal_estimate = estimate if estimate is not None and estimate.valid else self.last_estimate
+        self._goals_xy = self._compute_goals_xy(goal_estimate, positions, yaws)
         self._update_phase(t, positions, estimate)
-        goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, estimate)
-        self._cut_touchdowns(t, positions, estimate)
+        goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
+        self._cut_touchdowns(t, positions, goal_estimate)
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
                                  active=~self.cut)
         modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)

@@ -53,7 +53,7 @@ controllers:
     kp_att: [8.0, 8.0, 4.0]
     kp_rate: [25.0, 25.0, 15.0]
     max_tilt_rad: 0.35             # firmware rpLimit 20 deg
-    max_velocity_mps: 1.0          # firmware xyVelMax
+    max_velocity_mps: 2.5          # firmware xyVelMax, raised from 1 m/s by the ground station
   leader262:
     kp_pos: [2.0, 2.0, 2.0]
     kp_vel: [4.6, 4.6, 7.0]
@@ -61,9 +61,21 @@ controllers:
     kp_att: [8.0, 8.0, 4.0]
     kp_rate: [25.0, 25.0, 15.0]
     max_tilt_rad: 0.35
-    max_velocity_mps: 1.0
+    max_velocity_mps: 2.5
 
 drones:
   - {name: leader, role: leader, vehicle: leader262}
   - {name: follower_2L, role: follower, vehicle: crazyflie21}
   - {name: follower_3R, role: follower, vehicle: crazyflie21}
+
+robot:
+  path:
+    kind: line
+    speed_mps: 0.0                 # set per condition by the campaign (--speeds) or --speed
+    accel_mps2: 0.5
+    start_delay_s: 2.0             # the robot drives off once the swarm is airborne
+
+planner:
+  # The paper limits the drones' speed "to prevent the crash" (section IV-C): 2 m/s lets the
+  # swarm close on a 1.5 m/s robot from 4 m behind in about 10 s.
+  max_velocity_mps: 2.0

@@ -1,0 +1,145 @@
+"""The ground station's phases and fault exits, flown in a kinematic world (no physics, no
+rendering) so each behaviour is checked in isolation and fast."""
+
+import numpy as np
+import pytest
+
+from swarmhive.config import load_scenario
+from swarmhive.mission.ground_station import GroundStation
+from swarmhive.mission.interface import check_backend
+from swarmhive.mission.phases import Phase
+from tests.mission.kinematic_world import KinematicWorld, start_line
+
+
+def fly(world: KinematicWorld, gs: GroundStation, max_t: float = 90.0) -> list[Phase]:
+    dt = 1.0 / gs.scenario.mission.control_rate_hz
+    t = 0.0
+    while not gs.finished and t < max_t:
+        t += dt
+        world.send(gs.tick(world.advance(t)))
+    return [change.phase for change in gs.log.phases]
+
+
+def landing_errors(world: KinematicWorld, gs: GroundStation) -> np.ndarray:
+    return np.linalg.norm(world.touchdown_xy - gs.formation.slots, axis=1)
+
+
+@pytest.fixture
+def scenario():
+    return load_scenario()
+
+
+def test_kinematic_world_passes_the_backend_conformance_check(scenario):
+    check_backend(KinematicWorld(scenario, start_line(scenario)))
+
+
+def test_static_platform_goes_through_every_phase_and_lands_on_the_slots(scenario):
+    world = KinematicWorld(scenario, start_line(scenario))
+    gs = GroundStation(scenario, "paper")
+    phases = fly(world, gs)
+    assert phases[:4] == [Phase.SEARCH, Phase.TRACK, Phase.DESCEND, Phase.LANDED]
+    assert world.landed.all()
+    assert landing_errors(world, gs).max() < 0.03
+
+
+def test_followers_take_the_left_and_right_slots(scenario):
+    world = KinematicWorld(scenario, start_line(scenario))
+    gs = GroundStation(scenario, "paper")
+    fly(world, gs)
+    names = [d.name for d in scenario.drones]
+    slots = dict(zip(names, gs.formation.slots, strict=True))
+    assert slots["leader"] == pytest.approx([0.0, 0.0])
+    assert slots["follower_2L"][1] > 0.1 and slots["follower_3R"][1] < -0.1
+
+
+@pytest.mark.parametrize("method", ["paper", "predictive"])
+def test_moving_platform_lands_within_the_paper_threshold(scenario, method):
+    world = KinematicWorld(scenario, start_line(scenario), robot_speed_mps=1.0)
+    gs = GroundStation(scenario, method)
+    fly(world, gs)
+    assert gs.phase == Phase.LANDED
+    assert landing_errors(world, gs).max() < 0.15
+
+
+def test_predictive_removes_the_latency_lag_of_the_paper_method(scenario):
+    errors = {}
+    for method in ("paper", "predictive"):
+        world = KinematicWorld(scenario, start_line(scenario), latency_s=0.1,
+                               robot_speed_mps=1.0)
+        gs = GroundStation(scenario, method)
+        fly(world, gs)
+        errors[method] = landing_errors(world, gs).mean()
+    # Hold-last lands about speed x latency = 10 cm behind; prediction removes most of it.
+    assert errors["paper"] > 0.06
+    assert errors["predictive"] < 0.5 * errors["paper"]
+
+
+def test_lost_tag_holds_searches_again_and_aborts_to_a_safe_landing(scenario):
+    def occluded(t):  # the tag is seen for the first 2.5 s only, then never again
+        return t > 2.5
+
+    world = KinematicWorld(scenario, start_line(scenario, distance_m=4.0), occluded=occluded)
+    gs = GroundStation(scenario, "paper")
+    phases = fly(world, gs)
+    assert Phase.HOLD in phases and Phase.SEARCH in phases[1:]
+    assert gs.log.retries == scenario.mission.max_search_retries
+    assert phases[-2:] == [Phase.ABORT, Phase.DONE]
+    assert gs.cut.all()
+    # The safe spot is away from the robot: every drone ends farther from the pad than 1 m.
+    pad = world.platform_position(world.t)
+    assert np.all(np.linalg.norm(world.positions[:, :2] - pad[:2], axis=1) > 1.0)
+
+
+def test_time_out_aborts_to_a_safe_landing(scenario):
+    scenario = scenario.with_overrides(**{"mission.time_limit_s": 4.0})
+    world = KinematicWorld(scenario, start_line(scenario, distance_m=4.0))
+    gs = GroundStation(scenario, "paper")
+    phases = fly(world, gs)
+    assert Phase.ABORT in phases and phases[-1] == Phase.DONE
+    assert any(c.reason == "time-out" for c in gs.log.phases)
+
+
+def test_swarm_pushed_out_of_threshold_during_descent_climbs_back_to_track(scenario):
+    world = KinematicWorld(scenario, start_line(scenario))
+    gs = GroundStation(scenario, "paper")
+    dt = 1.0 / scenario.mission.control_rate_hz
+    t, pushed = 0.0, False
+    while not gs.finished and t < 90:
+        t += dt
+        command = gs.tick(world.advance(t))
+        if gs.phase == Phase.DESCEND and not pushed and t - gs.phase_since > 0.3:
+            world.positions[:, 0] -= 0.5  # a gust shoves the whole swarm back
+            pushed = True
+        world.send(command)
+    phases = [c.phase for c in gs.log.phases]
+    descend = phases.index(Phase.DESCEND)
+    assert phases[descend + 1] == Phase.TRACK
+    assert phases[-1] == Phase.LANDED
+
+
+def test_a_late_burst_of_detections_is_absorbed(scenario):
+    world = KinematicWorld(scenario, start_line(scenario), robot_speed_mps=0.5)
+    original_advance = world.advance
+    held = []
+
+    def bursty_advance(until_t):
+        obs = original_advance(until_t)
+        if 6.0 < until_t < 7.0:  # the link stalls for a second ...
+            held.extend(obs.detections)
+            return type(obs)(obs.t, obs.mocap, [], obs.link_ok)
+        if held and until_t >= 7.0:  # ... then delivers everything at once
+            burst = held + list(obs.detections)
+            held.clear()
+            return type(obs)(obs.t, obs.mocap, burst, obs.link_ok)
+        return obs
+
+    world.advance = bursty_advance
+    gs = GroundStation(scenario, "predictive")
+    fly(world, gs)
+    assert gs.phase == Phase.LANDED
+    assert landing_errors(world, gs).max() < 0.15
+
+
+def test_unknown_method_is_refused(scenario):
+    with pytest.raises(ValueError, match="unknown method"):
+        GroundStation(scenario, "magic")

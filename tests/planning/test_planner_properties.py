@@ -8,26 +8,29 @@ from hypothesis import strategies as st
 from point_swarm import clearances, fly
 
 from swarmhive.config import PlannerSpec
-from swarmhive.planning import ApfPlanner
+from swarmhive.planning import ApfPlanner, delta_slots, formation_goals
 
 LEADER_RADIUS_M = 0.12  # paper.yaml leader262.body_radius_m
 FOLLOWER_RADIUS_M = 0.07  # paper.yaml crazyflie21.body_radius_m
 ARRIVAL_BOUND_S = 15.0  # 3 m of the box at 1 m/s plus settling and detours, doubled
 
 
-def _spread_points(rng, radii, low, high, gap_m):
-    """Random points in a box, every pair of bodies at least gap_m apart (rejection)."""
+def _spread_points(rng, radii, low, high, gap_m, stretch=1.0):
+    """Random points in a box, every pair of bodies at least gap_m apart (rejection), in the
+    planner's metric stretched vertically by `stretch`."""
+    scale = np.array([1.0, 1.0, 1.0 / stretch])
     points = []
     while len(points) < len(radii):
         q = rng.uniform(low, high)
         k = len(points)
-        if all(np.linalg.norm(q - p) - radii[k] - radii[i] >= gap_m for i, p in enumerate(points)):
+        if all(np.linalg.norm((q - p) * scale) - radii[k] - radii[i] >= gap_m
+               for i, p in enumerate(points)):
             points.append(q)
     return np.array(points)
 
 
 @st.composite
-def swarms(draw):
+def swarms(draw, stretch=1.0):
     n = draw(st.integers(2, 20))
     seed = draw(st.integers(0, 2**32 - 1))
     planar = draw(st.booleans())
@@ -36,8 +39,8 @@ def swarms(draw):
     radii[0] = LEADER_RADIUS_M
     high = [1.0, 1.0, 1.0 if planar else 2.0]
     # Goals mutually feasible: clearance beyond the safety clearance (0.03 m) with a margin.
-    start = _spread_points(rng, radii, [-1.0, -1.0, 1.0], high, 0.05)
-    goals = _spread_points(rng, radii, [-1.0, -1.0, 1.0], high, 0.05)
+    start = _spread_points(rng, radii, [-1.0, -1.0, 1.0], high, 0.05, stretch)
+    goals = _spread_points(rng, radii, [-1.0, -1.0, 1.0], high, 0.05, stretch)
     return start, goals, radii
 
 
@@ -51,6 +54,16 @@ def test_random_swarms_stay_clear_and_reach_their_goals(swarm) -> None:
     assert flight.reached_s is not None, np.linalg.norm(flight.positions[-1] - goals, axis=1)
     speeds = np.linalg.norm(flight.velocities, axis=2)
     assert speeds.max() <= spec.max_velocity_mps + 1e-9
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(swarms(stretch=1.5))
+def test_random_swarms_with_downwash_ellipsoids_stay_clear_and_arrive(swarm) -> None:
+    start, goals, radii = swarm
+    spec = PlannerSpec(vertical_stretch=1.5)
+    flight = fly(start, goals, radii, spec, duration_s=ARRIVAL_BOUND_S)
+    assert flight.min_clearance_m >= spec.safety_clearance_m  # in the stretched metric
+    assert flight.reached_s is not None
 
 
 @settings(max_examples=8, deadline=None)
@@ -108,3 +121,16 @@ def test_inactive_agents_get_no_setpoint_but_still_repel() -> None:
     assert all((out.position[1] == landed).all() for out in flight.outputs)
     assert flight.min_clearance_m >= spec.safety_clearance_m
     assert flight.reached_s is not None
+
+
+def test_paper_swarm_reaches_its_delta_slots_from_behind() -> None:
+    """The paper's case: leader and two Crazyflies from a line 2 m behind to the Delta slots
+    (0.22 m apart: 0.03 m clearance, exactly the safety clearance) above a pad yawed 30 deg."""
+    radii = np.array([LEADER_RADIUS_M, FOLLOWER_RADIUS_M, FOLLOWER_RADIUS_M])
+    goals = formation_goals(np.array([0.0, 0.0, 1.05]), np.radians(30), delta_slots(0.22), 0)
+    start = np.array([[-2.0, 0.0, 1.0], [-2.0, 0.5, 1.0], [-2.0, -0.5, 1.0]])
+    spec = PlannerSpec()
+    flight = fly(start, goals, radii, spec, duration_s=ARRIVAL_BOUND_S)
+    assert flight.reached_s is not None and flight.reached_s < 8.0
+    assert flight.min_clearance_m >= spec.safety_clearance_m - 1e-9
+    assert not any(out.unreachable.any() for out in flight.outputs)

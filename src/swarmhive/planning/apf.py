@@ -14,14 +14,19 @@ landing: drones side by side at the same height (dz = 0, the pad's slots) see ex
 spherical clearance, so their horizontal spacing and landing points are unchanged; a drone
 approaching from above or below another is held a vertical gap `vertical_stretch` times larger
 and is pushed sideways apart sooner, so stacked approaches separate before they descend.
-drho/dp_i = S^2 (p_i - p_j) / |S (p_i - p_j)|, which is the unit vector of the paper when S = I.
+drho/dp_i = S^2 (p_i - p_j) / |S (p_i - p_j)|, the unit vector between centres when S = I: that
+is how we read DESIGN.md's (p - q_j)/rho_j, since with rho a clearance, dividing by rho would not
+be the gradient (a finite-difference test checks that ours is).
 
 d0_ij is the paper's d0, except with `goal_aware_influence` (the default): it shrinks to the
 clearance the two goals will have when that is smaller, so neighbouring pad slots closer than
-d0 do not push their drones off the slots (the field then is exactly zero at the formation).
+d0 do not push their drones off the slots (the field then is exactly zero at the formation),
+and eta shrinks with it as (d0_ij / d0)^4, which makes the pair's field a scaled copy of the
+paper's with the same stiffness at the zone's edge: without it a 1 mm drift into a 3 cm zone
+would command over 2 m/s. Safety near such a pair is the braking cap's job (ApfPlanner).
 
-Pairs: all i < j below `DENSE_PAIR_LIMIT` agents, else only pairs within d0 plus the two largest
-radii (scipy cKDTree), since farther pairs contribute exactly nothing: O(N) for a sparse swarm.
+Pairs: all i < j (filtered by distance) up to `DENSE_PAIR_LIMIT` agents, else a cKDTree query
+within the cut-off; farther pairs contribute exactly nothing: O(N) for a sparse swarm.
 """
 
 from __future__ import annotations

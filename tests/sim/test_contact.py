@@ -163,7 +163,21 @@ def test_classify_touch_outcomes():
 
 def test_pair_contacts_need_overlap_of_the_body_radii():
     pairs = PairContacts(np.array([0.07, 0.12]))
-    pairs.update(0.0, np.array([[0.0, 0.0, 1.0], [0.2, 0.0, 1.0]]), np.ones(2, dtype=bool))
+    pairs.update(0.0, np.array([[0.0, 0.0, 1.0], [0.2, 0.0, 1.0]]).T, np.ones(2, dtype=bool))
     assert pairs.collisions == [] and pairs.min_clearance_m == pytest.approx(0.01)
-    pairs.update(0.1, np.array([[0.0, 0.0, 1.0], [0.18, 0.0, 1.0]]), np.ones(2, dtype=bool))
+    pairs.update(0.1, np.array([[0.0, 0.0, 1.0], [0.18, 0.0, 1.0]]).T, np.ones(2, dtype=bool))
     assert pairs.collisions == [(0.1, 0, 1)]
+
+
+def test_small_and_large_swarms_find_the_same_contacts():
+    rng = np.random.default_rng(5)
+    positions = rng.uniform(0.0, 1.5, (3, 40))
+    airborne = rng.random(40) < 0.8
+    radii = np.where(rng.random(40) < 0.5, 0.07, 0.12)
+    gram, pairwise = PairContacts(radii), PairContacts(radii)
+    pairwise.GRAM_ABOVE_N = 1000  # force the pair-difference path
+    for t, shift in enumerate((0.0, 0.01, 0.02)):
+        gram.update(float(t), positions + shift * t, airborne)
+        pairwise.update(float(t), positions + shift * t, airborne)
+    assert gram.collisions == pairwise.collisions and len(gram.collisions) > 0
+    assert gram.min_clearance_m == pytest.approx(pairwise.min_clearance_m, abs=1e-12)

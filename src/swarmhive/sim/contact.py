@@ -71,27 +71,53 @@ class PairContacts:
     Contact: centre distance below the sum of body radii. Each pair is recorded once per episode
     (again only after it has separated), where at least one of the two is airborne; the minimum
     clearance (distance minus radii sum) is over pairs both airborne.
+
+    Per update, squared distances of all pairs come from one vector of pair differences (small
+    swarms) or one Gram matrix (large ones); only the pairs close enough to matter (closer than
+    the clearance so far, or touching) are looked at further.
     """
 
+    GRAM_ABOVE_N = 16
+
     def __init__(self, body_radius: np.ndarray):
-        n = len(body_radius)
-        self.i, self.j = np.triu_indices(n, 1)
-        self.radii_sum = body_radius[self.i] + body_radius[self.j]
-        self.in_contact = np.zeros(len(self.i), dtype=bool)
+        self.radius = np.asarray(body_radius, dtype=float)
+        self._pair_i, self._pair_j = np.triu_indices(len(self.radius), 1)
+        self._pair_radii = self.radius[self._pair_i] + self.radius[self._pair_j]
+        self.max_radii_sum = 2.0 * float(self.radius.max()) if len(self.radius) else 0.0
+        self.in_contact: set[tuple[int, int]] = set()
         self.collisions: list[tuple[float, int, int]] = []
         self.min_clearance_m = float("inf")
 
     def update(self, t: float, positions: np.ndarray, airborne: np.ndarray) -> None:
-        if len(self.i) == 0:
+        """positions (3, N) m (rows x, y, z); airborne (N,) bool (flying, not resting)."""
+        n = len(self.radius)
+        if n < 2:
             return
-        delta = positions[self.i] - positions[self.j]
-        clearance = np.sqrt(np.einsum("ij,ij->i", delta, delta)) - self.radii_sum
-        both = airborne[self.i] & airborne[self.j]
-        if both.any():
-            self.min_clearance_m = min(self.min_clearance_m, float(clearance[both].min()))
-        touching = (clearance < 0.0) & (airborne[self.i] | airborne[self.j])
-        new = touching & ~self.in_contact
-        if new.any():
-            for k in np.flatnonzero(new):
-                self.collisions.append((t, int(self.i[k]), int(self.j[k])))
+        if n <= self.GRAM_ABOVE_N:  # every pair, as vectors over the N (N - 1) / 2 pairs
+            i, j = self._pair_i, self._pair_j
+            delta = positions[:, i] - positions[:, j]
+            clearance = np.sqrt(np.einsum("ij,ij->j", delta, delta)) - self._pair_radii
+        else:  # squared distances from the Gram matrix, then only the pairs that may matter
+            squares = np.einsum("ij,ij->j", positions, positions)
+            d2 = squares[:, None] + squares[None, :]
+            d2 -= 2.0 * (positions.T @ positions)
+            reach = min(max(self.min_clearance_m, 0.0) + self.max_radii_sum, 1e9)
+            i, j = np.nonzero(d2 < reach * reach)
+            upper = i < j
+            i, j = i[upper], j[upper]
+            clearance = np.sqrt(d2[i, j].clip(0.0)) - (self.radius[i] + self.radius[j])
+        if not len(i):
+            self.in_contact = set()
+            return
+        air_i, air_j = airborne[i], airborne[j]
+        lowest = np.where(air_i & air_j, clearance, np.inf).min()
+        if lowest < self.min_clearance_m:
+            self.min_clearance_m = float(lowest)
+        hits = (clearance < 0.0) & (air_i | air_j)
+        if not hits.any():
+            self.in_contact = set()
+            return
+        touching = {(int(i[k]), int(j[k])) for k in np.flatnonzero(hits)}
+        for pair in sorted(touching - self.in_contact):
+            self.collisions.append((t, *pair))
         self.in_contact = touching

@@ -21,7 +21,7 @@ import numpy as np
 
 from swarmhive.config import ControllerGains
 from swarmhive.mission.interface import Mode
-from swarmhive.sim.dynamics import GRAVITY, MIX_GEOMETRY_INV, VehicleArrays
+from swarmhive.sim.dynamics import GRAVITY, MIX_GEOMETRY_INV, POS, QUAT, RATES, VEL, VehicleArrays
 
 POSITION_LOOP_HZ = 100.0  # firmware: POSITION_RATE = RATE_100_HZ (stabilizer_types.h)
 
@@ -171,16 +171,16 @@ class OnboardController:
         """One controller tick at dt on `RigidBodies.state` (13, N): rotor-speed commands (4, N)
         within the rotor limits (zero for drones not armed)."""
         if self._tick % self.position_every == 0:
-            self.position_loop(state[0:3], state[3:6])
+            self.position_loop(state[POS], state[VEL])
         self._tick += 1
-        q, qd = state[6:10], self.desired_quaternion
+        q, qd = state[QUAT], self.desired_quaternion
         # Rotation from desired to current attitude, in the body frame.
         error = CONJUGATE_PRODUCT_MAP_T @ (qd[:, None, :] * q[None, :, :]).reshape(16, -1)
         rate_cmd = error[0:3] * (np.copysign(2.0, error[3]) * -self.kp_att)
         np.minimum(rate_cmd[2], self.max_yaw_rate, out=rate_cmd[2])
         np.maximum(rate_cmd[2], -self.max_yaw_rate, out=rate_cmd[2])
         u = self._u
-        rate_cmd -= state[10:13]
+        rate_cmd -= state[RATES]
         np.multiply(rate_cmd, self._rate_gain_mix, out=u[1:4])
         squared = MIX_GEOMETRY_INV @ u
         np.maximum(squared, self.rotor_min_sq, out=squared)

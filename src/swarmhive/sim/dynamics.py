@@ -27,12 +27,16 @@ GRAVITY = 9.81  # m/s^2
 ROTOR_DIRECTIONS = np.array([1.0, -1.0, 1.0, -1.0])  # yaw torque sign per rotor (as rotorpy)
 ROTOR_ANGLES = np.deg2rad([45.0, 135.0, 225.0, 315.0])  # X frame: rotor i at 45 + 90 i degrees
 
-# Indices into the flattened outer product of u = [qx, qy, qz, qw, wx, wy, wz] with itself.
-_QX, _QY, _QZ, _QW, _WX, _WY, _WZ = range(7)
+# Rows of `RigidBodies.state`: position, velocity, body rates, quaternion (x, y, z, w). Rates
+# before the quaternion so that the rows multiplied by per-drone factors (velocity: thrust,
+# rates: gyroscopic coefficients) are adjacent, and [rates, quaternion] is one block.
+POS, VEL, RATES, QUAT = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 13)
+# Indices into the outer product of u = state[6:13] = [wx, wy, wz, qx, qy, qz, qw] with itself.
+_WX, _WY, _WZ, _QX, _QY, _QZ, _QW = range(7)
 
 
 def _quadratic_map() -> np.ndarray:
-    """(49, 13): outer(u, u).ravel() @ M = [0 (3), z_b (3), dq/dt (4), (wy wz, wz wx, wx wy)]."""
+    """(49, 13): outer(u, u).ravel() @ M = [0 (3), z_b (3), (wy wz, wz wx, wx wy), dq/dt (4)]."""
     m = np.zeros((7, 7, 13))
     # Body z axis, third column of R(q), in homogeneous form (exact for unit q).
     m[_QX, _QZ, 3] += 2.0
@@ -44,22 +48,22 @@ def _quadratic_map() -> np.ndarray:
     m[_QY, _QY, 5] -= 1.0
     m[_QZ, _QZ, 5] += 1.0
     # dq/dt = 0.5 q (x) (omega, 0).
-    m[_QW, _WX, 6] += 0.5
-    m[_QY, _WZ, 6] += 0.5
-    m[_QZ, _WY, 6] -= 0.5
-    m[_QW, _WY, 7] += 0.5
-    m[_QZ, _WX, 7] += 0.5
-    m[_QX, _WZ, 7] -= 0.5
-    m[_QW, _WZ, 8] += 0.5
-    m[_QX, _WY, 8] += 0.5
-    m[_QY, _WX, 8] -= 0.5
-    m[_QX, _WX, 9] -= 0.5
-    m[_QY, _WY, 9] -= 0.5
-    m[_QZ, _WZ, 9] -= 0.5
+    m[_QW, _WX, 9] += 0.5
+    m[_QY, _WZ, 9] += 0.5
+    m[_QZ, _WY, 9] -= 0.5
+    m[_QW, _WY, 10] += 0.5
+    m[_QZ, _WX, 10] += 0.5
+    m[_QX, _WZ, 10] -= 0.5
+    m[_QW, _WZ, 11] += 0.5
+    m[_QX, _WY, 11] += 0.5
+    m[_QY, _WX, 11] -= 0.5
+    m[_QX, _WX, 12] -= 0.5
+    m[_QY, _WY, 12] -= 0.5
+    m[_QZ, _WZ, 12] -= 0.5
     # Gyroscopic products.
-    m[_WY, _WZ, 10] = 1.0
-    m[_WZ, _WX, 11] = 1.0
-    m[_WX, _WY, 12] = 1.0
+    m[_WY, _WZ, 6] = 1.0
+    m[_WZ, _WX, 7] = 1.0
+    m[_WX, _WY, 8] = 1.0
     return m.reshape(49, 13)
 
 
@@ -130,55 +134,61 @@ class RigidBodies:
     """The N-drone state and its fixed-step RK4 integrator.
 
     `state` is (13, N), one row per component so that every operation runs on contiguous rows:
-    position (0:3), velocity (3:6), quaternion (6:10), body rates (10:13). `rotor` is (4, N).
-    The (N, k) views `positions`, `velocities`, `quaternions`, `body_rates`, `rotor_speeds`
-    alias them (writes go through).
+    position (POS), velocity (VEL), body rates (RATES), quaternion x, y, z, w (QUAT). `rotor` is
+    (4, N). The (N, k) views `positions`, `velocities`, `quaternions`, `body_rates`,
+    `rotor_speeds` alias them (writes go through).
     """
 
     def __init__(self, params: VehicleArrays, dt: float):
         self.params = params
         self.dt = float(dt)
         n = params.n
-        self.state = np.zeros((13, n))
-        self.state[9] = 1.0
+        # RK4 workspace: the state and its four stage derivatives in one block, so that each
+        # stage state and the final update are a single matrix product over it.
+        self._block = np.zeros((5, 13, n))
+        self._block_flat = self._block.reshape(5, 13 * n)
+        self.state = self._block[0]
+        self._k = self._block[1:]
+        self.state[12] = 1.0
         self.rotor = np.zeros((4, n))
         self.wind = np.zeros((3, n))  # m/s world frame, air velocity at each drone
         self.thrust_factor = np.ones(n)  # ground effect multiplier on thrust, set per step
-        self.positions = self.state[0:3].T
-        self.velocities = self.state[3:6].T
-        self.quaternions = self.state[6:10].T
-        self.body_rates = self.state[10:13].T
+        self.positions = self.state[POS].T
+        self.velocities = self.state[VEL].T
+        self.quaternions = self.state[QUAT].T
+        self.body_rates = self.state[RATES].T
         self.rotor_speeds = self.rotor.T
-        self._gyro = np.ascontiguousarray(params.gyro_coeff.T)
         # Drag -c v / m with the body coefficients applied along world axes: exact for a level
         # drone and within (1 - cos tilt) * (c_z - c_xy) otherwise, a few % of a small force.
         self._drag_world = np.ascontiguousarray((-params.drag / params.mass[:, None]).T)
         self._has_drag = bool(np.any(params.drag != 0.0))
-        self._accel_held = np.zeros((3, n))
-        self._accel_held[2] = -GRAVITY
+        # Per stage (t, t + h/2, t + h), rows 3:9 of the derivative are quadratic terms times
+        # `_scale` plus `_offset`: velocity (z_b * thrust + gravity and drag), rates (gyroscopic
+        # products * (Iyy - Izz) / Ixx ... + rotor torques / inertia).
+        self._scale = np.zeros((3, 6, n))
+        self._scale[:, 3:6] = params.gyro_coeff.T
+        self._offset = np.zeros((3, 6, n))
+        self._offset[:, 2] = -GRAVITY
         self._steps = 0
         # Exact motor lag over 0, h/2, h: r(t) = c + (r0 - c) exp(-t / tau).
         self._decay = np.exp(-np.array([0.0, 0.5, 1.0])[:, None, None] * self.dt
                              / params.motor_tau[None, None, :])
-        self._k = np.empty((4, 13, n))
-        self._k_flat = self._k.reshape(4, 13 * n)
         self._stage = np.empty((13, n))
-        self._rk_weights = np.array([1.0, 2.0, 2.0, 1.0]) * (self.dt / 6.0)
+        h = self.dt
+        self._stage_weights = np.array([[1.0, 0.5 * h, 0.0, 0.0, 0.0],
+                                        [1.0, 0.0, 0.5 * h, 0.0, 0.0],
+                                        [1.0, 0.0, 0.0, h, 0.0]])
+        self._final_weights = np.array([1.0, h / 6.0, h / 3.0, h / 3.0, h / 6.0])
 
-    def derivative(self, x: np.ndarray, thrust: np.ndarray, torque: np.ndarray,
-                   out: np.ndarray) -> np.ndarray:
-        """d(state)/dt at state `x` (13, N) with specific thrust `thrust` (N,) m/s^2 and angular
-        acceleration from the rotors `torque` (3, N) rad/s^2; `self._accel_held` adds gravity and
-        drag, held over the step."""
-        qw = x[6:13]
-        np.matmul(QUADRATIC_MAP_T, (qw[:, None, :] * qw[None, :, :]).reshape(49, -1), out=out)
-        out[0:3] = x[3:6]
-        acc = out[3:6]
-        acc *= thrust
-        acc += self._accel_held
-        rates = out[10:13]
-        rates *= self._gyro
-        rates += torque
+    def derivative(self, x: np.ndarray, stage: int, out: np.ndarray) -> np.ndarray:
+        """d(state)/dt at state `x` (13, N) with the rotor wrench of RK `stage` (0: t, 1: t + h/2,
+        2: t + h) set by `step`; gravity and drag are held over the step."""
+        u = x[6:13]
+        np.matmul(QUADRATIC_MAP_T, (u[:, None, :] * u[None, :, :]).reshape(49, -1), out=out)
+        out[POS] = x[VEL]
+        scaled = out[3:9]
+        scaled *= self._scale[stage]
+        scaled += self._offset[stage]
         return out
 
     def specific_wrench(self, rotor_speeds: np.ndarray) -> np.ndarray:
@@ -195,28 +205,27 @@ class RigidBodies:
         """
         rotors = rotor_commands + (self.rotor - rotor_commands) * self._decay  # t, t+h/2, t+h
         u = self.specific_wrench(rotors)
-        thrust = u[:, 0] * self.thrust_factor
-        torque = u[:, 1:4]
-        h, x, k, stage = self.dt, self.state, self._k, self._stage
+        np.multiply(u[:, 0:1], self.thrust_factor, out=self._scale[:, 0:3])
+        self._offset[:, 3:6] = u[:, 1:4]
         if self._has_drag:
-            np.multiply(x[3:6] - self.wind, self._drag_world, out=self._accel_held)
-            self._accel_held[2] -= GRAVITY
-        self.derivative(x, thrust[0], torque[0], k[0])
-        np.multiply(k[0], 0.5 * h, out=stage)
-        stage += x
-        self.derivative(stage, thrust[1], torque[1], k[1])
-        np.multiply(k[1], 0.5 * h, out=stage)
-        stage += x
-        self.derivative(stage, thrust[1], torque[1], k[2])
-        np.multiply(k[2], h, out=stage)
-        stage += x
-        self.derivative(stage, thrust[2], torque[2], k[3])
-        x += (self._rk_weights @ self._k_flat).reshape(x.shape)
+            held = np.multiply(self.state[VEL] - self.wind, self._drag_world)
+            held[2] -= GRAVITY
+            self._offset[:, 0:3] = held
+        x, k, stage, flat = self.state, self._k, self._stage, self._block_flat
+        self.derivative(x, 0, k[0])
+        np.matmul(self._stage_weights[0], flat, out=stage.reshape(-1))
+        self.derivative(stage, 1, k[1])
+        np.matmul(self._stage_weights[1], flat, out=stage.reshape(-1))
+        self.derivative(stage, 1, k[2])
+        np.matmul(self._stage_weights[2], flat, out=stage.reshape(-1))
+        self.derivative(stage, 2, k[3])
+        np.matmul(self._final_weights, flat, out=stage.reshape(-1))
+        x[...] = stage
         self.rotor[...] = rotors[2]
         self._steps += 1
         if self._steps % 8 == 0:  # RK4 keeps |q| within 1e-12 per step; renormalise now and then
             self.normalize()
 
     def normalize(self) -> None:
-        q = self.state[6:10]
+        q = self.state[QUAT]
         q /= np.sqrt(np.einsum("ij,ij->j", q, q))

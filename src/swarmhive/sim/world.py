@@ -28,7 +28,7 @@ from swarmhive.sim.contact import (
     surface_heights,
 )
 from swarmhive.sim.controller import OnboardController
-from swarmhive.sim.dynamics import RigidBodies, VehicleArrays, ground_effect_factor
+from swarmhive.sim.dynamics import POS, RigidBodies, VehicleArrays, ground_effect_factor
 from swarmhive.sim.high_level import HighLevelCommander, HighLevelKind
 from swarmhive.sim.mocap import MocapSystem
 from swarmhive.sim.robot import PlatformState, Robot
@@ -181,7 +181,7 @@ class World:
 
     def _after_step(self) -> None:
         if self._steps % self._pair_every == 0 and self.n > 1:
-            self.pairs.update(self.t, self.positions, self.status == DroneStatus.FLYING)
+            self.pairs.update(self.t, self.bodies.state[POS], self._flying_mask)
         if self.mocap.due(self.t):
             self.mocap.capture(self.t, self.positions, self.quaternions)
 
@@ -325,7 +325,8 @@ class World:
 
     def _refresh_sets(self) -> None:
         s = self.status
-        self._flying_idx = np.flatnonzero(s == DroneStatus.FLYING)
+        self._flying_mask = s == DroneStatus.FLYING
+        self._flying_idx = np.flatnonzero(self._flying_mask)
         self._floor_idx = np.flatnonzero((s == DroneStatus.IDLE) | (s == DroneStatus.LANDED_FLOOR))
         self._pad_idx = np.flatnonzero(s == DroneStatus.LANDED_PAD)
         self._crashed_idx = np.flatnonzero(s == DroneStatus.CRASHED)

@@ -108,42 +108,49 @@ def cap_closing_speed(
     if len(i) == 0:
         return v
     limit = braking_speed_limit(gap_m, brake_accel, dt)
-    grad_sq = np.maximum(np.einsum("pk,pk->p", grad, grad), _TINY)
-    share_i = np.where(movable[j], 0.5, 1.0) * movable[i]
-    share_j = np.where(movable[i], 0.5, 1.0) * movable[j]
     n = len(v)
     # A pair closes no faster than the sum of its speeds: pairs within their limit at those
-    # speeds are skipped, and later passes see only pairs touching an agent just pushed.
-    speed = np.sqrt(np.einsum("nk,nk->n", v, v))
+    # speeds are skipped, and later passes see only pairs touching an agent just pushed. A
+    # pair that touches no changed agent keeps the velocities it was checked with.
+    speed = row_norm(v)
     work = np.flatnonzero((movable[i] | movable[j]) & (speed[i] + speed[j] > limit))
+    changed_any = np.zeros(n, dtype=bool)
     for _ in range(iterations):
         wi, wj = i[work], j[work]
-        closing = -np.einsum("pk,pk->p", grad[work], v[wi] - v[wj])
-        excess = closing - limit[work]
+        excess = -np.einsum("pk,pk->p", grad[work], v[wi] - v[wj]) - limit[work]
         violated = excess > 1e-12
         if not violated.any():
             break
         k = work[violated]
-        push = (excess[violated] / grad_sq[k])[:, None] * grad[k]
-        v += scatter_rows(i[k], push * share_i[k, None], n)
-        v -= scatter_rows(j[k], push * share_j[k, None], n)
+        ki, kj = i[k], j[k]
+        grad_sq = np.maximum(np.einsum("pk,pk->p", grad[k], grad[k]), _TINY)
+        push = (excess[violated] / grad_sq)[:, None] * grad[k]
+        share_i = np.where(movable[kj], 0.5, 1.0) * movable[ki]
+        share_j = np.where(movable[ki], 0.5, 1.0) * movable[kj]
+        v += scatter_rows(ki, push * share_i[:, None], n)
+        v -= scatter_rows(kj, push * share_j[:, None], n)
         changed = np.zeros(n, dtype=bool)
-        changed[i[k]] = changed[j[k]] = True
+        changed[ki] = changed[kj] = True
+        changed_any |= changed
         work = np.flatnonzero(changed[i] | changed[j])
+    if not changed_any.any():
+        return v
     # The passes may lengthen v a little where several pushes add up: back to max_speed.
     v *= np.minimum(1.0, max_speed / np.maximum(row_norm(v), _TINY))[:, None]
     # Any pair still closing too fast (a squeeze the passes did not settle) stops its movable
     # agents; stopping one may make a neighbour's approach too fast, so repeat until none is.
+    check = np.flatnonzero(changed_any[i] | changed_any[j])
     for _ in range(n):
-        closing = -np.einsum("pk,pk->p", grad, v[i] - v[j])
-        offending = closing > limit + 1e-9
+        ci, cj = i[check], j[check]
+        offending = -np.einsum("pk,pk->p", grad[check], v[ci] - v[cj]) > limit[check] + 1e-9
         stop = np.zeros(n, dtype=bool)
-        stop[i[offending]] = True
-        stop[j[offending]] = True
+        stop[ci[offending]] = True
+        stop[cj[offending]] = True
         stop &= movable & (v != 0.0).any(axis=1)
         if not stop.any():
             break
         v[stop] = 0.0
+        check = np.flatnonzero(stop[i] | stop[j])
     return v
 
 

@@ -5,6 +5,7 @@ Step-response targets come from the Crazyflie firmware's default PID gains
 linearised, that cascade is a second-order loop with omega_n ~ 3 rad/s and damping ~ 0.75
 (< 5 % overshoot), and the 1 m/s velocity limit makes a 1 m step take about a second, which is
 what logged Crazyflie steps with the PID controller show (rise ~ 1 s, settled in ~2 s).
+The tests fly the firmware defaults (`ControllerGains()`), whatever a scenario file tunes.
 """
 
 import numpy as np
@@ -19,8 +20,12 @@ START = np.array([[0.0, 0.0, 0.0], [-1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]])
 AWAY = np.array([-4.0, 0.0, 0.0])  # the robot stands at the origin: keep clear of it
 
 
+def firmware_defaults():
+    return load_scenario().with_overrides(**{"robot.path.kind": "stationary", "controllers": {}})
+
+
 def airborne_world(height=1.5, scenario=None, seed=0) -> World:
-    scenario = scenario or load_scenario().with_overrides(**{"robot.path.kind": "stationary"})
+    scenario = scenario or firmware_defaults()
     world = World(scenario, np.random.default_rng(seed), START + AWAY, np.zeros(3))
     hold(world, Mode.POSITION, START + AWAY + [0.0, 0.0, height])
     world.step_to(4.0)
@@ -140,8 +145,7 @@ def test_motor_cut_stops_the_rotors_at_once_and_stays_latched():
 
 
 def test_high_level_takeoff_goto_land_and_stop():
-    scenario = load_scenario().with_overrides(**{"robot.path.kind": "stationary"})
-    world = World(scenario, np.random.default_rng(0), START + AWAY, np.zeros(3))
+    world = World(firmware_defaults(), np.random.default_rng(0), START + AWAY, np.zeros(3))
     world.high_level(1, "takeoff", np.array([1.0]), 0.0, 2.0)
     world.step_to(3.0)
     assert world.positions[1, 2] == pytest.approx(1.0, abs=0.02)

@@ -63,7 +63,8 @@ def test_step_to_lands_on_the_step_grid_at_or_just_past_the_target():
 
 
 def test_platform_state_is_the_robots():
-    world = World(load_scenario().with_overrides(**{"robot.path.speed_mps": 1.0}),
+    world = World(load_scenario().with_overrides(**{"robot.path.speed_mps": 1.0,
+                                                    "robot.path.start_delay_s": 0.0}),
                   np.random.default_rng(0), START, np.zeros(3))
     world.step_to(2.0)
     now = world.platform_state()

@@ -70,6 +70,7 @@ class OnboardController:
         self.max_climb = g["max_climb_rate_mps"]
         self.max_yaw_rate = g["max_yaw_rate_rad_s"]
         self.pos_integral_limit = g["pos_integral_limit_m"]
+        self._use_pos_integral = bool(np.any(self.ki_pos != 0.0))
         self.vel_integral_limit = g["vel_integral_limit_mps"]
         # Collective thrust limit per unit mass: what the rotors can give at full speed.
         self.max_specific_thrust = 4.0 * params.thrust_coeff * params.rotor_max**2 / params.mass
@@ -78,11 +79,12 @@ class OnboardController:
         # The mixer inverts u = (MIX_GEOMETRY @ r2) * mix_scale; fold 1 / mix_scale into gains.
         self._thrust_to_mix = 1.0 / params.mix_scale[0]
         self._rate_gain_mix = self.kp_rate / params.mix_scale[1:4]
+        self._two_kp_att = 2.0 * self.kp_att
+        self._rotor_max_sq_armed = np.zeros(n)
         self.modes = np.full(n, int(Mode.IDLE))
         self.cut_latched = np.zeros(n, dtype=bool)
         self.disabled = np.zeros(n, dtype=bool)  # broken (crashed): motors never run again
         self.armed = np.zeros(n, dtype=bool)
-        self._armed_mask = np.zeros(n)
         self._target = np.zeros((10, n))  # position, velocity, acceleration, yaw
         self._target_p, self._target_v = self._target[0:3], self._target[3:6]
         self._target_a, self._target_yaw = self._target[6:9], self._target[9]
@@ -114,7 +116,7 @@ class OnboardController:
         self.pos_integral[:, newly] = 0.0
         self.vel_integral[:, newly] = 0.0
         self.armed = armed
-        self._armed_mask = armed.astype(float)
+        self._rotor_max_sq_armed = np.where(armed, self.rotor_max_sq, 0.0)
         self.modes = modes
 
     def disable(self, mask: np.ndarray) -> None:
@@ -130,42 +132,47 @@ class OnboardController:
         positions, velocities: (3, N) rows of the state."""
         dt = self.position_dt
         error = self._target_p - positions
-        self.pos_integral += error * dt
-        np.clip(self.pos_integral, -self.pos_integral_limit, self.pos_integral_limit,
-                out=self.pos_integral)
-        v_cmd = self.kp_pos * error + self.ki_pos * self.pos_integral + self._target_v
+        v_cmd = self.kp_pos * error
+        v_cmd += self._target_v
+        if self._use_pos_integral:
+            self.pos_integral += error * dt
+            np.minimum(self.pos_integral, self.pos_integral_limit, out=self.pos_integral)
+            np.maximum(self.pos_integral, -self.pos_integral_limit, out=self.pos_integral)
+            v_cmd += self.ki_pos * self.pos_integral
         # Velocity limits as the firmware's xyVelMax / zVelMax.
         speed_xy = np.hypot(v_cmd[0], v_cmd[1])
         v_cmd[0:2] *= np.minimum(1.0, self.max_velocity / np.maximum(speed_xy, 1e-9))
-        np.clip(v_cmd[2], -self.max_climb, self.max_climb, out=v_cmd[2])
+        np.minimum(v_cmd[2], self.max_climb, out=v_cmd[2])
+        np.maximum(v_cmd[2], -self.max_climb, out=v_cmd[2])
         v_error = v_cmd - velocities
         self.vel_integral += v_error * dt
-        np.clip(self.vel_integral, -self.vel_integral_limit, self.vel_integral_limit,
-                out=self.vel_integral)
-        thrust = self.kp_vel * v_error + self.ki_vel * self.vel_integral + self._target_a
-        thrust[2] = np.maximum(thrust[2] + GRAVITY, 0.2 * GRAVITY)
+        np.minimum(self.vel_integral, self.vel_integral_limit, out=self.vel_integral)
+        np.maximum(self.vel_integral, -self.vel_integral_limit, out=self.vel_integral)
+        f = self.kp_vel * v_error  # specific thrust vector, m/s^2
+        f += self.ki_vel * self.vel_integral
+        f += self._target_a
+        f[2] += GRAVITY
+        np.maximum(f[2], 0.2 * GRAVITY, out=f[2])
         # Tilt limit: shorten the horizontal part so the thrust stays within max tilt.
-        horizontal = np.hypot(thrust[0], thrust[1])
-        limit = thrust[2] * self.tan_tilt
-        thrust[0:2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))
-        magnitude = np.sqrt(np.einsum("ij,ij->j", thrust, thrust))
+        horizontal = np.hypot(f[0], f[1])
+        f[0:2] *= np.minimum(1.0, f[2] * self.tan_tilt / np.maximum(horizontal, 1e-9))
+        magnitude = np.sqrt(np.einsum("ij,ij->j", f, f))
         self.specific_thrust = np.minimum(magnitude, self.max_specific_thrust)
         self._u[0] = self.specific_thrust * self._thrust_to_mix
-        # Desired attitude: yaw about world z, then the tilt taking z to the thrust direction in
-        # the yawed frame (a quaternion from two vectors, no Euler angles, no singularity).
-        z = thrust / magnitude
-        c, s = np.cos(0.5 * self._target_yaw), np.sin(0.5 * self._target_yaw)
-        cos_yaw, sin_yaw = c * c - s * s, 2.0 * s * c
-        bx = cos_yaw * z[0] + sin_yaw * z[1]  # z expressed in the yawed frame
-        by = -sin_yaw * z[0] + cos_yaw * z[1]
-        tw = 1.0 + z[2]
-        norm = np.sqrt(bx * bx + by * by + tw * tw)
-        tx, ty, tw = -by / norm, bx / norm, tw / norm
-        q = self.desired_quaternion  # yaw (x) tilt, yaw = (0, 0, s, c)
-        q[0] = c * tx - s * ty
-        q[1] = c * ty + s * tx
-        q[2] = s * tw
-        q[3] = c * tw
+        # Desired attitude = yaw (x) tilt: yaw about world z, then the shortest rotation taking z
+        # to the thrust direction in the yawed frame (no Euler angles, no singularity short of
+        # thrust pointing down). With c, s = cos, sin(yaw / 2) and z = f / |f| this reduces to
+        # q = (s z0 - c z1, c z0 + s z1, s (1 + z2), c (1 + z2)) / sqrt(2 (1 + z2)).
+        half = 0.5 * self._target_yaw
+        c, s = np.cos(half), np.sin(half)
+        lift = magnitude + f[2]
+        inv = 1.0 / np.sqrt(2.0 * magnitude * lift)
+        cs, ss = c * inv, s * inv
+        q = self.desired_quaternion
+        np.subtract(ss * f[0], cs * f[1], out=q[0])
+        np.add(cs * f[0], ss * f[1], out=q[1])
+        np.multiply(ss, lift, out=q[2])
+        np.multiply(cs, lift, out=q[3])
 
     def compute(self, state: np.ndarray) -> np.ndarray:
         """One controller tick at dt on `RigidBodies.state` (13, N): rotor-speed commands (4, N)
@@ -174,9 +181,10 @@ class OnboardController:
             self.position_loop(state[POS], state[VEL])
         self._tick += 1
         q, qd = state[QUAT], self.desired_quaternion
-        # Rotation from desired to current attitude, in the body frame.
-        error = CONJUGATE_PRODUCT_MAP_T @ (qd[:, None, :] * q[None, :, :]).reshape(16, -1)
-        rate_cmd = error[0:3] * (np.copysign(2.0, error[3]) * -self.kp_att)
+        # conj(q) (x) q_des: the rotation from the current to the desired attitude, body frame;
+        # its vector part times 2 sign(w) is the small-angle attitude error (rad).
+        error = CONJUGATE_PRODUCT_MAP_T @ (q[:, None, :] * qd[None, :, :]).reshape(16, -1)
+        rate_cmd = error[0:3] * np.copysign(self._two_kp_att, error[3])
         np.minimum(rate_cmd[2], self.max_yaw_rate, out=rate_cmd[2])
         np.maximum(rate_cmd[2], -self.max_yaw_rate, out=rate_cmd[2])
         u = self._u
@@ -184,7 +192,6 @@ class OnboardController:
         np.multiply(rate_cmd, self._rate_gain_mix, out=u[1:4])
         squared = MIX_GEOMETRY_INV @ u
         np.maximum(squared, self.rotor_min_sq, out=squared)
-        np.minimum(squared, self.rotor_max_sq, out=squared)
+        np.minimum(squared, self._rotor_max_sq_armed, out=squared)  # 0 where not armed
         np.sqrt(squared, out=self.rotor_commands)
-        self.rotor_commands *= self._armed_mask
         return self.rotor_commands

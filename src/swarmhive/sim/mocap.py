@@ -16,6 +16,19 @@ from swarmhive.config import MocapSpec
 from swarmhive.mission.interface import MocapFrame
 
 
+def _product_map() -> np.ndarray:
+    """(16, 4): outer(a, b).ravel() @ M = a (x) b, quaternions (x, y, z, w)."""
+    m = np.zeros((4, 4, 4))
+    for i, a in enumerate(np.eye(4)):
+        for j, b in enumerate(np.eye(4)):
+            m[i, j, :3] = a[3] * b[:3] + b[3] * a[:3] + np.cross(a[:3], b[:3])
+            m[i, j, 3] = a[3] * b[3] - a[:3] @ b[:3]
+    return m.reshape(16, 4)
+
+
+PRODUCT_MAP = _product_map()
+
+
 class MocapSystem:
     """Captures frames from the world's true poses; `pop(t)` returns those arrived by t."""
 
@@ -27,6 +40,8 @@ class MocapSystem:
         self._captures = 0
         self._last_positions = np.zeros((n_drones, 3))
         self._last_quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (n_drones, 1))
+        self._perturbation = np.zeros((n_drones, 4))
+        self._perturbation[:, 3] = 1.0
         self._in_flight: deque[tuple[float, MocapFrame]] = deque()
 
     def due(self, t: float) -> bool:
@@ -42,12 +57,11 @@ class MocapSystem:
             measured_p += noise[:, 0:3] * spec.position_noise_m
             if spec.attitude_noise_rad > 0:
                 # q (x) (h, 1) with h = half the rotation-vector noise, then renormalised.
-                hx, hy, hz = (0.5 * spec.attitude_noise_rad * noise[:, 3:6]).T
-                x, y, z, w = quaternions.T
-                measured_q[:, 0] += w * hx + y * hz - z * hy
-                measured_q[:, 1] += w * hy + z * hx - x * hz
-                measured_q[:, 2] += w * hz + x * hy - y * hx
-                measured_q[:, 3] -= x * hx + y * hy + z * hz
+                perturbation = self._perturbation
+                perturbation[:, 0:3] = noise[:, 3:6]
+                perturbation[:, 0:3] *= 0.5 * spec.attitude_noise_rad
+                measured_q = (quaternions[:, :, None] * perturbation[:, None, :]).reshape(
+                    n, 16) @ PRODUCT_MAP
                 measured_q /= np.sqrt(np.einsum("ij,ij->i", measured_q, measured_q))[:, None]
         valid = np.ones(n, dtype=bool)
         if spec.dropout_prob > 0:

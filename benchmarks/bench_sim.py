@@ -4,6 +4,7 @@ Prints, for N = 3 (the paper's swarm), 10 and 100 drones hovering in the World (
 RK4 dynamics, contact checks, pair distances, 100 Hz mocap), the drone-steps per second, the
 real-time factor, and the ratio to rotorpy's single-drone Multirotor + SE3Control measured in
 the same run (absolute times drift on shared machines; the ratio is the figure to compare).
+Each figure is the best of three runs.
 
     .venv/bin/python benchmarks/bench_sim.py [--seconds 10]
 """
@@ -71,11 +72,13 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds timed")
     parser.add_argument("--rotorpy-steps", type=int, default=2000)
     args = parser.parse_args()
-    reference = rotorpy_steps_per_second(args.rotorpy_steps)
+    # Best of three runs each: the machine is shared, the best run is the least disturbed one.
+    reference = max(rotorpy_steps_per_second(args.rotorpy_steps) for _ in range(3))
     print(f"rotorpy Multirotor + SE3Control, 1 drone: {reference:10.0f} drone-steps/s "
           f"({reference / 500.0:.2f}x real time)")
     for n in (3, 10, 100):
-        steps = world_steps_per_second(n, args.seconds if n < 100 else args.seconds / 2)
+        seconds = args.seconds if n < 100 else args.seconds / 2
+        steps = max(world_steps_per_second(n, seconds) for _ in range(3))
         print(f"World N={n:3d}: {steps:8.0f} steps/s = {steps * n:10.0f} drone-steps/s, "
               f"{steps / 500.0:6.1f}x real time, {1e6 / steps:6.1f} us/step, "
               f"{steps * n / reference:7.1f}x rotorpy")

@@ -152,6 +152,7 @@ class RigidBodies:
         self.state[12] = 1.0
         self.rotor = np.zeros((4, n))
         self.wind = np.zeros((3, n))  # m/s world frame, air velocity at each drone
+        self.wind_active = False  # set when `wind` is not all zero
         self.thrust_factor = np.ones(n)  # ground effect multiplier on thrust, set per step
         self.positions = self.state[POS].T
         self.velocities = self.state[VEL].T
@@ -208,7 +209,8 @@ class RigidBodies:
         np.multiply(u[:, 0:1], self.thrust_factor, out=self._scale[:, 0:3])
         self._offset[:, 3:6] = u[:, 1:4]
         if self._has_drag:
-            held = np.multiply(self.state[VEL] - self.wind, self._drag_world)
+            air = self.state[VEL] - self.wind if self.wind_active else self.state[VEL]
+            held = np.multiply(air, self._drag_world)
             held[2] -= GRAVITY
             self._offset[:, 0:3] = held
         x, k, stage, flat = self.state, self._k, self._stage, self._block_flat

@@ -86,6 +86,8 @@ class World:
         self._near_margin = max(MAX_PENETRATION_M, 8.0 * float(self.params.rotor_radius.max())
                                 if self._ground_effect else 0.0)
         self._ge_set = False
+        self._hl_active = False
+        self.bodies.wind_active = self.wind.active
         self._pair_every = max(1, int(round(scenario.sim.rate_hz / PAIR_CHECK_HZ)))
         self._wind_every = max(1, int(round(scenario.sim.rate_hz / WIND_UPDATE_HZ)))
         on_pad = self._over_pad_at_start()
@@ -109,6 +111,7 @@ class World:
         """Streamed setpoints (held until the next call); they override high-level trajectories,
         as low-level setpoints do in the firmware."""
         self.commander.active[:] = False
+        self._hl_active = False
         self.controller.set_setpoints(modes, positions, velocities, accelerations, yaws)
 
     def high_level(self, i: int, kind: HighLevelKind, target: np.ndarray | None, yaw: float,
@@ -133,6 +136,7 @@ class World:
         c.set_setpoints(modes, target_position, c.target_velocity.copy(),
                         c.target_acceleration.copy(), yaws)
         self.commander.active[:] = active
+        self._hl_active = bool(active.any())
         self._apply_high_level()
 
     def platform_state(self, t: float | None = None) -> PlatformState:
@@ -156,7 +160,7 @@ class World:
                 self._ride(self._pad_idx)
             self._after_step()
             return
-        if self.commander.active.any() and c._tick % c.position_every == 0:
+        if self._hl_active and c._tick % c.position_every == 0:
             self._apply_high_level()
         commands = c.compute(b.state)
         near = self._near_surface(self._near_margin)

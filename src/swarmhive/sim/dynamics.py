@@ -143,8 +143,8 @@ class RigidBodies:
         self.params = params
         self.dt = float(dt)
         n = params.n
-        # RK4 workspace: the state and its four stage derivatives in one block, so that each
-        # stage state and the final update are a single matrix product over it.
+        # RK4 workspace: the state and its four stage derivatives in one block, so that the
+        # final update is a single matrix product over it.
         self._block = np.zeros((5, 13, n))
         self._block_flat = self._block.reshape(5, 13 * n)
         self.state = self._block[0]
@@ -176,9 +176,6 @@ class RigidBodies:
                              / params.motor_tau[None, None, :])
         self._stage = np.empty((13, n))
         h = self.dt
-        self._stage_weights = np.array([[1.0, 0.5 * h, 0.0, 0.0, 0.0],
-                                        [1.0, 0.0, 0.5 * h, 0.0, 0.0],
-                                        [1.0, 0.0, 0.0, h, 0.0]])
         self._final_weights = np.array([1.0, h / 6.0, h / 3.0, h / 3.0, h / 6.0])
 
     def derivative(self, x: np.ndarray, stage: int, out: np.ndarray) -> np.ndarray:
@@ -213,13 +210,16 @@ class RigidBodies:
             held = np.multiply(air, self._drag_world)
             held[2] -= GRAVITY
             self._offset[:, 0:3] = held
-        x, k, stage, flat = self.state, self._k, self._stage, self._block_flat
+        x, k, stage, flat, h = self.state, self._k, self._stage, self._block_flat, self.dt
         self.derivative(x, 0, k[0])
-        np.matmul(self._stage_weights[0], flat, out=stage.reshape(-1))
+        np.multiply(k[0], 0.5 * h, out=stage)
+        stage += x
         self.derivative(stage, 1, k[1])
-        np.matmul(self._stage_weights[1], flat, out=stage.reshape(-1))
+        np.multiply(k[1], 0.5 * h, out=stage)
+        stage += x
         self.derivative(stage, 1, k[2])
-        np.matmul(self._stage_weights[2], flat, out=stage.reshape(-1))
+        np.multiply(k[2], h, out=stage)
+        stage += x
         self.derivative(stage, 2, k[3])
         np.matmul(self._final_weights, flat, out=stage.reshape(-1))
         x[...] = stage

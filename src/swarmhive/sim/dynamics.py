@@ -5,14 +5,16 @@ State of drone i (world frame, z up; body frame x forward, y left, z up):
     body rates omega (rad/s, body frame), rotor speeds r (rad/s, 4 rotors).
 
 Forces: thrust k_f r^2 along body z per rotor (times a ground-effect factor), gravity, linear
-drag -R diag(c) R^T (v - wind). Moments: arm x thrust, yaw reaction k_m r^2 with spin directions
-(+1, -1, +1, -1), gyroscopic -omega x J omega. Rotors follow a first-order lag
-dr/dt = (r_cmd - r) / tau, solved exactly over a step (r_cmd is held for the step), so the RK4
-stages see the exact rotor speeds at t, t + h/2 and t + h.
+drag -c (v - wind) (body coefficients along world axes, see RigidBodies). Moments: arm x
+thrust, yaw reaction k_m r^2 with spin directions (+1, -1, +1, -1), gyroscopic -omega x J omega.
+Rotors follow a first-order lag dr/dt = (r_cmd - r) / tau, solved exactly over a step (r_cmd is
+held for the step), so the RK4 stages see the exact rotor speeds at t, t + h/2 and t + h.
 
-Speed: every per-step formula is a handful of numpy calls on (N, k) arrays. The quadratic terms
+Speed: a step is ~25 numpy calls whatever N, on contiguous (k, N) rows. The quadratic terms
 (body z axis, quaternion derivative, gyroscopic products) come out of a single outer product of
-[q, omega] with itself times one constant (49, 13) matrix, so no scipy Rotation in the loop.
+[omega, q] with itself times one constant (49, 13) matrix, so no scipy Rotation in the loop; the
+per-drone factors (thrust, inertia ratios) and additive terms (gravity, drag, rotor torques)
+are one multiply and one add on adjacent rows.
 """
 
 from __future__ import annotations

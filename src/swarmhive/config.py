@@ -102,14 +102,17 @@ class TagSpec(StrictModel):
     # Edge of the black square, what AprilTag calls tag_size (DESIGN.md section 2): 16.6 cm.
     size_m: PositiveFloat = 0.166
     # The tag stands upright at the pad's front edge, facing backward (-x of the platform).
-    position_m: Vector3 = (0.35, 0.0, 0.11)  # tag centre in the platform frame (pad surface z=0)
+    position_m: Vector3 = (0.48, 0.0, 0.11)  # tag centre in the platform frame (pad surface z=0)
 
 
 class PadSpec(StrictModel):
     height_m: PositiveFloat = 0.70  # pad surface above the floor (paper, section III-C)
-    radius_m: PositiveFloat = 0.40
+    # The pad holds three drones side by side (paper, Fig. 4a) and the upright tag at its front
+    # edge: 0.5 m puts the tag far enough ahead of the leader's camera to stay in view from the
+    # tracking height down to about 8 cm above the pad (README, "Geometry of the pad").
+    radius_m: PositiveFloat = 0.50
     layout: Literal["delta", "line", "disc", "grid"] = "delta"
-    slot_spacing_m: PositiveFloat = 0.22  # centre to centre between neighbouring slots
+    slot_spacing_m: PositiveFloat = 0.28  # centre to centre: 9 cm clearance leader-follower
     # A drone whose centre touches down farther than radius_m - edge_margin_m from the pad
     # centre tips over the edge (sim.contact): about half a Crazyflie's body radius.
     edge_margin_m: NonNegativeFloat = 0.03
@@ -130,7 +133,7 @@ class RobotPath(StrictModel):
 
 
 class RobotSpec(StrictModel):
-    body_radius_m: PositiveFloat = 0.40  # the cylinder (paper, section III-C)
+    body_radius_m: PositiveFloat = 0.50  # the cylinder under the pad (paper, section III-C)
     wheel_base_m: PositiveFloat = 0.40
     path: RobotPath = RobotPath()
 
@@ -146,7 +149,7 @@ class CameraSpec(StrictModel):
     hfov_deg: Annotated[float, Field(gt=0, lt=180)] = 62.2
     vfov_deg: Annotated[float, Field(gt=0, lt=180)] = 48.8
     distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
-    pitch_down_deg: float = 12.0  # optical axis below the body's forward axis
+    pitch_down_deg: float = 10.0  # optical axis below the body's forward axis
     exposure_s: PositiveFloat = 0.008
     noise_std: NonNegativeFloat = 2.0  # sensor noise, grey levels (0-255)
     defocus_sigma_px: NonNegativeFloat = 0.0
@@ -225,7 +228,7 @@ class PlannerSpec(StrictModel):
     local_min_speed_mps: PositiveFloat = 0.02  # slower than this, away from the goal: stalled
     local_min_goal_distance_m: PositiveFloat = 0.05
     local_min_time_s: PositiveFloat = 0.25  # stalled this long: a local minimum
-    escape_gain: NonNegativeFloat = 1.0  # tangential push, times the attraction; 0 = off
+    escape_gain: NonNegativeFloat = 2.0  # tangential push, times the attraction; 0 = off
     escape_hold_s: PositiveFloat = 1.0  # how long the push lasts once triggered
 
 
@@ -266,11 +269,11 @@ class EstimatorSpec(StrictModel):
 class MissionSpec(StrictModel):
     control_rate_hz: PositiveFloat = 50.0
     takeoff_height_m: PositiveFloat = 1.0
-    track_height_above_pad_m: PositiveFloat = 0.35
+    track_height_above_pad_m: PositiveFloat = 0.20
     landing_threshold_m: PositiveFloat = 0.10  # horizontal, every drone to its goal
     abort_threshold_m: PositiveFloat = 0.25  # during descent: beyond it, climb back to track
     descent_rate_mps: PositiveFloat = 0.25
-    touchdown_height_m: NonNegativeFloat = 0.06  # motors cut this far above the pad
+    touchdown_height_m: NonNegativeFloat = 0.07  # motors cut this far above the pad
     tag_lost_timeout_s: PositiveFloat = 1.0
     max_search_retries: int = Field(3, ge=0)
     search_timeout_s: PositiveFloat = 20.0

@@ -192,7 +192,8 @@ class ApfPlanner:
     restart from their measured position at rest. Failure modes, per agent: unreachable goals
     are moved to the closest feasible point; force reversals beyond oscillation_flips per
     window cut the gain by oscillation_damping; a stall away from the goal for local_min_time_s
-    adds a tangential push (failure_modes.escape_direction) for escape_hold_s.
+    adds a tangential push (failure_modes.escape_direction) for escape_hold_s, to the left
+    first and to the other side each time the agent stalls again before reaching its goal.
     """
 
     def __init__(self, spec: PlannerSpec, radii: np.ndarray):
@@ -211,6 +212,8 @@ class ApfPlanner:
         self._oscillating = np.zeros(n, dtype=bool)
         self._stalled_s = np.zeros(n)
         self._escape_left_s = np.zeros(n)
+        self._escape_side = np.ones(n)  # +1: push to the left of the attraction, -1: right
+        self._escaped_before = np.zeros(n, dtype=bool)
         self._was_active = np.zeros(n, dtype=bool)
 
     def step(
@@ -261,7 +264,8 @@ class ApfPlanner:
         local_minimum = self._update_escape(positions, anchors, feed_forward, active, dt)
         if spec.escape_gain > 0:
             push = spec.escape_gain * fm.row_norm(attraction)[:, None]
-            force += (local_minimum[:, None] * push) * fm.escape_direction(attraction)
+            side = (local_minimum * self._escape_side)[:, None]
+            force += side * push * fm.escape_direction(attraction)
         gain = spec.velocity_gain * np.where(self._update_oscillation(force, active, dt),
                                              spec.oscillation_damping, 1.0)
 
@@ -299,6 +303,11 @@ class ApfPlanner:
             trigger, spec.escape_hold_s, np.maximum(self._escape_left_s - dt, 0.0)
         )
         self._stalled_s[trigger] = 0.0
+        # An escape that did not free the agent (stalled again before reaching its goal) turns
+        # the other way next time: a pushed-left agent whose left is blocked tries its right.
+        self._escape_side = np.where(~away, 1.0, np.where(trigger & self._escaped_before,
+                                                          -self._escape_side, self._escape_side))
+        self._escaped_before = (self._escaped_before | trigger) & away
         return active & (self._escape_left_s > 0)
 
     def _update_oscillation(self, force, active, dt) -> np.ndarray:

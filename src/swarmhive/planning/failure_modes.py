@@ -18,6 +18,11 @@ import numpy as np
 
 # Below this a vector has no usable direction (m or m/s).
 _TINY = 1e-9
+# Closing speed (m/s) the cap's passes may leave: with the limit's gap/(2 dt) branch it costs at
+# most 2 * tolerance * dt (4e-8 m at 50 Hz) of clearance, and it spares a squeeze whose passes
+# converge slowly from being stopped dead (a deadlock) for a round-off residual.
+_CLOSING_TOLERANCE_MPS = 1e-6
+_SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dead
 
 
 def row_norm(vectors: np.ndarray) -> np.ndarray:
@@ -92,7 +97,7 @@ def cap_closing_speed(
     brake_accel: float,
     dt: float,
     max_speed: float = np.inf,
-    iterations: int = 4,
+    iterations: int = 8,
 ) -> np.ndarray:
     """Limit each pair's closing speed -d(rho)/dt to `braking_speed_limit(gap_m)`.
 
@@ -137,20 +142,32 @@ def cap_closing_speed(
         return v
     # The passes may lengthen v a little where several pushes add up: back to max_speed.
     v *= np.minimum(1.0, max_speed / np.maximum(row_norm(v), _TINY))[:, None]
-    # Any pair still closing too fast (a squeeze the passes did not settle) stops its movable
-    # agents; stopping one may make a neighbour's approach too fast, so repeat until none is.
+    # Any pair still closing too fast (a squeeze the passes did not settle): first its agents
+    # lose their whole velocity along the pair's line, averaged over their offending pairs, so
+    # they can still slide past each other (a chain pressed along a line keeps moving across
+    # it: zeroing it would deadlock the swarm); if that is not enough, they stop. Changing one
+    # agent may make a neighbour's approach too fast, so repeat until no pair is.
     check = np.flatnonzero(changed_any[i] | changed_any[j])
-    for _ in range(n):
+    for round_ in range(n + _SLIDE_ROUNDS):
         ci, cj = i[check], j[check]
-        offending = -np.einsum("pk,pk->p", grad[check], v[ci] - v[cj]) > limit[check] + 1e-9
-        stop = np.zeros(n, dtype=bool)
-        stop[ci[offending]] = True
-        stop[cj[offending]] = True
-        stop &= movable & (v != 0.0).any(axis=1)
-        if not stop.any():
+        closing = -np.einsum("pk,pk->p", grad[check], v[ci] - v[cj])
+        bad = check[closing > limit[check] + _CLOSING_TOLERANCE_MPS]
+        touched = np.zeros(n, dtype=bool)
+        touched[i[bad]] = touched[j[bad]] = True
+        touched &= movable & (v != 0.0).any(axis=1)
+        if not touched.any():
             break
-        v[stop] = 0.0
-        check = np.flatnonzero(stop[i] | stop[j])
+        if round_ < _SLIDE_ROUNDS:
+            bi, bj = i[bad], j[bad]
+            unit = grad[bad] / np.maximum(row_norm(grad[bad]), _TINY)[:, None]
+            along_i = np.einsum("pk,pk->p", v[bi], unit)[:, None] * unit
+            along_j = np.einsum("pk,pk->p", v[bj], unit)[:, None] * unit
+            count = np.bincount(np.concatenate([bi, bj]), minlength=n)
+            removed = scatter_rows(bi, along_i, n) + scatter_rows(bj, along_j, n)
+            v[touched] -= removed[touched] / count[touched][:, None]
+        else:
+            v[touched] = 0.0
+        check = np.flatnonzero(touched[i] | touched[j])
     return v
 
 

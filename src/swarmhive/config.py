@@ -156,12 +156,18 @@ class CameraSpec(StrictModel):
 
 
 class LatencyModel(StrictModel):
-    """Processing time of the leader's Pi per frame and the link to the ground station.
-    Defaults are estimates (the paper reports none); their derivation is in
+    """How late each of the leader's detections reaches the ground station.
+
+    Mid-exposure to the frame in the Pi's memory (readout), then the Pi 4's compute, which
+    depends on the tracker's mode (a full-frame search, or the region around the tracked tag),
+    then the link. The Pi is busy only while computing: a frame that arrives while it is busy
+    is skipped. Defaults are estimates (the paper reports none); their derivation is in
     swarmhive/vision/latency.py. Measure on the Pi and override."""
 
-    processing_mean_s: NonNegativeFloat = 0.040  # 1 frame of buffering + AprilTag 3 on a Pi 4
-    processing_std_s: NonNegativeFloat = 0.008
+    readout_s: NonNegativeFloat = 0.012  # Pi Camera v2 640x480 binned mode: ~11 ms readout
+    full_frame_compute_mean_s: NonNegativeFloat = 0.025  # AprilTag 3 at decimate 2, Pi 4 core
+    roi_compute_mean_s: NonNegativeFloat = 0.009  # ROI detection + pose + LK flow, Pi 4 core
+    compute_std_fraction: NonNegativeFloat = 0.2  # spread of compute time, relative
     link_mean_s: NonNegativeFloat = 0.005  # one local Wi-Fi hop
     link_std_s: NonNegativeFloat = 0.002
 

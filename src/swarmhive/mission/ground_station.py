@@ -28,7 +28,9 @@ from swarmhive.vision import platform_from_detection
 
 SEARCH_YAW_RATE = 0.4  # rad/s, the leader's slow scan while it looks for the tag
 MOCAP_STALE_S = 0.3  # a drone unseen this long is flown blind: hold it and land it
-HOLD_CLIMB_M = 0.3  # extra height while the tag is lost, to widen the camera's view
+HOLD_CLIMB_M = 0.3
+SEARCH_STANDOFF_M = 1.2  # behind the pad's last known centre, along its heading
+SEARCH_HEIGHT_ABOVE_PAD_M = 0.4  # extra height while the tag is lost, to widen the camera's view
 COMMIT_HEIGHT_M = 0.12  # below this over the pad, a lost tag no longer aborts the descent
 
 
@@ -255,11 +257,14 @@ class GroundStation:
             leader_goal = positions[self.leader].copy()
             leader_goal[2] = max(self.home[self.leader, 2] + mission.takeoff_height_m,
                                  leader_goal[2])
-            if self.last_estimate is not None:  # aim where the robot was last seen
-                leader_goal[:2] = self.formation.goals(
-                    np.append(self.last_estimate.position[:2], 0.0),
-                    self.last_estimate.yaw)[self.leader, :2]
-                heading = self.last_estimate.yaw
+            if self.last_estimate is not None:
+                # Stand off behind where the pad was last seen, above the tracking height: the
+                # forward camera sees the upright tag from there, not from over the pad.
+                e = self.last_estimate
+                heading = e.yaw
+                behind = np.array([np.cos(heading), np.sin(heading)]) * SEARCH_STANDOFF_M
+                leader_goal[:2] = e.position[:2] - behind
+                leader_goal[2] = e.position[2] + SEARCH_HEIGHT_ABOVE_PAD_M
             else:
                 heading = yaws[self.leader] + SEARCH_YAW_RATE / self.scenario.mission.control_rate_hz
             goals = self.formation.around_leader(leader_goal, heading)

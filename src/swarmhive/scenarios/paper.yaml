@@ -40,7 +40,7 @@ vehicles:
     motor_time_constant_s: 0.03    # small brushless motor with ESC, 20-40 ms rise
     rotor_radius_m: 0.038
     drag_coeff: [0.03, 0.03, 0.035]   # Crazyflie values scaled by rotor disc area x tip speed
-    camera_mount_m: [0.06, 0.0, 0.01]   # Pi camera at the front of the frame
+    camera_mount_m: [0.06, 0.0, 0.03]   # Pi camera at the front, 3 cm above the feet
 
 # Onboard controller gains per vehicle type (sim.controller). The controller works in
 # accelerations (the mixer divides by mass and inertia), so one set of gains suits both: the
@@ -72,8 +72,8 @@ robot:
   path:
     kind: line
     speed_mps: 0.0                 # set per condition by the campaign (--speeds) or --speed
-    accel_mps2: 0.5
-    start_delay_s: 2.0             # the robot drives off once the swarm is airborne
+    accel_mps2: 1.0                # a differential drive reaches 1.5 m/s in 1.5 s
+    start_delay_s: 0.0             # the robot drives off as the swarm takes off
 
 planner:
   # The paper limits the drones' speed "to prevent the crash" (section IV-C): 2 m/s lets the

@@ -105,8 +105,9 @@ class SimBackend:
         self.world.set_setpoints(*fields)
 
     def _camera_frame(self, t_capture: float) -> None:
-        if t_capture < self._pi_busy_until or self.faults.drop_frame(t_capture):
-            return  # the Pi is still processing the previous frame
+        ready_t = t_capture + self.latency.readout_s  # the frame reaches the Pi's memory
+        if ready_t < self._pi_busy_until or self.faults.drop_frame(t_capture):
+            return  # the Pi is still computing on an earlier frame: this one is skipped
         world = self.world
         platform = world.platform_state()
         i = self.leader
@@ -118,14 +119,14 @@ class SimBackend:
         self.frames_rendered += 1
         if self.frame_sink is not None:
             self.frame_sink(t_capture, image)
+        tracking = self.tracker.tracking  # the mode this frame is processed in
         result = self.tracker.process(image, t_capture)
-        processing_s, link_s = self.latency.sample_split()
-        processing_s += self.faults.latency_spike()
-        self._pi_busy_until = t_capture + processing_s
+        compute_s = self.latency.sample_compute(tracking) + self.faults.latency_spike()
+        self._pi_busy_until = ready_t + compute_s
         if result is None:
             return
         self.frames_detected += 1
-        arrival = t_capture + processing_s + link_s
+        arrival = ready_t + compute_s + self.latency.sample_link()
         detection = TagDetection(
             t_capture=t_capture, t_arrival=arrival, tag_id=int(result.tag_id),
             position_m=np.asarray(result.position_m, float),

@@ -1,15 +1,20 @@
 """How late the ground station receives each of the leader's detections.
 
-Per frame: the Pi 4's processing (capture hand-off, AprilTag 3 and flow, pose, publishing) and
-the Wi-Fi link to the ground station, each a normal draw clipped at zero. The defaults in
-`LatencyModel` (config.py) are estimates, not measurements of the paper's hardware, which the
-paper does not report:
-- processing 40 +- 8 ms: one frame period of camera buffering (33 ms at 30 fps; picamera
-  documentation, "camera hardware" chapter: frames are delivered after full readout) plus
-  AprilTag 3 at decimate 2 on a Pi 4 Cortex-A72 core, taken as 2-3x the 2-4.5 ms we measure on
-  an x86 core (benchmarks/bench_vision.py), minus the overlap of readout and processing.
+A detection's delay from the frame's mid-exposure to the ground station is
+readout + compute + link:
+- readout, 12 ms: the Pi Camera v2 (IMX219) in its 2x2-binned 640x480 mode reads out in about
+  11 ms (it runs at up to 90 fps in that mode; picamera documentation, "camera hardware"), plus
+  half the 8 ms exposure is already counted by stamping mid-exposure.
+- compute, by the tracker's mode: a full-frame AprilTag 3 search at decimate 2 takes 4.5 ms on
+  one x86 core here (benchmarks/bench_vision.py), and a Pi 4 Cortex-A72 core is about 5x
+  slower at this kind of integer image work: 25 ms. In tracking mode (detection in the region
+  around the flow-predicted tag, pose, Lucas-Kanade flow) we measure 1.5 ms, a third of the
+  full frame: 9 ms on the Pi, with hand-off and publishing. Spread 20 %, normal, clipped at 0.
 - link 5 +- 2 ms: a ROS message over a local 5 GHz Wi-Fi hop.
-Measure on the real Pi and put the figures in the scenario file (vision.latency).
+The Pi is busy only while computing, so in tracking mode it keeps up with 30 fps and the
+ground station sees a detection every frame; in full-frame search it still does (25 < 33 ms),
+but a latency spike makes it skip frames. The paper reports none of these figures: measure on
+the real Pi and put them in the scenario file (vision.latency).
 """
 
 from __future__ import annotations
@@ -20,25 +25,26 @@ from swarmhive.config import LatencyModel
 
 
 class PiLatencyModel:
-    """Draws the delay (s) from a frame's capture to its detection reaching the ground station."""
+    """Draws the delays (s) between a frame's capture and its detection reaching the ground."""
 
     def __init__(self, spec: LatencyModel, rng: np.random.Generator):
         self.spec = spec
         self.rng = rng
 
-    def sample_processing(self) -> float:
-        """Processing time on the Pi (s), >= 0."""
-        return max(0.0, float(self.rng.normal(self.spec.processing_mean_s,
-                                              self.spec.processing_std_s)))
+    @property
+    def readout_s(self) -> float:
+        return self.spec.readout_s
+
+    def sample_compute(self, tracking: bool) -> float:
+        """Compute time on the Pi (s), >= 0: the ROI path when `tracking`, else the full frame."""
+        spec = self.spec
+        mean = spec.roi_compute_mean_s if tracking else spec.full_frame_compute_mean_s
+        return max(0.0, float(self.rng.normal(mean, spec.compute_std_fraction * mean)))
 
     def sample_link(self) -> float:
         """Link delay to the ground station (s), >= 0."""
         return max(0.0, float(self.rng.normal(self.spec.link_mean_s, self.spec.link_std_s)))
 
-    def sample_split(self) -> tuple[float, float]:
-        """(processing, link) delays (s), drawn in that order."""
-        return self.sample_processing(), self.sample_link()
-
-    def sample(self) -> float:
-        """Processing plus link (s): `t_arrival = t_capture + sample()`."""
-        return sum(self.sample_split())
+    def sample(self, tracking: bool = False) -> float:
+        """Readout plus compute plus link (s): `t_arrival = t_capture + sample()`."""
+        return self.readout_s + self.sample_compute(tracking) + self.sample_link()

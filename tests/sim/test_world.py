@@ -64,7 +64,8 @@ def test_step_to_lands_on_the_step_grid_at_or_just_past_the_target():
 
 def test_platform_state_is_the_robots():
     world = World(load_scenario().with_overrides(**{"robot.path.speed_mps": 1.0,
-                                                    "robot.path.start_delay_s": 0.0}),
+                                                    "robot.path.start_delay_s": 0.0,
+                                                    "robot.path.accel_mps2": 0.5}),
                   np.random.default_rng(0), START, np.zeros(3))
     world.step_to(2.0)
     now = world.platform_state()
@@ -95,3 +96,13 @@ def test_steady_wind_blows_a_hovering_drone_downwind():
     offset = world.positions[:, 0] - START[:, 0]
     assert np.all(offset > 0.005)  # blown downwind
     assert np.all(offset < 0.2)
+
+
+def test_set_wind_changes_the_mean_wind_mid_flight():
+    world = World(load_scenario(), np.random.default_rng(0), START, np.zeros(3))
+    hold(world, START + [0.0, 0.0, 1.0])
+    world.step_to(3.0)
+    before = world.positions[:, 1].copy()
+    world.set_wind(np.array([0.0, -3.0, 0.0]))
+    world.step_to(4.0)
+    assert np.all(world.positions[:, 1] < before - 0.005)  # blown towards -y

@@ -139,6 +139,14 @@ class World:
         self._hl_active = bool(active.any())
         self._apply_high_level()
 
+    def set_wind(self, mean_mps: np.ndarray) -> None:
+        """Change the mean wind (3,) m/s, world frame; Dryden gusts (WindSpec) continue on top."""
+        self.wind.mean = np.asarray(mean_mps, dtype=float).reshape(3)
+        self.wind.velocity = self.wind.mean + self.wind.gust
+        self.wind.active = True
+        self.bodies.wind_active = True
+        self.bodies.wind[...] = self.wind.velocity[:, None]
+
     def platform_state(self, t: float | None = None) -> PlatformState:
         return self.robot.state(self.t if t is None else t)
 

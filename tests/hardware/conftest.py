@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 
@@ -11,15 +12,20 @@ import pytest
 START = np.array([[-3.0, 0.0, 0.0], [-3.4, 0.4, 0.0], [-3.4, -0.4, 0.0]])  # m, on the floor
 
 
-def free_base_port(n: int, first: int = 20950) -> int:
-    """A base port with n consecutive free UDP ports on loopback (tests may run in parallel)."""
-    for base in range(first, first + 10000, 10):
+_next_base = [20950 + 1000 * (os.getpid() % 8)]
+
+
+def free_base_port(n: int) -> int:
+    """A base port with n consecutive free UDP ports on loopback, never one handed out before in
+    this session: a client left over from an earlier test must not reach a later server."""
+    for base in range(_next_base[0], _next_base[0] + 10000, 10):
         sockets = []
         try:
             for i in range(n):
                 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 sockets.append(s)
                 s.bind(("127.0.0.1", base + i))
+            _next_base[0] = base + 10
             return base
         except OSError:
             continue

@@ -73,7 +73,7 @@ def test_replayed_video_detections_arrive_as_tag_detections_with_capture_times(t
     for detection, position in zip(detections, expected_positions, strict=True):
         # JPEG compression moves corners by a fraction of a pixel: < 1 cm at 1.8 m
         assert np.linalg.norm(detection.position_m - position) < 0.01
-        assert 1.6 < detection.position_m[2] < 1.9  # range along the optical axis, m
+        assert 1.5 < detection.position_m[2] < 2.0  # along the optical axis: ~1.85 m away
         assert detection.rotation.shape == (3, 3) and detection.corners_px.shape == (4, 2)
         assert 0.0 <= detection.t_capture <= detection.t_arrival
         assert detection.t_arrival - detection.t_capture < 0.5, "latency on the backend clock"

@@ -8,6 +8,7 @@ import json
 import signal
 import threading
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -42,8 +43,11 @@ class SwitchablePoses:
 
 
 def make_backend(sim, detections=None, limits=None, install_sigint=False, poses=None):
-    return CflibBackend(parse_swarm(sim.crazyflies_document()), poses or sim.pose_source(),
-                        detections, limits, install_sigint=install_sigint,
+    swarm = parse_swarm(sim.crazyflies_document())
+    # a brisk 0.5 m/s safety descent keeps these tests short
+    limits = limits or replace(swarm.safety, land_speed_mps=0.5)
+    return CflibBackend(swarm, poses or sim.pose_source(), detections, limits,
+                        install_sigint=install_sigint,
                         t0_monotonic=sim.clock_origin_monotonic)
 
 
@@ -52,7 +56,7 @@ def hover_command(backend, height=HOVER_M) -> SwarmCommand:
     return SwarmCommand.hold(backend.now(), np.full(3, Mode.FULL_STATE), targets, np.zeros(3))
 
 
-def fly_up(backend, sim, seconds=2.0):
+def fly_up(backend, sim, seconds=1.6):
     end = backend.now() + seconds
     while backend.now() < end:
         backend.send(hover_command(backend))
@@ -192,7 +196,7 @@ def test_radio_link_loss_lands_the_others_and_the_lost_drone_stops_its_motors(si
 
 def test_geofence_breach_lands_when_configured_to_and_clips_otherwise(sitl):
     limits = SafetyLimits(fence_min_m=(-4.0, -1.0, -0.1), fence_max_m=(0.0, 1.0, 1.5),
-                          breach_action="land")
+                          breach_action="land", land_speed_mps=0.5)
     backend = make_backend(sitl, limits=limits)
     try:
         backend.prepare(timeout_s=5.0)

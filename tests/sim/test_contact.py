@@ -13,8 +13,12 @@ PAD_H = 0.70
 
 
 def world_on_pad(**overrides) -> World:
-    """The swarm sitting on the pad's slots at t = 0, the robot at the origin heading +x."""
-    scenario = load_scenario().with_overrides(**{"robot.path.kind": "stationary", **overrides})
+    """The swarm sitting on the pad's slots at t = 0, the robot at the origin heading +x; a
+    0.40 m pad on a 0.40 m robot, whatever the paper profile says."""
+    scenario = load_scenario().with_overrides(**{
+        "robot.path.kind": "stationary", "robot.path.start_delay_s": 0.0,
+        "robot.path.accel_mps2": 0.5, "pad.radius_m": 0.40, "pad.edge_margin_m": 0.03,
+        "robot.body_radius_m": 0.40, **overrides})
     start = np.column_stack([SLOTS, np.full(3, PAD_H)])
     return World(scenario, np.random.default_rng(0), start, np.zeros(3))
 

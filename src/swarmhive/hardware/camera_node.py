@@ -200,3 +200,42 @@ class DetectionReceiver:
 
     def close(self) -> None:
         self.socket.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m swarmhive.hardware.camera_node`: run the node on the leader's Pi."""
+    import argparse
+    import sys
+
+    from swarmhive.config import ScenarioError, load_scenario
+
+    parser = argparse.ArgumentParser(prog="python -m swarmhive.hardware.camera_node",
+                                     description="The leader's camera node: frames -> AprilTag "
+                                                 "+ optical flow -> ZeroMQ PUB.")
+    parser.add_argument("--source", default="picamera2",
+                        help="picamera2, an OpenCV device index (0), or a video file to replay")
+    parser.add_argument("--address", default=DEFAULT_ADDRESS, help="ZeroMQ PUB bind address")
+    parser.add_argument("--scenario", default=None, help="scenario YAML (camera, tag, vision)")
+    parser.add_argument("--no-realtime", action="store_true",
+                        help="replay a video file as fast as it is processed")
+    args = parser.parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+        if args.source == "picamera2":
+            frames = picamera2_frames(scenario.camera.width_px, scenario.camera.height_px)
+        else:
+            source = int(args.source) if args.source.isdigit() else args.source
+            frames = opencv_frames(source, realtime=not args.no_realtime)
+        node = CameraNode.from_scenario(scenario, frames, args.address)
+        node.run()
+    except (ScenarioError, CameraError) as err:
+        print(f"camera_node: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 0
+    print(f"camera_node: {node.frames_processed} frames, {node.detections_sent} detections")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -13,8 +13,10 @@ Bad input (swarm file, mocap spec, unreachable drones or camera) raises
 from __future__ import annotations
 
 import json
+import logging
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +27,7 @@ from swarmhive.hardware.cflib_backend import CflibBackend, SafetyStop
 from swarmhive.hardware.dry_run import dry_run
 from swarmhive.hardware.link import LinkError
 from swarmhive.hardware.mocap import MocapError, MotionCaptureSource
-from swarmhive.hardware.swarm_file import SwarmFileError, load_swarm_file
+from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.phases import Phase
 
@@ -42,13 +44,17 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
         raise HardwareInputError("--crazyflies: the cflib backend needs a swarm file")
     if mocap is None:
         raise HardwareInputError("--mocap: the cflib backend needs TYPE:HOST motion capture")
+    logging.getLogger("cflib").setLevel(logging.ERROR)  # link errors are reported by us, once
+    poses = receiver = None
     try:
-        swarm = load_swarm_file(crazyflies)
-        _check_against_scenario(swarm, scenario)
+        swarm = _match_scenario(load_swarm_file(crazyflies), scenario)
         poses = MotionCaptureSource.from_spec(mocap, [d.rigid_body for d in swarm.drones])
         receiver = DetectionReceiver(camera) if camera else None
         backend = CflibBackend(swarm, poses, receiver)
     except (SwarmFileError, MocapError, LinkError, CameraError) as err:
+        for source in (poses, receiver):
+            if source is not None:
+                source.close()  # the mocap thread must end before the interpreter does
         raise HardwareInputError(str(err)) from None
     out.mkdir(parents=True, exist_ok=True)
     if dry_run_only:
@@ -71,13 +77,20 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
     return run_hardware_trial(backend, scenario, method, out)
 
 
-def _check_against_scenario(swarm, scenario: Scenario) -> None:
-    """The swarm file must name the scenario's drones with the same roles and vehicles."""
-    expected = [(d.name, d.role, d.vehicle) for d in scenario.drones]
-    got = [(d.name, d.role, d.vehicle) for d in swarm.drones]
-    if got != expected:
-        raise SwarmFileError(f"swarm file drones {got} do not match the scenario's {expected} "
-                             "(name, role, vehicle, in order)")
+def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:
+    """The swarm file's drones in the scenario's order; each must be the scenario's drone of
+    that name, with the same role and vehicle."""
+    by_name = {d.name: d for d in swarm.drones}
+    expected = {d.name for d in scenario.drones}
+    if set(by_name) != expected:
+        raise SwarmFileError(f"swarm file drones {sorted(by_name)} are not the scenario's "
+                             f"{sorted(expected)}")
+    for spec in scenario.drones:
+        entry = by_name[spec.name]
+        if (entry.role, entry.vehicle) != (spec.role, spec.vehicle):
+            raise SwarmFileError(f"robots.{spec.name}: role/vehicle {entry.role}/{entry.vehicle} "
+                                 f"differ from the scenario's {spec.role}/{spec.vehicle}")
+    return replace(swarm, drones=[by_name[spec.name] for spec in scenario.drones])
 
 
 def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,

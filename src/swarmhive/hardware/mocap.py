@@ -78,8 +78,12 @@ class MotionCaptureSource:
     @classmethod
     def from_spec(cls, spec: str, body_names: list[str],
                   clock: Callable[[], float] = time.monotonic) -> MotionCaptureSource:
-        """From the CLI's TYPE:HOST form, e.g. 'vicon:192.168.1.10' or 'optitrack:10.0.0.2'."""
+        """From the CLI's TYPE:HOST form, e.g. 'vicon:192.168.1.10' or 'optitrack:10.0.0.2';
+        for `mock`, what follows the colon is its static bodies: 'mock:cf1(0,0,0,1,0,0,0);...'
+        (name(x, y, z, qw, qx, qy, qz), m)."""
         kind, host = parse_mocap_spec(spec)
+        if kind == "mock":
+            return cls(kind, {"rigid_bodies": host} if host else {}, body_names, clock)
         return cls(kind, {"hostname": host} if host else {}, body_names, clock)
 
     def _run(self) -> None:
@@ -125,4 +129,4 @@ class MotionCaptureSource:
     def close(self) -> None:
         # waitForNextFrame cannot be interrupted; the daemon thread ends with the next frame
         self._stop.set()
-        self._thread.join(timeout=0.5)
+        self._thread.join(timeout=2.0)

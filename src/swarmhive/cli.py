@@ -11,11 +11,15 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
-import click
 import typer
 from rich.console import Console
 
 from swarmhive.config import Scenario, ScenarioError, default_scenario_text, load_scenario
+
+try:  # typer >= 0.20 carries its own copy of click
+    from typer._click import exceptions as click_exceptions
+except ImportError:  # pragma: no cover - older typer uses click itself
+    from click import exceptions as click_exceptions
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="SwarmHive: a drone swarm landing in formation on a moving robot.")
@@ -208,14 +212,15 @@ def main(argv: list[str] | None = None) -> int:
     except (BadInput, ScenarioError) as err:
         print(f"swarmhive: error: {err}", file=sys.stderr)
         return 2
-    except click.exceptions.UsageError as err:
+    except click_exceptions.UsageError as err:
         message = err.format_message().replace("\n", " ")
-        print(f"swarmhive: error: {message}", file=sys.stderr)
+        if message:  # empty when the usage (no command given) has just been shown
+            print(f"swarmhive: error: {message}", file=sys.stderr)
         return 2
-    except (click.exceptions.Abort, KeyboardInterrupt):
+    except (click_exceptions.Abort, KeyboardInterrupt):
         print("swarmhive: interrupted", file=sys.stderr)
         return 130
-    except click.exceptions.Exit as err:
+    except typer.Exit as err:
         return err.exit_code
     return result if isinstance(result, int) else 0
 

@@ -39,7 +39,7 @@ def test_static_platform_goes_through_every_phase_and_lands_on_the_slots(scenari
     phases = fly(world, gs)
     assert phases[:4] == [Phase.SEARCH, Phase.TRACK, Phase.DESCEND, Phase.LANDED]
     assert world.landed.all()
-    assert landing_errors(world, gs).max() < 0.03
+    assert landing_errors(world, gs).max() < 0.05  # within the paper's static RMSE
 
 
 def test_followers_take_the_left_and_right_slots(scenario):

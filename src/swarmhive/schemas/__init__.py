@@ -1,0 +1,1 @@
+"""JSON Schemas of the output files (copies of the design's contracts, shipped with the package)."""

@@ -135,7 +135,8 @@ def test_robot_and_pad_are_drawn_below_the_tag():
     cam = renderer.camera_pose(position, quat).inverse().transform(PAD + pad_point)
     u, v = np.rint(renderer.camera.project(cam)[0]).astype(int)
     assert abs(int(frame[v, u]) - 160) <= 2  # the pad's grey (render.py _PAD_GREY)
-    side = renderer.camera_pose(position, quat).inverse().transform(PAD + [-0.4, 0.0, -0.35])
+    radius = renderer.scenario.robot.body_radius_m
+    side = renderer.camera_pose(position, quat).inverse().transform(PAD + [-radius, 0.0, -0.15])
     u, v = np.rint(renderer.camera.project(side)[0]).astype(int)
     assert 50 <= frame[v, u] <= 120  # shaded body
     assert rim[0, 2] > 0

@@ -33,11 +33,13 @@ def test_bitmap_has_black_border_and_white_frame():
 
 
 def test_tag_faces_backward_on_the_platform():
-    pose = tag_in_platform(load_scenario().tag)
+    tag = load_scenario().tag
+    pose = tag_in_platform(tag)
     # AprilTag z points into the tag: the face looks along platform -x, toward the swarm.
     np.testing.assert_allclose(pose.rotation.apply([0, 0, 1]), [1, 0, 0], atol=1e-12)
     np.testing.assert_allclose(pose.rotation.apply([0, 1, 0]), [0, 0, -1], atol=1e-12)  # y down
-    np.testing.assert_allclose(pose.position, [0.35, 0.0, 0.11])
+    np.testing.assert_allclose(pose.position, tag.position_m)
+    assert tag.position_m[0] > 0  # at the pad's front edge
 
 
 def test_detected_rotation_is_the_rendered_tag_frame(scene, detector):

@@ -7,8 +7,9 @@ from __future__ import annotations
 import json
 import threading
 import time
-from pathlib import Path
+from importlib import resources
 
+import jsonschema
 import numpy as np
 import pytest
 
@@ -31,11 +32,10 @@ START = np.array([[-2.5, 0.0, 0.0], [-2.5, 0.4, 0.0], [-2.5, -0.4, 0.0]])  # m, 
 ON_PAD_M = 0.40
 
 
-def _schema():
-    for root in (Path(__file__).parents[2] / "schemas", Path("/work/shared/schemas")):
-        if (root / "trial.schema.json").exists():
-            return json.loads((root / "trial.schema.json").read_text())
-    return None
+def _schema() -> dict:
+    """The trial.json contract shipped in the package (DESIGN.md section 5)."""
+    return json.loads(resources.files("swarmhive.schemas").joinpath("trial.schema.json")
+                      .read_text())
 
 
 def test_sitl_mission_over_cflib_lands_every_drone_on_its_slot(tmp_path):
@@ -81,8 +81,4 @@ def test_sitl_mission_over_cflib_lands_every_drone_on_its_slot(tmp_path):
         d.locked for d in sim.server.drones), "touchdown cut all or none"
     written = json.loads((tmp_path / "trial.json").read_text())
     assert written["outcome"] == "landed" and written["backend"] == "cflib"
-    schema = _schema()
-    if schema is not None:
-        import jsonschema
-
-        jsonschema.validate(written, schema)
+    jsonschema.validate(written, _schema())

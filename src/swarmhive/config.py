@@ -327,6 +327,12 @@ class SimSpec(StrictModel):
     # Touching a surface faster than this (relative to it) breaks the drone: a Crazyflie
     # survives drops of ~20 cm (2 m/s), landing legs absorb no more.
     crash_speed_mps: PositiveFloat = 2.0
+    # Touchdown after the motor cut (sim.world): the feet strike the pad, the frame bounces and
+    # slides. Horizontal scatter, 1 sigma per axis, per m/s of impact speed: a drop from the
+    # 7 cm cut height strikes at 1.2 m/s and scatters 2.4 cm, which with the swarm's hover
+    # error gives the paper's static landing RMSE (4.4 cm, Table I). See README, calibration.
+    touchdown_scatter_m_per_mps: NonNegativeFloat = 0.02
+    pad_friction: PositiveFloat = 0.5  # feet on the pad: a sliding drone stops in v^2 / 2 mu g
 
 
 class FaultSpec(StrictModel):
@@ -425,9 +431,25 @@ def default_scenario_text() -> str:
     return resources.files("swarmhive.scenarios").joinpath("paper.yaml").read_text()
 
 
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped in `swarmhive/scenarios/` (e.g. "paper", "circle")."""
+    return sorted(entry.name.removesuffix(".yaml")
+                  for entry in resources.files("swarmhive.scenarios").iterdir()
+                  if entry.name.endswith(".yaml"))
+
+
 def load_scenario(path: str | Path | None = None) -> Scenario:
-    """Load a scenario file, or the embedded paper scenario when `path` is None."""
-    if path is None:
+    """Load a scenario file, or the embedded paper scenario when `path` is None.
+
+    A bare name that is no file on disk (no suffix, no folder: `circle`) names a shipped
+    scenario, `swarmhive/scenarios/<name>.yaml`; a file of that name in the working folder wins.
+    """
+    name = str(path) if path is not None else None
+    if (name is not None and not Path(name).exists() and Path(name).name == name
+            and Path(name).suffix == "" and name in shipped_scenarios()):
+        text = resources.files("swarmhive.scenarios").joinpath(f"{name}.yaml").read_text()
+        where = f"{name}.yaml"
+    elif path is None:
         text = default_scenario_text()
         where = "paper.yaml"
     else:

@@ -14,11 +14,12 @@ PAD_H = 0.70
 
 def world_on_pad(**overrides) -> World:
     """The swarm sitting on the pad's slots at t = 0, the robot at the origin heading +x; a
-    0.40 m pad on a 0.40 m robot, whatever the paper profile says."""
+    0.40 m pad on a 0.40 m robot, whatever the paper profile says. No touchdown scatter
+    unless asked: these tests check where the feet strike."""
     scenario = load_scenario().with_overrides(**{
         "robot.path.kind": "stationary", "robot.path.start_delay_s": 0.0,
         "robot.path.accel_mps2": 0.5, "pad.radius_m": 0.40, "pad.edge_margin_m": 0.03,
-        "robot.body_radius_m": 0.40, **overrides})
+        "robot.body_radius_m": 0.40, "sim.touchdown_scatter_m_per_mps": 0.0, **overrides})
     start = np.column_stack([SLOTS, np.full(3, PAD_H)])
     return World(scenario, np.random.default_rng(0), start, np.zeros(3))
 
@@ -185,3 +186,24 @@ def test_small_and_large_swarms_find_the_same_contacts():
         pairwise.update(float(t), positions + shift * t, airborne)
     assert gram.collisions == pairwise.collisions and len(gram.collisions) > 0
     assert gram.min_clearance_m == pytest.approx(pairwise.min_clearance_m, abs=1e-12)
+
+
+def test_touchdown_scatter_grows_with_the_impact_speed():
+    """The bounce scatter is k x impact speed per axis: measured over many seeded drops."""
+    k = 0.02
+    spreads = {}
+    for height in (0.03, 0.12):
+        strikes = []
+        for seed in range(12):
+            world = world_on_pad(**{"sim.touchdown_scatter_m_per_mps": k})
+            world._touchdown_rng = np.random.default_rng(seed)
+            fly_over_pad(world, SLOTS, height, 3.0)
+            cut(world)
+            world.step_to(world.t + 0.6)
+            assert np.all(world.status == DroneStatus.LANDED_PAD)
+            strikes.append(world.touchdown_xy - SLOTS)
+        spreads[height] = np.std(np.concatenate(strikes))
+    # Free fall from h strikes at sqrt(2 g h): 0.77 and 1.53 m/s, scatter 1.5 and 3.1 cm.
+    assert spreads[0.03] == pytest.approx(k * np.sqrt(2 * 9.81 * 0.03), rel=0.35)
+    assert spreads[0.12] == pytest.approx(k * np.sqrt(2 * 9.81 * 0.12), rel=0.35)
+    assert spreads[0.12] > 1.5 * spreads[0.03]

@@ -38,6 +38,7 @@ __all__ = ["DroneStatus", "PlatformState", "World"]
 
 PAIR_CHECK_HZ = 100.0
 WIND_UPDATE_HZ = 100.0
+GRAVITY = 9.81
 
 
 class World:
@@ -56,7 +57,7 @@ class World:
         self.controller = OnboardController(self.params, gains, self.dt)
         self.commander = HighLevelCommander(n)
         self.robot = Robot(scenario.robot, scenario.pad, scenario.faults.robot_brake_at_s)
-        mocap_rng, wind_rng = rng.spawn(2)
+        mocap_rng, wind_rng, self._touchdown_rng = rng.spawn(3)
         self.mocap = MocapSystem(scenario.mocap, n, mocap_rng)
         self.wind = WindField(scenario.wind, wind_rng)
         self.pairs = PairContacts(self.params.body_radius)
@@ -272,10 +273,32 @@ class World:
                                                -s * rel[:, 0] + c * rel[:, 1]])
         self._ride_yaw[mask] = wrap_angle(yaw_of(self.quaternions[mask]) - platform.yaw)
         if record:
+            self._ride_xy[mask] += self._touchdown_slide(mask, platform, c, s)
             self.touchdown_xy[mask] = self._ride_xy[mask]
             self.touchdown_time[mask] = self.t
+            off = mask & (np.hypot(self._ride_xy[:, 0], self._ride_xy[:, 1])
+                          > self._pad_radius - self.scenario.pad.edge_margin_m)
+            if off.any():  # bounced or slid over the rim
+                self.controller.disable(off)
+                self._park(off, DroneStatus.CRASHED, floor=False)
+                mask = mask & ~off
         self.status[mask] = DroneStatus.LANDED_PAD
         self._ride(np.flatnonzero(mask), platform)
+
+    def _touchdown_slide(self, mask, platform: PlatformState, c: float, s: float) -> np.ndarray:
+        """Where the strike moves each drone on the pad (platform frame, (M, 2) m): a slide
+        with the horizontal speed relative to the pad, and a bounce scatter growing with the
+        vertical impact speed (SimSpec.touchdown_scatter_m_per_mps)."""
+        sim = self.scenario.sim
+        relative = self.velocities[mask] - platform.velocity
+        v_xy = np.column_stack([c * relative[:, 0] + s * relative[:, 1],
+                                -s * relative[:, 0] + c * relative[:, 1]])
+        speed = np.hypot(v_xy[:, 0], v_xy[:, 1])[:, None]
+        slide = v_xy * speed / (2.0 * sim.pad_friction * GRAVITY)
+        impact = np.maximum(-relative[:, 2], 0.0)[:, None]
+        bounce = self._touchdown_rng.normal(0.0, 1.0, v_xy.shape) * (
+            sim.touchdown_scatter_m_per_mps * impact)
+        return slide + bounce
 
     def _park(self, mask: np.ndarray, status: DroneStatus, floor: bool) -> None:
         """Freeze these drones where they are (on the floor, upright, if `floor`)."""

@@ -256,6 +256,20 @@ class EstimatorSpec(StrictModel):
     measurement_std_m: PositiveFloat = 0.02
     predicted_measurement_std_m: PositiveFloat = 0.06  # optical-flow carried poses drift
     measurement_yaw_std_rad: PositiveFloat = 0.05  # about 3 degrees from the tag's rotation
+    # When the mission gives a measurement's range r (camera to tag, m), its noise grows with it:
+    # std = max(floor, slope (r - offset)) per axis, and the same for yaw. Fitted to the
+    # simulated pipeline's pose errors (paper profile, 1.5 m/s, 4 trials, ~1100 fixes): the
+    # worst axis is 0.3 / 0.7 / 2.0 / 2.9 / 4.4 / 5.2 cm at 0.55 / 1.25 / 2.25 / 2.75 / 4.25 /
+    # 5.25 m; yaw 0.005 / 0.014 / 0.039 / 0.060 / 0.091 / 0.115 rad. The lateral error
+    # is mostly the tag's yaw error times the 0.48 m lever arm from tag to pad centre.
+    range_std_slope: NonNegativeFloat = 0.012  # m per m of range
+    range_yaw_std_slope: NonNegativeFloat = 0.023  # rad per m of range
+    range_std_offset_m: NonNegativeFloat = 0.5
+    range_std_floor_m: PositiveFloat = 0.003
+    range_yaw_std_floor_rad: PositiveFloat = 0.005
+    # Coordinated-turn prediction: rotate the velocity by the filtered yaw rate over each step
+    # (estimation.kalman); False gives the plain constant-velocity model.
+    coordinated_turn: bool = True
     # Innovation gates, NIS against chi-square at p = 0.999: 3 dof 16.27, 1 dof 10.83.
     gate_nis_position: PositiveFloat = 16.27
     gate_nis_yaw: PositiveFloat = 10.83
@@ -429,6 +443,13 @@ def parse_scenario(document: Any) -> Scenario:
 
 def default_scenario_text() -> str:
     return resources.files("swarmhive.scenarios").joinpath("paper.yaml").read_text()
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped in `swarmhive/scenarios/` (e.g. "paper", "circle")."""
+    return sorted(entry.name.removesuffix(".yaml")
+                  for entry in resources.files("swarmhive.scenarios").iterdir()
+                  if entry.name.endswith(".yaml"))
 
 
 def shipped_scenarios() -> list[str]:

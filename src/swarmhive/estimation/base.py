@@ -24,8 +24,9 @@ class PlatformMeasurement:
     `t_capture` is the frame's mid-exposure time (s), `position` the pad centre (3,) in m, world
     frame, `yaw` the platform's heading (rad, about world z). `predicted` marks poses the leader's
     optical-flow tracker carried through a missed detection: noisier, weighted less.
-    `std_m`, when given, is this measurement's position noise (1 sigma per axis, m), e.g. grown
-    with the tag's range; otherwise the estimator's configured noise applies.
+    `std_m`, when given, is this measurement's position noise (1 sigma per axis, m); otherwise
+    `range_m` (camera to tag, m), when given, sets it from the estimator's range model
+    (`EstimatorSpec.range_std_*`), and without either the configured constant noise applies.
     """
 
     t_capture: float
@@ -33,6 +34,7 @@ class PlatformMeasurement:
     yaw: float
     predicted: bool = False
     std_m: float | None = None
+    range_m: float | None = None
 
     def __post_init__(self) -> None:
         position = np.asarray(self.position, dtype=float)
@@ -78,8 +80,23 @@ class PlatformEstimate:
 def measurement_std(measurement: PlatformMeasurement, spec: EstimatorSpec) -> float:
     """Position noise of a measurement, 1 sigma per axis (m): its own `std_m` or the configured
     one, and never below the optical-flow noise for a predicted pose."""
-    std = spec.measurement_std_m if measurement.std_m is None else measurement.std_m
+    if measurement.std_m is not None:
+        std = measurement.std_m
+    elif measurement.range_m is not None:
+        std = max(spec.range_std_floor_m,
+                  spec.range_std_slope * (measurement.range_m - spec.range_std_offset_m))
+    else:
+        std = spec.measurement_std_m
     return max(std, spec.predicted_measurement_std_m) if measurement.predicted else std
+
+
+def measurement_yaw_std(measurement: PlatformMeasurement, spec: EstimatorSpec) -> float:
+    """Heading noise of a measurement, 1 sigma (rad): from its range when known, else the
+    configured constant."""
+    if measurement.range_m is None:
+        return spec.measurement_yaw_std_rad
+    return max(spec.range_yaw_std_floor_rad,
+               spec.range_yaw_std_slope * (measurement.range_m - spec.range_std_offset_m))
 
 
 def invalid_estimate(t: float) -> PlatformEstimate:

@@ -42,6 +42,7 @@ from swarmhive.estimation.base import (
     PlatformMeasurement,
     invalid_estimate,
     measurement_std,
+    measurement_yaw_std,
 )
 from swarmhive.geometry import wrap_angle
 
@@ -70,6 +71,23 @@ class _Entry:
     measurement: PlatformMeasurement
     state_after: _FilterState
     accepted: bool
+
+
+def _turn_transition(dt: float, yaw_rate: float) -> np.ndarray:
+    """(6, 6) transition of p, v over dt (s) for a body turning at yaw_rate (rad/s): the
+    horizontal velocity rotates by yaw_rate dt and the position follows the arc (coordinated
+    turn); z is constant-velocity. yaw_rate 0 gives the constant-velocity matrix exactly."""
+    a = yaw_rate * dt
+    c, s = np.cos(a), np.sin(a)
+    if abs(a) < 1e-6:  # series of sin(a)/w and (1 - cos(a))/w, no division by ~0
+        sw, cw = dt, 0.5 * yaw_rate * dt * dt
+    else:
+        sw, cw = s / yaw_rate, (1.0 - c) / yaw_rate
+    F = np.eye(6)
+    F[0:2, 3:5] = [[sw, -cw], [cw, sw]]
+    F[2, 5] = dt
+    F[3:5, 3:5] = [[c, -s], [s, c]]
+    return F
 
 
 def _cv_matrices(dt: float, accel_psd: float, n_axes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -126,7 +144,7 @@ class KalmanPlatformEstimator(PlatformEstimator):
         if state is None:
             return invalid_estimate(t_now)
         dt = float(t_now) - state.t
-        x, P = self._predict_cv(state.x, state.P, dt)
+        x, P = self._predict_cv(state.x, state.P, dt, state.h[1])
         h, Ph = self._predict_yaw(state.h, state.Ph, dt)
         age = float(t_now) - state.t_last_fix
         return PlatformEstimate(
@@ -155,12 +173,17 @@ class KalmanPlatformEstimator(PlatformEstimator):
     def _initial_state(self, m: PlatformMeasurement) -> _FilterState:
         pos_var = self._measurement_std(m) ** 2
         P = np.diag([pos_var] * 3 + [_INITIAL_SPEED_STD_MPS**2] * 3)
-        Ph = np.diag([self.spec.measurement_yaw_std_rad**2, _INITIAL_YAW_RATE_STD_RAD_S**2])
+        Ph = np.diag([measurement_yaw_std(m, self.spec)**2, _INITIAL_YAW_RATE_STD_RAD_S**2])
         return _FilterState(m.t_capture, np.concatenate([m.position, np.zeros(3)]), P,
                             np.array([m.yaw, 0.0]), Ph, 0, m.t_capture)
 
-    def _predict_cv(self, x: np.ndarray, P: np.ndarray, dt: float):
+    def _predict_cv(self, x: np.ndarray, P: np.ndarray, dt: float, yaw_rate: float = 0.0):
         F, Q = _cv_matrices(dt, self.spec.process_accel_std_mps2**2, 3)
+        if self.spec.coordinated_turn:
+            # The yaw rate comes from the heading filter and is taken as known over the step
+            # (its uncertainty is not propagated into p, v: at |w| <= 1 rad/s and 70 ms steps
+            # the velocity rotates by under 4 degrees, well inside the white-noise Q).
+            F = _turn_transition(dt, float(yaw_rate))
         return F @ x, F @ P @ F.T + Q
 
     def _predict_yaw(self, h: np.ndarray, Ph: np.ndarray, dt: float):
@@ -173,7 +196,7 @@ class KalmanPlatformEstimator(PlatformEstimator):
         if state is None:
             return self._initial_state(m), True
         dt = m.t_capture - state.t
-        x, P = self._predict_cv(state.x, state.P, dt)
+        x, P = self._predict_cv(state.x, state.P, dt, state.h[1])
         h, Ph = self._predict_yaw(state.h, state.Ph, dt)
 
         R = np.eye(3) * self._measurement_std(m) ** 2
@@ -192,14 +215,14 @@ class KalmanPlatformEstimator(PlatformEstimator):
         x = x + K @ innovation
         IKH = _I6 - K @ _H
         P = IKH @ P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive definite
-        h, Ph = self._update_yaw(h, Ph, m.yaw)
+        h, Ph = self._update_yaw(h, Ph, m.yaw, measurement_yaw_std(m, self.spec))
         return _FilterState(m.t_capture, x, P, h, Ph, 0, m.t_capture), True
 
-    def _update_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float):
+    def _update_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float, yaw_std: float):
         """Heading update with the innovation wrapped to (-pi, pi]; gated on its own so a bad yaw
         from an otherwise good tag pose does not spin the formation."""
         innovation = float(wrap_angle(yaw - h[0]))
-        s = Ph[0, 0] + self.spec.measurement_yaw_std_rad**2
+        s = Ph[0, 0] + yaw_std**2
         if innovation**2 / s > self.spec.gate_nis_yaw:
             return h, Ph
         k = Ph[:, 0] / s

@@ -100,7 +100,9 @@ class GroundStation:
             position, yaw = platform_from_detection(
                 det.position_m, det.rotation, leader_pose[0], leader_pose[1],
                 self.camera_pose, self.scenario.tag)
-            measurement = PlatformMeasurement(det.t_capture, position, yaw, det.predicted)
+            # The range sets the fix's noise in the Kalman filter (pose error grows with it).
+            measurement = PlatformMeasurement(det.t_capture, position, yaw, det.predicted,
+                                              range_m=float(np.linalg.norm(det.position_m)))
             if self.estimator.update(measurement):
                 self.log.measurements.append(measurement)
             else:

@@ -39,6 +39,32 @@ def _load(path: Path | None) -> Scenario:
         raise BadInput(str(err)) from None
 
 
+def _apply_sets(scenario: Scenario, assignments: list[str] | None) -> Scenario:
+    """`--set key.path=value` overrides (values read as YAML), validated like the file."""
+    if not assignments:
+        return scenario
+    import yaml
+
+    overrides = {}
+    for assignment in assignments:
+        key, sep, text = assignment.partition("=")
+        if not sep or not key.strip():
+            raise BadInput(f"--set: {assignment!r} is not KEY=VALUE (e.g. planner.xi=1.5)")
+        try:
+            overrides[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise BadInput(f"--set: the value of {key.strip()} is not valid YAML") from None
+    try:
+        return scenario.with_overrides(**overrides)
+    except (KeyError, TypeError):
+        raise BadInput(f"--set: no such scenario field in {', '.join(overrides)}") from None
+    except ScenarioError as err:
+        raise BadInput(str(err)) from None
+
+
+SET_HELP = "Override a scenario field, e.g. --set planner.xi=1.5 (repeatable)."
+
+
 def _check_out(out: Path) -> None:
     if out.exists() and not out.is_dir():
         raise BadInput(f"--out: {out} exists and is not a folder")
@@ -103,9 +129,10 @@ def fly(
     camera: Annotated[str | None, typer.Option(help="cflib: ZeroMQ address of the leader's "
                                                     "camera node.")] = None,
     dry_run: Annotated[bool, typer.Option(help="cflib: connect and check, never arm.")] = False,
+    set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
 ) -> None:
     """Fly one trial with vision in the loop and report each drone's landing."""
-    loaded = _speed_override(_load(scenario), speed)
+    loaded = _speed_override(_apply_sets(_load(scenario), set_), speed)
     _method(loaded, method)
     _check_out(out)
     if backend == "cflib":
@@ -163,6 +190,7 @@ def campaign(
     resume: Annotated[Path | None, typer.Option(help="Finish a campaign folder left "
                                                      "unfinished.")] = None,
     quiet: Annotated[bool, typer.Option(help="No progress bar, no table.")] = False,
+    set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
 ) -> None:
     """Run every (method, speed, trial) with vision in the loop; write the Table I report."""
     from swarmhive.experiments.run_campaign import CampaignRequest, run_campaign_command
@@ -175,7 +203,7 @@ def campaign(
         if out is None:
             raise BadInput("--out: missing (the folder the report is written to)")
         _check_out(out)
-        loaded = _load(scenario)
+        loaded = _apply_sets(_load(scenario), set_)
         speed_list = _parse_list("--speeds", speeds, float)
         if any(not 0 <= v <= 10 for v in speed_list):
             raise BadInput("--speeds: each speed must be within 0 to 10 m/s")

@@ -58,10 +58,9 @@ def rot_z(yaw: np.ndarray | float) -> np.ndarray:
     """Rotation matrices (..., 3, 3) about z."""
     c, s = np.cos(yaw), np.sin(yaw)
     zeros, ones = np.zeros_like(c), np.ones_like(c)
-    return np.stack(
-        [np.stack([c, -s, zeros], -1), np.stack([s, c, zeros], -1), np.stack([zeros, zeros, ones], -1)],
-        -2,
-    )
+    rows = [np.stack([c, -s, zeros], -1), np.stack([s, c, zeros], -1),
+            np.stack([zeros, zeros, ones], -1)]
+    return np.stack(rows, -2)
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:

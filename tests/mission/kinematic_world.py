@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from swarmhive.config import Scenario
 from swarmhive.geometry import Pose, camera_in_body, quat_from_yaw
-from swarmhive.mission.interface import Mode, MocapFrame, Observations, SwarmCommand, TagDetection
+from swarmhive.mission.interface import MocapFrame, Mode, Observations, SwarmCommand, TagDetection
 from swarmhive.vision.tags import tag_in_platform
 
 TRACKING_GAIN = 6.0  # 1/s: how fast a point closes on its position setpoint

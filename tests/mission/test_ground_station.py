@@ -103,13 +103,14 @@ def test_swarm_pushed_out_of_threshold_during_descent_climbs_back_to_track(scena
     world = KinematicWorld(scenario, start_line(scenario))
     gs = GroundStation(scenario, "paper")
     dt = 1.0 / scenario.mission.control_rate_hz
-    t, pushed = 0.0, False
+    t, gust_from = 0.0, None
     while not gs.finished and t < 90:
         t += dt
         command = gs.tick(world.advance(t))
-        if gs.phase == Phase.DESCEND and not pushed and t - gs.phase_since > 0.3:
-            world.positions[:, 0] -= 0.5  # a gust shoves the whole swarm back
-            pushed = True
+        if gs.phase == Phase.DESCEND and gust_from is None and t - gs.phase_since > 0.2:
+            gust_from = t
+        if gust_from is not None and t - gust_from < 0.4:
+            world.positions[:, 0] -= 3.0 * dt  # a gust drives the swarm back at 3 m/s
         world.send(command)
     phases = [c.phase for c in gs.log.phases]
     descend = phases.index(Phase.DESCEND)

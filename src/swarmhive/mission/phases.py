@@ -14,10 +14,10 @@ state machines of PX4 and ArduPilot (search, retry after a time-out, abort to a 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 
-class Phase(str, Enum):
+class Phase(StrEnum):
     TAKEOFF = "takeoff"
     SEARCH = "search"
     TRACK = "track"

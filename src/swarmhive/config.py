@@ -265,8 +265,12 @@ class EstimatorSpec(StrictModel):
     range_std_slope: NonNegativeFloat = 0.012  # m per m of range
     range_yaw_std_slope: NonNegativeFloat = 0.023  # rad per m of range
     range_std_offset_m: NonNegativeFloat = 0.5
-    range_std_floor_m: PositiveFloat = 0.003
-    range_yaw_std_floor_rad: PositiveFloat = 0.005
+    # Floors above the near-range RMS (0.3 cm, 0.005 rad): close in, the errors have heavy tails
+    # (blurred or clipped tags during the descent, the leader's pose interpolated while it
+    # turns) of 1-3 cm and 0.015-0.03 rad, which a 0.3 cm floor turns into gate rejections of
+    # every good fix that follows one bad one, and a 0.005 rad yaw floor into yaw-rate jumps.
+    range_std_floor_m: PositiveFloat = 0.01
+    range_yaw_std_floor_rad: PositiveFloat = 0.02
     # Coordinated-turn prediction: rotate the velocity by the filtered yaw rate over each step
     # (estimation.kalman); False gives the plain constant-velocity model.
     coordinated_turn: bool = True
@@ -314,6 +318,11 @@ class MethodSpec(StrictModel):
     lead_s: NonNegativeFloat = 0.0
     descend_when_confident: bool = False  # also require the estimator's covariance under bound
     confidence_std_m: PositiveFloat = 0.05
+    # The leader yaws toward the tag while far from its slot (the platform's heading near it):
+    # on curves the heading does not point from the approaching leader to the pad.
+    look_at_tag: bool = False
+    # Descend only once every drone also moves with its slot within this speed (m/s); None: off.
+    settle_speed_mps: PositiveFloat | None = None
 
 
 def _default_methods() -> dict[str, MethodSpec]:
@@ -321,7 +330,9 @@ def _default_methods() -> dict[str, MethodSpec]:
         "paper": MethodSpec(),
         "predictive": MethodSpec(estimator="kalman", goal_velocity="estimate",
                                  predict_to_now=True,
-                                 descend_when_confident=True),
+                                 descend_when_confident=True, look_at_tag=True,
+                                 # 0.15 m/s drifts 9 cm over the 0.6 s descent from 0.2 m
+                                 settle_speed_mps=0.15),
     }
 
 

@@ -1,7 +1,7 @@
 """swarmhive.estimation: platform-state estimators on tag-derived platform poses.
 
 `HoldLastEstimator` is the paper's method (the last pose, no prediction); the
-`KalmanPlatformEstimator` predicts the platform to the present with a constant-velocity model.
+`KalmanPlatformEstimator` predicts the platform to the present with a coordinated-turn model.
 `make_estimator` builds the one a method names (`MethodSpec.estimator` in the scenario).
 """
 

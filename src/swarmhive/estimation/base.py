@@ -35,6 +35,9 @@ class PlatformMeasurement:
     predicted: bool = False
     std_m: float | None = None
     range_m: float | None = None
+    # The tag's (x, y) in the platform frame (m), when the pose came from a tag there: lets the
+    # Kalman filter re-derive the centre with its filtered heading (estimation.kalman._rebased).
+    tag_offset_xy: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         position = np.asarray(self.position, dtype=float)

@@ -1,18 +1,26 @@
 """The predictive estimator: a Kalman filter with latency compensation and an innovation gate.
 
-Model. A constant-velocity (CV) filter on x, y, z (state p, v; white-noise acceleration), and a
-separate constant-rate filter on the heading (yaw, yaw rate) fed by the tag's yaw. This is the
-model PX4's and ArduPilot's precision landing use (a KF per axis on position and velocity,
-DESIGN.md section 6), chosen over a unicycle EKF (x, y, heading, speed, yaw rate) because:
-  - it is linear: no linearisation error and no failure when the robot stands still, where a
-    unicycle's heading is unobservable from positions and its Jacobians degenerate;
-  - it makes no assumption about the platform's kinematics (a differential drive can skid, be
-    pushed, or turn on the spot) that a wrong assumption could turn into a confident bias;
-  - the extra accuracy a unicycle would bring on curves is small at our horizons: on a 2 m
-    circle at 1 m/s (0.5 m/s^2 centripetal) the CV extrapolation over a 50 ms latency misses
-    by a t^2 / 2 = 0.6 mm, and the CV filter's velocity lag is covered by its process noise
-    (tests/estimation: under 2 cm RMS on that circle with 2 cm measurement noise);
-  - the heading the formation yaws to comes from the tag itself, filtered with its own rate.
+Model. A Kalman filter on x, y, z (state p, v; white-noise acceleration) and a separate
+constant-rate filter on the heading (yaw, yaw rate) fed by the tag's yaw. The position filter
+predicts with a coordinated-turn transition: over each step the horizontal velocity rotates by
+the heading filter's yaw rate (a differential drive moves along its heading, so its velocity
+turns with it); with zero yaw rate it is the constant-velocity (CV) model PX4's and ArduPilot's
+precision landing use (a KF per axis, DESIGN.md section 6). Why this and not either extreme:
+  - a plain CV filter must explain a turn as noise: on a 2 m circle at 1 m/s (0.5 m/s^2
+    centripetal) its velocity lags by ~0.2 m/s at our process noise, which the velocity
+    feed-forward hands straight to the drones; raising the noise to cut the lag makes the
+    velocity noisy on straight lines (tests/estimation);
+  - a full unicycle EKF (x, y, heading, speed, yaw rate) would couple heading into position
+    and degenerate when the robot stands still (heading unobservable from positions, Jacobians
+    singular) or is pushed sideways; here the heading comes from the tag itself, the filter stays
+    linear given the yaw rate (taken as known over a step, not propagated into p, v), and a
+    skid or a push is still absorbed by the white-noise acceleration.
+
+Noise. Each fix's position and yaw noise grow with the tag's range when the mission gives it
+(`PlatformMeasurement.range_m`, EstimatorSpec.range_std_*: fitted to the simulated pipeline,
+0.3 cm at 0.5 m to 5 cm at 5 m, mostly the tag's yaw error times the lever arm to the pad
+centre). With one constant noise the gate either rejects the far, noisy fixes of the approach
+(losing the track as the robot pulls away) or trusts them as much as the near ones at touchdown.
 
 Time. Each measurement is applied at its capture time. The filter keeps the measurements of the
 last `lag_buffer_s` with the state after each; a measurement that arrives late and out of order
@@ -22,8 +30,9 @@ latency compensation.
 
 Outliers. A measurement whose normalised innovation squared (NIS) on position exceeds the
 chi-square gate is rejected and counted; after `max_consecutive_rejections` in a row the filter
-re-initialises on the latest one, so that a real jump (the platform moved while unseen) is
-accepted in the end. Poses the optical-flow tracker predicted get a larger noise.
+restarts its position on the latest one (velocity and heading kept), so that a real jump (the
+platform moved while unseen) is accepted in the end. Poses the optical-flow tracker predicted
+get a larger noise.
 
 Frames: world, z up. Units SI. Pure and deterministic: numpy only, no I/O, no randomness.
 """
@@ -88,6 +97,20 @@ def _turn_transition(dt: float, yaw_rate: float) -> np.ndarray:
     F[2, 5] = dt
     F[3:5, 3:5] = [[c, -s], [s, c]]
     return F
+
+
+def _rebased(m: PlatformMeasurement, heading: float) -> np.ndarray:
+    """The fix's pad centre (3,) re-derived with the filtered heading (rad) in place of the fix's
+    own yaw: the tag's position is measured far better than its rotation, and the fix's centre
+    is the tag's position minus its offset rotated by that yaw, so a yaw error of d rad moves it
+    sideways by d x the 0.48 m offset. Unchanged when the fix carries no `tag_offset_xy`."""
+    if m.tag_offset_xy is None:
+        return m.position
+    ox, oy = m.tag_offset_xy
+    c0, s0, c1, s1 = np.cos(m.yaw), np.sin(m.yaw), np.cos(heading), np.sin(heading)
+    shift = np.array([c0 * ox - s0 * oy - (c1 * ox - s1 * oy),
+                      s0 * ox + c0 * oy - (s1 * ox + c1 * oy), 0.0])
+    return m.position + shift
 
 
 def _cv_matrices(dt: float, accel_psd: float, n_axes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -199,15 +222,18 @@ class KalmanPlatformEstimator(PlatformEstimator):
         x, P = self._predict_cv(state.x, state.P, dt, state.h[1])
         h, Ph = self._predict_yaw(state.h, state.Ph, dt)
 
+        yaw_std = measurement_yaw_std(m, self.spec)
+        h_new, Ph_new = self._update_yaw(h, Ph, m.yaw, yaw_std)  # kept only if m is accepted
+        position = _rebased(m, float(h_new[0]))
         R = np.eye(3) * self._measurement_std(m) ** 2
-        innovation = m.position - x[:3]
+        innovation = position - x[:3]
         S = P[:3, :3] + R
         S_inv = np.linalg.inv(S)
         nis = float(innovation @ S_inv @ innovation)
         if nis > self.spec.gate_nis_position:
             rejections = state.consecutive_rejections + 1
             if rejections >= self.spec.max_consecutive_rejections:
-                return self._initial_state(m), True  # a real jump: start again from here
+                return self._restart_position(m, x, P, h, Ph), True  # a real jump
             return replace(state, t=m.t_capture, x=x, P=P, h=h, Ph=Ph,
                            consecutive_rejections=rejections), False
 
@@ -215,8 +241,20 @@ class KalmanPlatformEstimator(PlatformEstimator):
         x = x + K @ innovation
         IKH = _I6 - K @ _H
         P = IKH @ P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive definite
+        return _FilterState(m.t_capture, x, P, h_new, Ph_new, 0, m.t_capture), True
+
+    def _restart_position(self, m: PlatformMeasurement, x: np.ndarray, P: np.ndarray,
+                          h: np.ndarray, Ph: np.ndarray) -> _FilterState:
+        """Restart on `m` after a run of rejections: the position from the fix, uncorrelated;
+        the velocity and the heading filter kept as predicted (a position jump, e.g. a biased
+        run of flow-carried poses, says nothing against them; zeroing the yaw rate on a curve
+        would spin the formation the wrong way while it re-converges)."""
+        restarted = np.zeros((6, 6))
+        restarted[:3, :3] = np.eye(3) * self._measurement_std(m) ** 2
+        restarted[3:, 3:] = P[3:, 3:] + np.eye(3) * 0.25**2  # the jump may carry a speed error
         h, Ph = self._update_yaw(h, Ph, m.yaw, measurement_yaw_std(m, self.spec))
-        return _FilterState(m.t_capture, x, P, h, Ph, 0, m.t_capture), True
+        return _FilterState(m.t_capture, np.concatenate([_rebased(m, float(h[0])), x[3:]]),
+                            restarted, h, Ph, 0, m.t_capture)
 
     def _update_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float, yaw_std: float):
         """Heading update with the innovation wrapped to (-pi, pi]; gated on its own so a bad yaw

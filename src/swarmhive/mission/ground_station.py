@@ -18,7 +18,7 @@ import numpy as np
 
 from swarmhive.config import MethodSpec, Scenario
 from swarmhive.estimation import PlatformEstimate, PlatformMeasurement, make_estimator
-from swarmhive.geometry import camera_in_body, rot_z, yaw_of
+from swarmhive.geometry import camera_in_body, rot_z, wrap_angle, yaw_of
 from swarmhive.mission.formation_plan import FormationPlan
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand
 from swarmhive.mission.mocap_history import MocapHistory
@@ -81,6 +81,7 @@ class GroundStation:
         self.search_yaw = 0.0
         self.safe_spot = None
         self.last_estimate: PlatformEstimate | None = None
+        self._slot_velocities = None  # (N, 3) the slots' velocities at the last TRACK goals
         self._last_t = None
         self._command = None
 
@@ -101,8 +102,10 @@ class GroundStation:
                 det.position_m, det.rotation, leader_pose[0], leader_pose[1],
                 self.camera_pose, self.scenario.tag)
             # The range sets the fix's noise in the Kalman filter (pose error grows with it).
-            measurement = PlatformMeasurement(det.t_capture, position, yaw, det.predicted,
-                                              range_m=float(np.linalg.norm(det.position_m)))
+            measurement = PlatformMeasurement(
+                det.t_capture, position, yaw, det.predicted,
+                range_m=float(np.linalg.norm(det.position_m)),
+                tag_offset_xy=tuple(self.scenario.tag.position_m[:2]))
             if self.estimator.update(measurement):
                 self.log.measurements.append(measurement)
             else:
@@ -139,7 +142,7 @@ class GroundStation:
             if not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
             elif self._within(positions, mission.landing_threshold_m) and self._confident(
-                    estimate):
+                    estimate) and self._settled(t, positions):
                 self.descent_start_z = positions[:, 2].copy()
                 self._enter(t, Phase.DESCEND, "swarm within landing threshold")
         elif self.phase == Phase.DESCEND:
@@ -180,6 +183,24 @@ class GroundStation:
         live = ~self.cut
         errors = np.linalg.norm(positions[live, :2] - goals[live], axis=1)
         return bool(np.all(errors <= threshold))
+
+    def _settled(self, t: float, positions: np.ndarray) -> bool:
+        """Every live drone moves with its slot: |v_drone - v_slot| <= the method's
+        `settle_speed_mps` (always true without one). Within the landing threshold is not enough
+        on a curve: the swarm circles its moving, turning slots with an under-damped error (tens
+        of cm/s relative) that a descent started then carries, growing, into the touchdown.
+        Drone velocities are differences of mocap poses 40 ms apart (Vicon: sub-mm noise)."""
+        limit = self.method.settle_speed_mps
+        if limit is None or self._slot_velocities is None:
+            return True
+        # Both ends interpolated in the history: the newest frame is a few ms older than t.
+        ends = [(self.mocap.pose_at(i, t - 0.05), self.mocap.pose_at(i, t - 0.01))
+                for i in range(self.n)]
+        if any(a is None or b is None for a, b in ends):
+            return False
+        velocity = np.array([(b[0] - a[0]) / 0.04 for a, b in ends])
+        relative = np.linalg.norm((velocity - self._slot_velocities)[:, :2], axis=1)
+        return bool(np.all(relative[~self.cut] <= limit))
 
     def _confident(self, estimate: PlatformEstimate) -> bool:
         if not self.method.descend_when_confident:
@@ -294,7 +315,27 @@ class GroundStation:
             goals[:, 2] = z
             velocity = velocity.copy()
             velocity[:, 2] = np.where(z > pad_z - 0.05, -mission.descent_rate_mps, 0.0)
-        return goals, velocity, np.full(n, estimate.yaw)
+        self._slot_velocities = velocity
+        yaws = np.full(n, estimate.yaw)
+        if self.method.look_at_tag:
+            yaws[self.leader] = self._leader_look_yaw(positions[self.leader], goals[self.leader],
+                                                      estimate)
+        return goals, velocity, yaws
+
+    def _leader_look_yaw(self, leader_position, leader_goal, estimate) -> float:
+        """The leader's yaw: toward the tag while it is far from its slot, the platform's heading
+        once near it (rad). On a curve the platform's heading does not point from a drone metres
+        behind to the pad, and the forward camera would lose the tag; near the slot the bearing
+        to the tag is the heading anyway, and the heading does not jitter with the drone's
+        position error. Blend from 0.3 m (heading) to 1 m (bearing) from the slot."""
+        c, s = np.cos(estimate.yaw), np.sin(estimate.yaw)
+        tx, ty, _ = self.scenario.tag.position_m
+        tag_xy = estimate.position[:2] + np.array([c * tx - s * ty, s * tx + c * ty])
+        to_tag = tag_xy - leader_position[:2]
+        bearing = float(np.arctan2(to_tag[1], to_tag[0]))
+        distance = float(np.linalg.norm(leader_goal[:2] - leader_position[:2]))
+        weight = float(np.clip((distance - 0.3) / 0.7, 0.0, 1.0))
+        return float(estimate.yaw + weight * wrap_angle(bearing - estimate.yaw))
 
     def _abort_goals(self, positions, estimate) -> np.ndarray:
         """Fly clear of the robot, then descend to the floor."""

@@ -80,3 +80,12 @@ planner:
   # The paper limits the drones' speed "to prevent the crash" (section IV-C): 2 m/s lets the
   # swarm close on a 1.5 m/s robot from 4 m behind in about 10 s.
   max_velocity_mps: 2.0
+
+vision:
+  latency:
+    # The calibration's one free figure (README, "Calibrating the paper profile"): the Pi 4's
+    # compute per frame. 30 ms for a full-frame AprilTag 3 search and 18 ms in tracking mode
+    # (ROI detection, pose, flow, hand-off, publishing) put every speed of Table I within 30 %
+    # of the paper; the per-step derivation is in swarmhive/vision/latency.py.
+    full_frame_compute_mean_s: 0.030
+    roi_compute_mean_s: 0.018

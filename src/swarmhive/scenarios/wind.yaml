@@ -81,6 +81,15 @@ planner:
   # swarm close on a 1.5 m/s robot from 4 m behind in about 10 s.
   max_velocity_mps: 2.0
 
+vision:
+  latency:
+    # The calibration's one free figure (README, "Calibrating the paper profile"): the Pi 4's
+    # compute per frame. 30 ms for a full-frame AprilTag 3 search and 18 ms in tracking mode
+    # (ROI detection, pose, flow, hand-off, publishing) put every speed of Table I within 30 %
+    # of the paper; the per-step derivation is in swarmhive/vision/latency.py.
+    full_frame_compute_mean_s: 0.030
+    roi_compute_mean_s: 0.018
+
 # beyond: 3 m/s mean wind from the front-left (a quartering headwind against the robot's
 # +x heading) with 1 m/s Dryden gusts (MIL-F-8785C 'light to moderate' near the ground is
 # sigma = 0.1 x the wind at 6 m: about 1 m/s for a 10 m/s day; we take 1 m/s over 3 m/s).

@@ -361,21 +361,67 @@ class SimSpec(StrictModel):
 
 
 class FaultSpec(StrictModel):
-    """Injected faults (issue 9). All off by default."""
+    """Injected faults (issue 9; sim.faults, sim.backend, sim.world). All off by default.
 
+    Times are simulated seconds from the trial's start; a window is [start, start + duration).
+    Drone indices are positions in `drones`; None picks the default victim (the first follower,
+    i.e. the drone after the leader). Probabilities are per camera frame or per mocap frame.
+    """
+
+    # Vision: the tag region covered by an occluder (a hand, a prop) for a window, or in random
+    # bursts of `tag_occlusion_burst_frames` frames starting with this per-frame probability.
     tag_occlusion_start_s: float | None = None
     tag_occlusion_duration_s: NonNegativeFloat = 0.0
+    tag_occlusion_burst_prob: Probability = 0.0
+    tag_occlusion_burst_frames: int = Field(15, ge=1)  # 0.5 s at 30 fps
+    whole_frame_occlusion: bool = False  # cover the whole frame, not only the tag region
+    # False detections, added to the real one: another tag id, a mirrored pose (the planar
+    # ambiguity of a small tag: the tag seen flipped about its vertical axis) or the right id
+    # displaced by a random offset of `false_detection_offset_m` (1 sigma per axis).
     false_detection_prob: Probability = 0.0
+    false_detection_kind: Literal["other_id", "mirrored", "displaced"] = "other_id"
+    false_detection_offset_m: NonNegativeFloat = 0.5
     frame_drop_prob: Probability = 0.0
+    # A burst of motion blur over the whole frame (a shake), `blur_px` long, horizontal.
+    blur_start_s: float | None = None
+    blur_duration_s: NonNegativeFloat = 0.0
+    blur_px: NonNegativeFloat = 12.0
     latency_spike_prob: Probability = 0.0
     latency_spike_s: NonNegativeFloat = 0.0
+    # Motion capture: random per-drone dropouts, a dropout window of one drone, a frozen pose
+    # (the last frame re-sent with valid=True), and two rigid bodies swapped from a time on.
     mocap_dropout_prob: Probability = 0.0
+    mocap_dropout_drone: int | None = Field(None, ge=0)  # with start: the dropout window's drone
+    mocap_dropout_start_s: float | None = None
+    mocap_dropout_duration_s: NonNegativeFloat = 0.0
+    mocap_freeze_drone: int | None = Field(None, ge=0)
+    mocap_freeze_start_s: float | None = None
+    mocap_freeze_duration_s: NonNegativeFloat = 0.0
+    mocap_swap_at_s: float | None = None  # swap the rows of the two drones below from then on
+    mocap_swap_drones: tuple[int, int] | None = None  # None: the leader and the first follower
+    # Links: the leader-to-ground stream cut for a window, delayed by a constant extra latency
+    # for a window, or reordered (each detection held back up to `reorder_max_s` at random).
     leader_link_cut_start_s: float | None = None
     leader_link_cut_duration_s: NonNegativeFloat = 0.0
+    leader_link_delay_start_s: float | None = None
+    leader_link_delay_duration_s: NonNegativeFloat = 0.0
+    leader_link_delay_s: NonNegativeFloat = 0.0
+    leader_link_reorder_prob: Probability = 0.0
+    leader_link_reorder_max_s: NonNegativeFloat = 0.1
     follower_link_loss_start_s: float | None = None
     follower_link_loss_duration_s: NonNegativeFloat = 0.0
+    follower_link_loss_drone: int | None = Field(None, ge=0)
+    # Vehicles: a gust while the swarm is within `gust_height_m` of the pad (touchdown), one
+    # drone's thrust scaled by `weak_motor_factor` (a worn motor), the robot braking at its
+    # acceleration limit or turning at a constant yaw rate from a time on.
+    gust_at_touchdown_mps: Vector3 = (0.0, 0.0, 0.0)
+    gust_height_m: PositiveFloat = 0.25  # above the pad, any drone
+    gust_duration_s: PositiveFloat = 1.0
     weak_motor_factor: Annotated[float, Field(gt=0, le=1)] = 1.0
+    weak_motor_drone: int | None = Field(None, ge=0)
     robot_brake_at_s: float | None = None
+    robot_turn_at_s: float | None = None
+    robot_turn_rate_rad_s: float = 0.5
 
 
 class Scenario(StrictModel):
@@ -412,6 +458,39 @@ class Scenario(StrictModel):
                 raise ValueError(f"drones.{i}.vehicle: unknown vehicle type {drone.vehicle!r}")
         return self
 
+    @model_validator(mode="after")
+    def _physically_possible(self) -> Scenario:
+        # A pad too small for the swarm, or slots that overlap, found by the planner's own
+        # slot layout (planning.pad_slots), imported here so that a bad file fails at load time.
+        from swarmhive.planning.formation import pad_slots
+
+        radii = [self.vehicles[d.vehicle].body_radius_m for d in self.drones]
+        if self.pad.slots_xy is not None:
+            if len(self.pad.slots_xy) != len(self.drones):
+                raise ValueError(f"pad.slots_xy: {len(self.pad.slots_xy)} slots for "
+                                 f"{len(self.drones)} drones")
+        else:
+            try:
+                pad_slots(len(self.drones), self.pad.layout, self.pad.slot_spacing_m,
+                          self.pad.radius_m, radii)
+            except ValueError as err:
+                raise ValueError(f"pad: {err}") from None
+        speed, top = self.robot.path.speed_mps, self.planner.max_velocity_mps
+        if speed > top:
+            raise ValueError(f"robot.path.speed_mps: {speed:g} m/s is faster than the drones "
+                             f"can follow (planner.max_velocity_mps {top:g} m/s)")
+        n, faults = len(self.drones), self.faults
+        for name in ("mocap_dropout_drone", "mocap_freeze_drone", "follower_link_loss_drone",
+                     "weak_motor_drone"):
+            index = getattr(faults, name)
+            if index is not None and index >= n:
+                raise ValueError(f"faults.{name}: drone index {index} but only {n} drones")
+        pair = faults.mocap_swap_drones
+        if pair is not None and (max(pair) >= n or min(pair) < 0 or pair[0] == pair[1]):
+            raise ValueError(f"faults.mocap_swap_drones: {list(pair)} is not two different "
+                             f"drones of {n}")
+        return self
+
     @property
     def leader_index(self) -> int:
         return next(i for i, d in enumerate(self.drones) if d.role == "leader")
@@ -433,12 +512,17 @@ class Scenario(StrictModel):
 
 def _format_error(err: ValidationError) -> str:
     first = err.errors()[0]
-    location = ".".join(str(part) for part in first["loc"]) or "scenario"
-    message = first["msg"]
+    # A key may be any string in a document: one that would break the line is shown quoted.
+    parts = [str(part) if str(part).isprintable() and str(part) else ascii(str(part))
+             for part in first["loc"]]
+    location = ".".join(parts) or "scenario"
+    message = " ".join(first["msg"].split())
     if first["type"] == "extra_forbidden":
         message = "unknown key (check the spelling)"
     elif message.startswith("Value error, "):
         message = message.removeprefix("Value error, ")
+        if not first["loc"] and ": " in message:
+            return message  # a whole-scenario check that names its own field
     return f"{location}: {message}"
 
 
@@ -454,13 +538,6 @@ def parse_scenario(document: Any) -> Scenario:
 
 def default_scenario_text() -> str:
     return resources.files("swarmhive.scenarios").joinpath("paper.yaml").read_text()
-
-
-def shipped_scenarios() -> list[str]:
-    """Names of the scenarios shipped in `swarmhive/scenarios/` (e.g. "paper", "circle")."""
-    return sorted(entry.name.removesuffix(".yaml")
-                  for entry in resources.files("swarmhive.scenarios").iterdir()
-                  if entry.name.endswith(".yaml"))
 
 
 def shipped_scenarios() -> list[str]:

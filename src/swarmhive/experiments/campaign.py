@@ -30,6 +30,7 @@ class TrialJob:
     speed_mps: float
     index: int
     seed: int
+    faults: str | None = None  # a fault profile (experiments.fault_profiles), drawn per trial
 
     @property
     def key(self) -> tuple[str, float, int]:
@@ -40,8 +41,9 @@ def trial_seed(base_seed: int, speed_index: int, trial_index: int) -> int:
     return int(base_seed) * 1_000_000 + speed_index * 1000 + trial_index
 
 
-def plan_jobs(methods: list[str], speeds: list[float], trials: int, seed: int) -> list[TrialJob]:
-    return [TrialJob(m, float(v), k, trial_seed(seed, si, k))
+def plan_jobs(methods: list[str], speeds: list[float], trials: int, seed: int,
+              faults: str | None = None) -> list[TrialJob]:
+    return [TrialJob(m, float(v), k, trial_seed(seed, si, k), faults)
             for m in methods for si, v in enumerate(speeds) for k in range(trials)]
 
 
@@ -69,13 +71,21 @@ def run_job(scenario_doc: dict, job: TrialJob, record_trajectory: bool = False) 
     """Run one trial in a worker. Never raises: a failure becomes an 'error' record."""
     _quiet_worker()
     scenario = parse_scenario(scenario_doc)
+    kinds: list[str] = []
     try:
+        from swarmhive.experiments.fault_profiles import apply_fault_profile, draw_faults
         from swarmhive.experiments.trial import TrialRecording, run_trial
 
         recording = TrialRecording() if record_trajectory else None
-        record = run_trial(scenario_for_speed(scenario, job.speed_mps), job.method, job.seed,
-                           recording=recording)
+        flown = scenario_for_speed(scenario, job.speed_mps)
+        if job.faults is not None:
+            kinds, _ = draw_faults(job.faults, job.seed, len(flown.drones), flown.leader_index)
+            flown = apply_fault_profile(flown, job.faults, job.seed)
+        record = run_trial(flown, job.method, job.seed, recording=recording)
         record["trial_index"] = job.index
+        if job.faults is not None:
+            record["faults"] = job.faults
+            record["fault_kinds"] = kinds
         if recording is not None:
             t, positions, platform, yaw = recording.arrays()
             step = max(1, len(t) // 400)
@@ -88,6 +98,11 @@ def run_job(scenario_doc: dict, job: TrialJob, record_trajectory: bool = False) 
         detail = "".join(traceback.format_exception_only(type(err), err)).strip()
         record = error_record(scenario, job, detail)
         record["trial_index"] = job.index
+        record["exception"] = detail
+        record["drones_left_flying"] = 0  # the trial raised before or after flight
+        if job.faults is not None:
+            record["faults"] = job.faults
+            record["fault_kinds"] = kinds
         return record
 
 
@@ -195,12 +210,12 @@ def run_dask(scenario_doc: dict, jobs: list[TrialJob], on_done: Callable[[dict],
 def run_campaign(scenario: Scenario, methods: list[str], speeds: list[float], trials: int,
                  seed: int, out_dir: Path, *, workers: int = 1, dask: str | None = None,
                  resume: bool = False, on_progress: Callable[[dict, int, int], None] | None = None,
-                 trajectories: bool = True) -> dict:
+                 trajectories: bool = True, faults: str | None = None) -> dict:
     """Run the campaign into `out_dir` and return the results document (results.json)."""
     from swarmhive.experiments.metrics import summarise
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    jobs = plan_jobs(methods, speeds, trials, seed)
+    jobs = plan_jobs(methods, speeds, trials, seed, faults)
     finished = load_finished(out_dir) if resume else []
     if not resume and (out_dir / TRIALS_FILE).exists():
         (out_dir / TRIALS_FILE).unlink()
@@ -228,7 +243,8 @@ def run_campaign(scenario: Scenario, methods: list[str], speeds: list[float], tr
     results.sort(key=lambda r: order.get(job_key(r), len(order)))
     document = {
         "config": {"scenario": scenario.name, "methods": methods, "speeds": speeds,
-                   "trials": trials, "seed": seed, "scenario_document": scenario_doc},
+                   "trials": trials, "seed": seed, "faults": faults,
+                   "scenario_document": scenario_doc},
         "trials": results,
         "summary": summarise(results),
     }

@@ -66,11 +66,14 @@ def _workers(requested: int) -> int:
 
 
 def run_campaign_command(request: CampaignRequest, quiet: bool = False) -> dict:
+    from swarmhive.experiments.campaign import scenario_for_speed
+    from swarmhive.experiments.fault_profiles import check_profile, faults_markdown
+
     scenario = request.scenario
     if request.faults is not None:
-        from swarmhive.experiments.fault_profiles import apply_fault_profile
-
-        scenario = apply_fault_profile(scenario, request.faults)
+        check_profile(request.faults)  # before anything is written; drawn per trial (workers)
+    for speed in request.speeds:
+        scenario_for_speed(scenario, speed)  # a speed the drones cannot follow: ScenarioError
     request.out.mkdir(parents=True, exist_ok=True)
     if not request.resume:
         request.save()
@@ -92,14 +95,18 @@ def run_campaign_command(request: CampaignRequest, quiet: bool = False) -> dict:
             document = run_campaign(scenario, request.methods, request.speeds, request.trials,
                                     request.seed, request.out, workers=workers,
                                     dask=request.dask, resume=request.resume,
-                                    on_progress=on_progress)
+                                    on_progress=on_progress, faults=request.faults)
         except KeyboardInterrupt:
             console.print(f"interrupted: finished trials are kept in {request.out}/trials.jsonl;"
                           f" finish with: swarmhive campaign --resume {request.out}")
             raise
-    document["config"]["faults"] = request.faults
     write_report(document, scenario, request.out)
+    if request.faults is not None:
+        (request.out / "faults.md").write_text(faults_markdown(document["trials"],
+                                                               request.faults))
     if not quiet:
         Console().print((request.out / "table.md").read_text())
+        if request.faults is not None:
+            Console().print((request.out / "faults.md").read_text())
         console.print(f"report written to {request.out}")
     return document

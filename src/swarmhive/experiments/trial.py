@@ -7,6 +7,7 @@ when asked, the recorded trajectories for plots and the MCAP flight log.
 from __future__ import annotations
 
 import time
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,6 +68,10 @@ def _outcome(gs: GroundStation, status: np.ndarray, finished: bool) -> str:
         return "landed"
     if gs.phase == Phase.DONE or gs.phase == Phase.ABORT:
         return "aborted"
+    retired = gs.health.retired
+    if gs.phase == Phase.LANDED and retired.any() and np.all(
+            status[~retired] == DroneStatus.LANDED_PAD):
+        return "aborted"  # the drones that could be flown landed; the others landed blind
     if gs.phase == Phase.LANDED:
         return "crashed"  # motors cut over the pad but not every drone came to rest on it
     return "timeout"
@@ -87,27 +92,41 @@ def run_trial(scenario: Scenario, method: str, seed: int, *, flight_log=None,
     hard_stop = mission.time_limit_s + 40.0  # room for an abort's safe landing
     t = 0.0
     phases_logged = 0
-    while not gs.finished and t < hard_stop:
-        t += dt
-        obs = backend.advance(t)
-        command = gs.tick(obs)
-        backend.send(command)
-        if recording is not None:
-            platform = backend.world.platform_state()
-            recording.t.append(t)
-            recording.positions.append(backend.world.positions.copy())
-            recording.platform.append(platform.position.copy())
-            recording.platform_yaw.append(platform.yaw)
-        if flight_log is not None:
-            _log_tick(flight_log, backend, gs, obs, command, phases_logged)
-            phases_logged = len(gs.log.phases)
-        if progress is not None:
-            progress(min(t / mission.time_limit_s, 1.0))
-    finished = gs.finished
+    exception = None
+    try:
+        while not gs.finished and t < hard_stop:
+            t += dt
+            obs = backend.advance(t)
+            command = gs.tick(obs)
+            backend.send(command)
+            if recording is not None:
+                platform = backend.world.platform_state()
+                recording.t.append(t)
+                recording.positions.append(backend.world.positions.copy())
+                recording.platform.append(platform.position.copy())
+                recording.platform_yaw.append(platform.yaw)
+            if flight_log is not None:
+                _log_tick(flight_log, backend, gs, obs, command, phases_logged)
+                phases_logged = len(gs.log.phases)
+            if progress is not None:
+                progress(min(t / mission.time_limit_s, 1.0))
+    except Exception as err:  # noqa: BLE001 - recorded: the drones are still in the world
+        frame = traceback.extract_tb(err.__traceback__)[-1]
+        exception = (f"{type(err).__name__}: {err} (at {Path(frame.filename).name}:"
+                     f"{frame.lineno})")
+    finished = exception is None and gs.finished
     backend.advance(backend.now() + SETTLE_S)
-    backend.close()
     world = backend.world
+    # Counted before close(), which cuts every motor: a drone still in the air here is one the
+    # mission left flying (landed, cut and resting drones are not FLYING).
+    left_flying = int(np.sum(np.asarray(world.status) == DroneStatus.FLYING))
+    backend.close()
     record = _trial_record(scenario, method, seed, gs, world, finished)
+    record["drones_left_flying"] = left_flying
+    record["exception"] = exception
+    if exception is not None:
+        record["outcome"] = "error"
+        record["error"] = exception
     record["sim_time_s"] = float(world.t)
     record["wall_time_s"] = time.perf_counter() - wall_start
     record["frames_rendered"] = backend.frames_rendered
@@ -148,6 +167,10 @@ def _trial_record(scenario, method, seed, gs, world, finished) -> dict:
         "retries": gs.log.retries,
         "rejected_detections": gs.log.rejected_detections,
         "measurements": len(gs.log.measurements),
+        "retired": [{"drone": scenario.drones[i].name, "t": round(r.t, 3), "reason": r.reason}
+                    for i, r in sorted(gs.health.retirements.items())],
+        "mocap_rejected": gs.health.mocap_rejected,
+        "platform_rejected": gs.platform_gate.rejected,
     }
 
 

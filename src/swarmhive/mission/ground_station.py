@@ -20,6 +20,7 @@ from swarmhive.config import MethodSpec, Scenario
 from swarmhive.estimation import PlatformEstimate, PlatformMeasurement, make_estimator
 from swarmhive.geometry import camera_in_body, rot_z, wrap_angle, yaw_of
 from swarmhive.mission.formation_plan import FormationPlan
+from swarmhive.mission.health import PlatformGate, SwarmHealth
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand
 from swarmhive.mission.mocap_history import MocapHistory
 from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
@@ -68,6 +69,9 @@ class GroundStation:
             finite_difference_velocity=self.method.goal_velocity == "finite_difference")
         self.mocap = MocapHistory(self.n)
         self.log = MissionLog()
+        # Drones that cannot be flown any more, and the tag's plausibility (mission.health).
+        self.health = SwarmHealth(self.n, MOCAP_STALE_S)
+        self.platform_gate = PlatformGate(1.5 * scenario.robot.path.speed_mps + 0.5)
         self.phase = Phase.TAKEOFF
         self.phase_since = 0.0
         self.t_start: float | None = None
@@ -89,7 +93,7 @@ class GroundStation:
 
     def _ingest(self, obs: Observations) -> None:
         for frame in obs.mocap:
-            self.mocap.add(frame)
+            self.mocap.add(self.health.screen(frame))
         for det in obs.detections:
             if det.tag_id != self.scenario.tag.tag_id:
                 self.log.rejected_detections += 1
@@ -106,7 +110,8 @@ class GroundStation:
                 det.t_capture, position, yaw, det.predicted,
                 range_m=float(np.linalg.norm(det.position_m)),
                 tag_offset_xy=tuple(self.scenario.tag.position_m[:2]))
-            if self.estimator.update(measurement):
+            if (self.platform_gate.accept(det.t_capture, position, yaw)
+                    and self.estimator.update(measurement)):
                 self.log.measurements.append(measurement)
             else:
                 self.log.rejected_detections += 1
@@ -147,7 +152,8 @@ class GroundStation:
                 self._enter(t, Phase.DESCEND, "swarm within landing threshold")
         elif self.phase == Phase.DESCEND:
             above_pad = positions[:, 2] - self._pad_z(estimate)
-            committed = np.all(above_pad[~self.cut] < COMMIT_HEIGHT_M) if (~self.cut).any() else True
+            live = ~self.cut
+            committed = bool(np.all(above_pad[live] < COMMIT_HEIGHT_M)) if live.any() else True
             if not committed and not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
             elif not committed and not self._within(positions, mission.abort_threshold_m):
@@ -242,6 +248,7 @@ class GroundStation:
             self.home = positions.copy()
             self.home_yaws = yaws.copy()
             self.formation.assign(positions)
+        self._check_health(t, obs, positions)
         estimate = self._platform_goal(t)
         if estimate is not None and estimate.valid:
             self.last_estimate = estimate
@@ -257,8 +264,20 @@ class GroundStation:
         modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)
         self._command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
                                      goal_yaws)
+        self._command = self.health.override(self._command, self.home[:, 2])
         self.goals = goals
         return self._command
+
+    def _check_health(self, t: float, obs: Observations, positions: np.ndarray) -> None:
+        """Retire drones that cannot be flown (mission.health): out of the mission, landed
+        blind in place; a lost leader aborts the mission for the others."""
+        newly = self.health.update(t, self.mocap.last_seen, positions, obs.link_ok, ~self.cut)
+        if not newly:
+            return
+        self.cut[newly] = True
+        if self.leader in newly and self.phase not in TERMINAL and self.phase != Phase.ABORT:
+            reason = self.health.retirements[self.leader].reason
+            self._enter(t, Phase.ABORT, f"leader lost: {reason}")
 
     def _compute_goals_xy(self, estimate, positions, yaws) -> np.ndarray | None:
         if estimate is None or not estimate.valid:
@@ -289,7 +308,8 @@ class GroundStation:
                 leader_goal[:2] = e.position[:2] - behind
                 leader_goal[2] = e.position[2] + SEARCH_HEIGHT_ABOVE_PAD_M
             else:
-                heading = yaws[self.leader] + SEARCH_YAW_RATE / self.scenario.mission.control_rate_hz
+                scan_step = SEARCH_YAW_RATE / self.scenario.mission.control_rate_hz
+                heading = yaws[self.leader] + scan_step
             goals = self.formation.around_leader(leader_goal, heading)
             return goals, zero_v, np.full(n, heading)
         if phase == Phase.HOLD:
@@ -373,4 +393,6 @@ class GroundStation:
 
     @property
     def finished(self) -> bool:
-        return self.phase in TERMINAL
+        if self.phase not in TERMINAL:
+            return False
+        return self.home is None or self.health.all_down(self._last_t, self.home[:, 2])

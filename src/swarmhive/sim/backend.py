@@ -6,6 +6,11 @@ the frame the camera sees, run the tracker (AprilTag 3 + optical flow) on it, an
 result to the ground station after the Pi's processing time and the link's delay. A Pi still
 busy with the previous frame skips the new one, as the real one does. Setpoints reach the drones
 after the command link's delay.
+
+Faults (`scenario.faults`, sim.faults) enter at each of these points. A drone whose radio link
+is down keeps its last setpoint; after `LINK_FAILSAFE_S` without one, its onboard failsafe lands
+it where it is and stops its motors on the ground (the behaviour the hardware's firmware must be
+configured with; the ground station assumes it, mission.health).
 """
 
 from __future__ import annotations
@@ -16,13 +21,16 @@ from collections.abc import Callable
 import numpy as np
 
 from swarmhive.config import Scenario
+from swarmhive.mission.health import LINK_FAILSAFE_S
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
+from swarmhive.sim.contact import DroneStatus
 from swarmhive.sim.faults import FaultInjector
 from swarmhive.sim.render import FrameRenderer
 from swarmhive.sim.world import World
 from swarmhive.vision import Camera, LeaderTracker, PiLatencyModel, TagDetector
 
 FrameSink = Callable[[float, np.ndarray], None]
+TIME_EPS = 1e-9  # s, as World.step_to
 
 
 class SimBackend:
@@ -59,6 +67,10 @@ class SimBackend:
         self.frame_sink = frame_sink
         self.frames_rendered = 0
         self.frames_detected = 0
+        self._last_reached = np.zeros(len(self.drone_names))  # last setpoint received, s
+        self._failsafe = np.zeros(len(self.drone_names), dtype=bool)
+        self._tag_points = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]],
+                                    float) * (scenario.tag.size_m / 2)
 
     def now(self) -> float:
         return self.world.t
@@ -72,26 +84,48 @@ class SimBackend:
                        (self.world.t + link.command_latency_s, self._sequence, command))
 
     def advance(self, until_t: float) -> Observations:
-        while self.world.t < until_t - 1e-12:
+        # One tolerance for every time comparison, the world's own: step_to(t) returns once the
+        # clock is within TIME_EPS of t, so the loop must call that "reached" too.
+        while self.world.t < until_t - TIME_EPS:
             next_command = self._commands[0][0] if self._commands else np.inf
-            event_t = min(until_t, self._next_frame_t, next_command)
-            if event_t > self.world.t:
-                self.world.step_to(event_t)
-            while self._commands and self._commands[0][0] <= self.world.t + 1e-12:
+            self.world.step_to(min(until_t, self._next_frame_t, next_command))
+            while self._commands and self._commands[0][0] <= self.world.t + TIME_EPS:
                 self._apply(heapq.heappop(self._commands)[2])
-            if self._next_frame_t <= self.world.t + 1e-12:
+            if self._next_frame_t <= self.world.t + TIME_EPS:
                 self._camera_frame(self._next_frame_t)
                 self._next_frame_t += self._frame_period
         detections = []
-        while self._detections and self._detections[0][0] <= until_t + 1e-12:
+        while self._detections and self._detections[0][0] <= until_t + TIME_EPS:
             detections.append(heapq.heappop(self._detections)[2])
         mocap = self.faults.filter_mocap(self.world.pop_mocap())
         link_ok = self.faults.link_ok(self.world.t)
+        self._vehicle_faults(link_ok)
         return Observations(self.world.t, mocap, detections, link_ok)
+
+    def _vehicle_faults(self, link_ok: np.ndarray) -> None:
+        world = self.world
+        gust = self.faults.gust(world.t, world.positions[:, 2] - self.scenario.pad.height_m)
+        if gust is not None:
+            world.set_wind(np.asarray(self.scenario.wind.mean_mps, float) + gust)
+        self._last_reached[link_ok] = world.t
+        due = (~link_ok) & (world.t - self._last_reached > LINK_FAILSAFE_S)
+        if self._held is None or not (due.any() or self._failsafe.any()):
+            return
+        self._failsafe |= due
+        # Onboard failsafe: descend in place at about 0.6 m/s (a setpoint 0.3 m below the
+        # drone, position gain 2 1/s), motors off once it rests on a surface.
+        modes, positions, velocities, accelerations, yaws = self._held
+        idx = np.flatnonzero(self._failsafe)
+        resting = world.status[idx] != DroneStatus.FLYING
+        positions[idx] = world.positions[idx] - [0.0, 0.0, 0.3]
+        velocities[idx] = 0.0
+        accelerations[idx] = 0.0
+        modes[idx] = np.where(resting, Mode.CUT, Mode.FULL_STATE)
+        world.set_setpoints(modes, positions, velocities, accelerations, yaws)
 
     def _apply(self, command: SwarmCommand) -> None:
         # A drone whose radio link is down keeps the last setpoint it received.
-        reachable = self.faults.link_ok(self.world.t)
+        reachable = self.faults.link_ok(self.world.t) & ~self._failsafe
         if self._held is not None and not reachable.all():
             lost = ~reachable
             fields = [np.array(a, copy=True) for a in (command.modes, command.positions,
@@ -99,8 +133,8 @@ class SimBackend:
             for new, old in zip(fields, self._held, strict=True):
                 new[lost] = old[lost]
         else:
-            fields = [command.modes, command.positions, command.velocities,
-                      command.accelerations, command.yaws]
+            fields = [np.array(a, copy=True) for a in (command.modes, command.positions,
+                      command.velocities, command.accelerations, command.yaws)]
         self._held = fields
         self.world.set_setpoints(*fields)
 
@@ -115,7 +149,7 @@ class SimBackend:
             world.positions[i], world.quaternions[i], world.velocities[i], world.body_rates[i],
             platform.position, platform.yaw, platform.velocity, platform.yaw_rate,
             self._render_rng)
-        image = self.faults.corrupt_frame(t_capture, image)
+        image = self.faults.corrupt_frame(t_capture, image, lambda: self._tag_pixels(platform))
         self.frames_rendered += 1
         if self.frame_sink is not None:
             self.frame_sink(t_capture, image)
@@ -136,6 +170,16 @@ class SimBackend:
         for delivered in self.faults.leader_stream(detection):
             self._sequence += 1
             heapq.heappush(self._detections, (delivered.t_arrival, self._sequence, delivered))
+
+    def _tag_pixels(self, platform) -> np.ndarray | None:
+        """The tag's corners (4, 2) in the leader's image, or None when behind the camera."""
+        i = self.leader
+        corners = self.renderer.tag_corners_cam(self.world.positions[i], self.world.quaternions[i],
+                                                platform.position, platform.yaw,
+                                                self._tag_points)
+        if np.any(corners[:, 2] < 0.05):
+            return None
+        return self.renderer.camera.project(corners)
 
     def close(self) -> None:
         n = len(self.drone_names)

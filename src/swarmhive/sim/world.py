@@ -29,6 +29,7 @@ from swarmhive.sim.contact import (
 )
 from swarmhive.sim.controller import OnboardController
 from swarmhive.sim.dynamics import POS, RigidBodies, VehicleArrays, ground_effect_factor
+from swarmhive.sim.faults import TurningRobot, victim
 from swarmhive.sim.high_level import HighLevelCommander, HighLevelKind
 from swarmhive.sim.mocap import MocapSystem
 from swarmhive.sim.robot import PlatformState, Robot
@@ -56,7 +57,11 @@ class World:
         gains = [scenario.controller_for(d.vehicle) for d in scenario.drones]
         self.controller = OnboardController(self.params, gains, self.dt)
         self.commander = HighLevelCommander(n)
-        self.robot = Robot(scenario.robot, scenario.pad, scenario.faults.robot_brake_at_s)
+        faults = scenario.faults
+        self.robot = Robot(scenario.robot, scenario.pad, faults.robot_brake_at_s)
+        if faults.robot_turn_at_s is not None:
+            self.robot = TurningRobot(self.robot, faults.robot_turn_at_s,
+                                      faults.robot_turn_rate_rad_s)
         mocap_rng, wind_rng, self._touchdown_rng = rng.spawn(3)
         self.mocap = MocapSystem(scenario.mocap, n, mocap_rng)
         self.wind = WindField(scenario.wind, wind_rng)
@@ -68,6 +73,12 @@ class World:
         self.positions[...] = np.asarray(start_positions, dtype=float).reshape(n, 3)
         self.quaternions[...] = quat_from_yaw(np.asarray(start_yaws, dtype=float).reshape(n))
         self.bodies.wind[...] = self.wind.velocity[:, None]
+        # Fault: one drone's rotors give this share of their thrust (a worn motor); ground effect
+        # multiplies on top of it.
+        self.motor_factor = np.ones(n)
+        weak = victim(faults.weak_motor_drone, n, scenario.leader_index)
+        self.motor_factor[weak] = faults.weak_motor_factor
+        self.bodies.thrust_factor[:] = self.motor_factor
         self.t = 0.0
         self._steps = 0
         self.status = np.full(n, int(DroneStatus.IDLE))
@@ -176,7 +187,7 @@ class World:
         if near and self._ground_effect:
             self._update_ground_effect()
         elif self._ge_set:
-            b.thrust_factor[:] = 1.0
+            b.thrust_factor[:] = self.motor_factor
             self._ge_set = False
         if self.wind.active and self._steps % self._wind_every == 0:
             b.wind[...] = self.wind.update(self._wind_every * self.dt)[:, None]
@@ -233,7 +244,7 @@ class World:
                                   self._pad_height, self._pad_radius)
         self.bodies.thrust_factor[:] = ground_effect_factor(
             heights - surface + ROTOR_PLANE_ABOVE_FEET_M, self.params.rotor_radius,
-            self._ge_max)
+            self._ge_max) * self.motor_factor
         self._ge_set = True
 
     def _resolve_contact(self) -> None:

@@ -1,0 +1,182 @@
+"""The swarm's health as the ground station sees it: which drones can still be flown, and the
+safe end of those that cannot.
+
+Three gates, each on what reaches the ground station only:
+
+- Motion capture plausibility (`screen`): a sample that moved farther from the drone's last
+  accepted pose than any drone can fly in the time between them (a swapped rigid body, a jump)
+  is marked invalid; so is a pose repeated bit for bit while the drone is told to be elsewhere
+  (a frozen stream re-sent as new: a real system's noise never repeats a pose).
+- Staleness and links (`update`): a drone whose last valid pose is older than `stale_s`, or
+  whose radio link has been down for `LINK_FAILSAFE_S`, is retired for good; so is a drone whose
+  pose failed the plausibility gate (after a swap, the time-scaled bound would soon accept the
+  other body's track: once mocap has lied about a drone, its identity is not trusted again).
+- Tag plausibility (`PlatformGate`): a platform measurement that jumps farther, or turns more,
+  than the robot can in the time since the last accepted one is rejected (false detections).
+
+A retired drone leaves the mission (the phase machine treats it as cut) but stays an obstacle at
+its last known position. It is landed in place, blind (`override`): a setpoint at its last known
+horizontal position descending at `BLIND_DESCENT_MPS`, and its motors are cut once that descent
+has had time to reach the floor. A drone whose link is lost cannot hear this: its onboard
+failsafe does the same after `LINK_FAILSAFE_S` without setpoints (sim.backend models it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarmhive.geometry import wrap_angle
+from swarmhive.mission.interface import MocapFrame, Mode, SwarmCommand
+
+# A drone's radio silent this long: its onboard failsafe lands it in place, and the ground station
+# gives it up. The Crazyflie's commander watchdog levels out after 0.5 s without setpoints and
+# stops the motors after 2 s (firmware commander.c); 1 s sits between the two.
+LINK_FAILSAFE_S = 1.0
+# Mocap jump gate: the drones fly at up to 2.5 m/s (ControllerGains.max_velocity_mps in the paper
+# profile); 4 m/s over the sample interval, plus noise margin, is beyond any real motion.
+MAX_PLAUSIBLE_SPEED_MPS = 4.0
+JUMP_MARGIN_M = 0.03
+FROZEN_FRAMES = 10  # identical poses in a row (0.1 s at 100 Hz) from a noisy system: frozen
+FROZEN_SETPOINT_GAP_M = 0.05  # ... while the drone's setpoint is at least this far from it
+BLIND_DESCENT_MPS = 0.3  # a blind landing's descent rate: slow enough to touch down softly
+BLIND_SETTLE_S = 1.5  # after the planned descent, before the motors are cut
+# Tag gate: the robot's top speed and yaw rate, with margins for the tag's pose noise at 4 m.
+PLATFORM_GATE_MARGIN_M = 0.25
+PLATFORM_GATE_YAW_RAD = 0.5
+PLATFORM_MAX_YAW_RATE_RAD_S = 1.5
+PLATFORM_GATE_RESET = 8  # this many rejections in a row: the track itself was wrong, restart
+
+
+@dataclass
+class Retirement:
+    t: float
+    reason: str
+    position: np.ndarray  # (3,) last known, world frame
+
+
+@dataclass
+class SwarmHealth:
+    """Health of N drones. `stale_s` is the ground station's MOCAP_STALE_S."""
+
+    n: int
+    stale_s: float
+    retired: np.ndarray = field(init=False)
+    retirements: dict[int, Retirement] = field(init=False, default_factory=dict)
+    mocap_rejected: int = 0
+
+    def __post_init__(self):
+        self.retired = np.zeros(self.n, dtype=bool)
+        self._accepted_p = np.full((self.n, 3), np.nan)
+        self._accepted_t = np.full(self.n, -np.inf)
+        self._repeats = np.zeros(self.n, dtype=int)
+        self._link_lost_since = np.full(self.n, np.nan)
+        self._setpoints: np.ndarray | None = None
+        self._jumped = np.zeros(self.n, dtype=bool)
+        self._frozen = np.zeros(self.n, dtype=bool)
+
+    # --- gates ------------------------------------------------------------------------------
+
+    def screen(self, frame: MocapFrame) -> MocapFrame:
+        """The frame with implausible samples (jumps, frozen poses) marked invalid."""
+        valid = frame.valid.copy()
+        p = frame.positions
+        dt = frame.t_capture - self._accepted_t
+        seen = np.isfinite(self._accepted_p[:, 0])
+        jump = np.linalg.norm(p - np.where(seen[:, None], self._accepted_p, p), axis=1)
+        jumped = seen & (jump > MAX_PLAUSIBLE_SPEED_MPS * dt + JUMP_MARGIN_M)
+        same = seen & np.all(p == self._accepted_p, axis=1)
+        self._repeats = np.where(valid & same, self._repeats + 1, 0)
+        frozen = self._repeats >= FROZEN_FRAMES
+        if self._setpoints is not None:
+            frozen &= np.linalg.norm(self._setpoints - p, axis=1) > FROZEN_SETPOINT_GAP_M
+        else:
+            frozen[:] = False
+        bad = valid & (jumped | frozen)
+        self._jumped |= valid & jumped
+        self._frozen |= valid & frozen
+        self.mocap_rejected += int(bad.sum())
+        valid &= ~bad
+        self._accepted_p[valid] = p[valid]
+        self._accepted_t[valid] = frame.t_capture
+        if not bad.any():
+            return frame
+        return MocapFrame(frame.t_capture, frame.positions, frame.quaternions, valid)
+
+    def update(self, t: float, last_seen: np.ndarray, positions: np.ndarray,
+               link_ok: np.ndarray | None, watch: np.ndarray) -> list[int]:
+        """Retire watched drones whose pose is stale or whose link is lost; returns the newly
+        retired indices. `last_seen` (N,) capture times, `positions` (N, 3) last known."""
+        if link_ok is None:
+            link_ok = np.ones(self.n, dtype=bool)
+        lost = ~np.asarray(link_ok, bool)
+        self._link_lost_since = np.where(lost, np.where(np.isnan(self._link_lost_since), t,
+                                                        self._link_lost_since), np.nan)
+        stale = t - last_seen > self.stale_s
+        silent = lost & (t - self._link_lost_since >= LINK_FAILSAFE_S)
+        newly = watch & ~self.retired & (stale | silent | self._jumped | self._frozen)
+        for i in np.flatnonzero(newly):
+            reason = ("motion capture jump" if self._jumped[i] else
+                      "motion capture frozen" if self._frozen[i] else
+                      "motion capture stale" if stale[i] else "radio link lost")
+            self.retirements[int(i)] = Retirement(t, reason, positions[i].copy())
+        self.retired |= newly
+        return [int(i) for i in np.flatnonzero(newly)]
+
+    # --- the blind landing -------------------------------------------------------------------
+
+    def _descent(self, i: int, t: float, floor_z: float) -> tuple[float, bool]:
+        r = self.retirements[i]
+        elapsed = t - r.t
+        z = max(floor_z - 0.05, r.position[2] - BLIND_DESCENT_MPS * elapsed)
+        down = elapsed > (r.position[2] - floor_z) / BLIND_DESCENT_MPS + BLIND_SETTLE_S
+        return z, down
+
+    def all_down(self, t: float, floor_z: np.ndarray) -> bool:
+        return all(self._descent(i, t, float(floor_z[i]))[1] for i in self.retirements)
+
+    def override(self, command: SwarmCommand, floor_z: np.ndarray) -> SwarmCommand:
+        """The command with every retired drone landing blind in place, then cut."""
+        self._setpoints = command.positions.copy()
+        if not self.retirements:
+            return command
+        modes, positions = command.modes.copy(), command.positions.copy()
+        velocities, accelerations = command.velocities.copy(), command.accelerations.copy()
+        for i, r in self.retirements.items():
+            z, down = self._descent(i, command.t, float(floor_z[i]))
+            modes[i] = Mode.CUT if down else Mode.FULL_STATE
+            positions[i] = [r.position[0], r.position[1], z]
+            velocities[i] = [0.0, 0.0, 0.0 if down else -BLIND_DESCENT_MPS]
+            accelerations[i] = 0.0
+        self._setpoints = positions.copy()
+        return SwarmCommand(command.t, modes, positions, velocities, accelerations,
+                            command.yaws)
+
+
+class PlatformGate:
+    """Rejects platform measurements the robot cannot have produced since the last accepted one.
+
+    `max_speed_mps` is the robot's top speed (the scenario's path speed, with a margin)."""
+
+    def __init__(self, max_speed_mps: float):
+        self.max_speed_mps = max_speed_mps
+        self._t: float | None = None
+        self._position = np.zeros(3)
+        self._yaw = 0.0
+        self._rejections = 0
+        self.rejected = 0
+
+    def accept(self, t: float, position: np.ndarray, yaw: float) -> bool:
+        if self._t is not None and self._rejections < PLATFORM_GATE_RESET:
+            dt = abs(t - self._t)
+            jump = float(np.linalg.norm(position - self._position))
+            turn = abs(float(wrap_angle(yaw - self._yaw)))
+            if (jump > self.max_speed_mps * dt + PLATFORM_GATE_MARGIN_M
+                    or turn > PLATFORM_MAX_YAW_RATE_RAD_S * dt + PLATFORM_GATE_YAW_RAD):
+                self._rejections += 1
+                self.rejected += 1
+                return False
+        self._t, self._position, self._yaw = t, np.asarray(position, float).copy(), float(yaw)
+        self._rejections = 0
+        return True

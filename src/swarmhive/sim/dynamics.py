@@ -11,10 +11,11 @@ Rotors follow a first-order lag dr/dt = (r_cmd - r) / tau, solved exactly over a
 held for the step), so the RK4 stages see the exact rotor speeds at t, t + h/2 and t + h.
 
 Speed: a step is ~25 numpy calls whatever N, on contiguous (k, N) rows. The quadratic terms
-(body z axis, quaternion derivative, gyroscopic products) come out of a single outer product of
-[omega, q] with itself times one constant (49, 13) matrix, so no scipy Rotation in the loop; the
-per-drone factors (thrust, inertia ratios) and additive terms (gravity, drag, rotor torques)
-are one multiply and one add on adjacent rows.
+(body z axis, quaternion derivative, gyroscopic products) come out of the 23 distinct products
+of pairs of [omega, q] (one gather, one multiply) times one constant (10, 23) matrix, so no
+scipy Rotation in the loop; all work arrays are preallocated; the per-drone factors (thrust,
+inertia ratios) and additive terms (gravity, drag, rotor torques) are one multiply and one add
+on adjacent rows.
 """
 
 from __future__ import annotations
@@ -71,6 +72,21 @@ def _quadratic_map() -> np.ndarray:
 
 QUADRATIC_MAP = _quadratic_map()
 QUADRATIC_MAP_T = np.ascontiguousarray(QUADRATIC_MAP.T)  # (13, 49) for the (13, N) layout
+
+
+def _pair_map() -> tuple[np.ndarray, np.ndarray]:
+    """The 23 distinct products u_i u_j (i <= j) that QUADRATIC_MAP uses: their state rows (2, 23)
+    and the (10, 23) map from them to rows 3:13 of the derivative. Gathering and multiplying
+    only these costs half of forming all 49 (and a third of the matrix product)."""
+    m = QUADRATIC_MAP.reshape(7, 7, 13)
+    iu, ju = np.triu_indices(7)
+    folded = np.where((iu == ju)[:, None], m[iu, ju], m[iu, ju] + m[ju, iu])
+    used = np.flatnonzero(np.any(folded != 0.0, axis=1))
+    rows = np.stack([iu[used], ju[used]]) + RATES.start  # u = state[6:13]
+    return rows, np.ascontiguousarray(folded[used, 3:].T)
+
+
+PAIR_ROWS, PAIR_MAP_T = _pair_map()
 # Per rotor: thrust, roll moment arm (y), pitch moment arm (-x), yaw torque sign; unit arm.
 MIX_GEOMETRY = np.vstack([np.ones(4), np.sin(ROTOR_ANGLES), -np.cos(ROTOR_ANGLES),
                           ROTOR_DIRECTIONS])
@@ -177,14 +193,21 @@ class RigidBodies:
         self._decay = np.exp(-np.array([0.0, 0.5, 1.0])[:, None, None] * self.dt
                              / params.motor_tau[None, None, :])
         self._stage = np.empty((13, n))
+        self._factors = np.empty((2, PAIR_ROWS.shape[1], n))  # gathered u_i, u_j
+        self._products = np.empty((PAIR_ROWS.shape[1], n))
+        self._lag = np.empty((4, n))
+        self._rotors, self._squares, self._wrench = np.empty((3, 3, 4, n))
         h = self.dt
         self._final_weights = np.array([1.0, h / 6.0, h / 3.0, h / 3.0, h / 6.0])
 
     def derivative(self, x: np.ndarray, stage: int, out: np.ndarray) -> np.ndarray:
         """d(state)/dt at state `x` (13, N) with the rotor wrench of RK `stage` (0: t, 1: t + h/2,
         2: t + h) set by `step`; gravity and drag are held over the step."""
-        u = x[6:13]
-        np.matmul(QUADRATIC_MAP_T, (u[:, None, :] * u[None, :, :]).reshape(49, -1), out=out)
+        factors, products = self._factors, self._products
+        # mode="clip": the rows are in range, and the default mode would buffer `out`.
+        np.take(x, PAIR_ROWS, axis=0, out=factors, mode="clip")
+        np.multiply(factors[0], factors[1], out=products)
+        np.dot(PAIR_MAP_T, products, out=out[3:13])
         out[POS] = x[VEL]
         scaled = out[3:9]
         scaled *= self._scale[stage]
@@ -203,8 +226,13 @@ class RigidBodies:
         < 5 % of weight at our speeds, so this first-order splitting error is ~1e-4 of
         the force); thrust, torques, attitude and rates are integrated by RK4.
         """
-        rotors = rotor_commands + (self.rotor - rotor_commands) * self._decay  # t, t+h/2, t+h
-        u = self.specific_wrench(rotors)
+        rotors, squares, u = self._rotors, self._squares, self._wrench  # at t, t + h/2, t + h
+        np.subtract(self.rotor, rotor_commands, out=self._lag)
+        np.multiply(self._lag, self._decay, out=rotors)
+        rotors += rotor_commands
+        np.multiply(rotors, rotors, out=squares)
+        np.matmul(MIX_GEOMETRY, squares, out=u)  # as specific_wrench, into buffers
+        u *= self.params.mix_scale
         np.multiply(u[:, 0:1], self.thrust_factor, out=self._scale[:, 0:3])
         self._offset[:, 3:6] = u[:, 1:4]
         if self._has_drag:

@@ -73,8 +73,9 @@ class PairContacts:
     clearance (distance minus radii sum) is over pairs both airborne.
 
     Per update, squared distances of all pairs come from one vector of pair differences (small
-    swarms) or one Gram matrix (large ones); only the pairs close enough to matter (closer than
-    the clearance so far, or touching) are looked at further.
+    swarms) or one matrix product |p_i|^2 + |p_j|^2 - 2 p_i . p_j (large ones, upper triangle
+    taken by precomputed flat indices); only the pairs close enough to matter (closer than the
+    clearance so far, or touching) are looked at further.
     """
 
     GRAM_ABOVE_N = 16
@@ -83,6 +84,13 @@ class PairContacts:
         self.radius = np.asarray(body_radius, dtype=float)
         self._pair_i, self._pair_j = np.triu_indices(len(self.radius), 1)
         self._pair_radii = self.radius[self._pair_i] + self.radius[self._pair_j]
+        n = len(self.radius)
+        if n > self.GRAM_ABOVE_N:  # Gram-path work arrays; pairs as flat indices of (N, N)
+            self._pair_flat = self._pair_i * n + self._pair_j
+            self._d2 = np.empty((n, n))
+            # d2 = a.T @ b with a = [p; |p|^2; 1], b = [-2 p; 1; |p|^2]: one product.
+            self._a, self._b = np.ones((2, 5, n))
+            self._d2_pairs = np.empty(len(self._pair_i))
         self.max_radii_sum = 2.0 * float(self.radius.max()) if len(self.radius) else 0.0
         self.in_contact: set[tuple[int, int]] = set()
         self.collisions: list[tuple[float, int, int]] = []
@@ -98,14 +106,18 @@ class PairContacts:
             delta = positions[:, i] - positions[:, j]
             clearance = np.sqrt(np.einsum("ij,ij->j", delta, delta)) - self._pair_radii
         else:  # squared distances from the Gram matrix, then only the pairs that may matter
-            squares = np.einsum("ij,ij->j", positions, positions)
-            d2 = squares[:, None] + squares[None, :]
-            d2 -= 2.0 * (positions.T @ positions)
+            a, b, d2 = self._a, self._b, self._d2
+            a[0:3] = positions
+            np.einsum("ij,ij->j", positions, positions, out=a[3])
+            np.multiply(positions, -2.0, out=b[0:3])
+            b[4] = a[3]
+            np.matmul(a.T, b, out=d2)
+            # Only the upper triangle (i < j, row-major as np.nonzero would list it).
+            d2_pairs = np.take(d2, self._pair_flat, out=self._d2_pairs, mode="clip")
             reach = min(max(self.min_clearance_m, 0.0) + self.max_radii_sum, 1e9)
-            i, j = np.nonzero(d2 < reach * reach)
-            upper = i < j
-            i, j = i[upper], j[upper]
-            clearance = np.sqrt(d2[i, j].clip(0.0)) - (self.radius[i] + self.radius[j])
+            close = np.flatnonzero(d2_pairs < reach * reach)
+            i, j = self._pair_i[close], self._pair_j[close]
+            clearance = np.sqrt(d2_pairs[close].clip(0.0)) - self._pair_radii[close]
         if not len(i):
             self.in_contact = set()
             return

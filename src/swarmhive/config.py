@@ -354,9 +354,9 @@ class SimSpec(StrictModel):
     crash_speed_mps: PositiveFloat = 2.0
     # Touchdown after the motor cut (sim.world): the feet strike the pad, the frame bounces and
     # slides. Horizontal scatter, 1 sigma per axis, per m/s of impact speed: a drop from the
-    # 7 cm cut height strikes at 1.2 m/s and scatters 2.4 cm, which with the swarm's hover
+    # 7 cm cut height strikes at 1.2 m/s and scatters 2.8 cm, which with the swarm's hover
     # error gives the paper's static landing RMSE (4.4 cm, Table I). See README, calibration.
-    touchdown_scatter_m_per_mps: NonNegativeFloat = 0.02
+    touchdown_scatter_m_per_mps: NonNegativeFloat = 0.024
     pad_friction: PositiveFloat = 0.5  # feet on the pad: a sliding drone stops in v^2 / 2 mu g
 
 

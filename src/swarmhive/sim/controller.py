@@ -41,6 +41,7 @@ def _conjugate_product_map() -> np.ndarray:
 
 CONJUGATE_PRODUCT_MAP = _conjugate_product_map()
 CONJUGATE_PRODUCT_MAP_T = np.ascontiguousarray(CONJUGATE_PRODUCT_MAP.T)  # (4, 16)
+_CONJUGATE_PRODUCT_MAP_3 = CONJUGATE_PRODUCT_MAP.reshape(4, 4, 4)  # (a, b, result)
 
 
 def _gain_array(gains: list[ControllerGains], name: str) -> np.ndarray:
@@ -94,6 +95,11 @@ class OnboardController:
         self.vel_integral = np.zeros((3, n))
         self.desired_quaternion = np.zeros((4, n))
         self.desired_quaternion[3] = 1.0
+        # conj(q) (x) q_des is linear in q for the q_des held between position-loop ticks:
+        # error[r] = sum_i q[i] right[i, r], right (4, 4, N) signed copies of q_des.
+        self._right = np.einsum("ijr,jn->irn", _CONJUGATE_PRODUCT_MAP_3, self.desired_quaternion)
+        self._error = np.empty((4, n))
+        self._squared = np.empty((4, n))
         self.specific_thrust = np.zeros(n)  # m/s^2, collective thrust / mass
         self._u = np.zeros((4, n))  # mixer input, scaled by 1 / mix_scale
         self._tick = 0
@@ -173,6 +179,7 @@ class OnboardController:
         np.add(cs * f[0], ss * f[1], out=q[1])
         np.multiply(ss, lift, out=q[2])
         np.multiply(cs, lift, out=q[3])
+        np.einsum("ijr,jn->irn", _CONJUGATE_PRODUCT_MAP_3, q, out=self._right)
 
     def compute(self, state: np.ndarray) -> np.ndarray:
         """One controller tick at dt on `RigidBodies.state` (13, N): rotor-speed commands (4, N)
@@ -180,17 +187,16 @@ class OnboardController:
         if self._tick % self.position_every == 0:
             self.position_loop(state[POS], state[VEL])
         self._tick += 1
-        q, qd = state[QUAT], self.desired_quaternion
         # conj(q) (x) q_des: the rotation from the current to the desired attitude, body frame;
         # its vector part times 2 sign(w) is the small-angle attitude error (rad).
-        error = CONJUGATE_PRODUCT_MAP_T @ (q[:, None, :] * qd[None, :, :]).reshape(16, -1)
+        error = np.einsum("irn,in->rn", self._right, state[QUAT], out=self._error)
         rate_cmd = error[0:3] * np.copysign(self._two_kp_att, error[3])
         np.minimum(rate_cmd[2], self.max_yaw_rate, out=rate_cmd[2])
         np.maximum(rate_cmd[2], -self.max_yaw_rate, out=rate_cmd[2])
         u = self._u
         rate_cmd -= state[RATES]
         np.multiply(rate_cmd, self._rate_gain_mix, out=u[1:4])
-        squared = MIX_GEOMETRY_INV @ u
+        squared = np.dot(MIX_GEOMETRY_INV, u, out=self._squared)
         np.maximum(squared, self.rotor_min_sq, out=squared)
         np.minimum(squared, self._rotor_max_sq_armed, out=squared)  # 0 where not armed
         np.sqrt(squared, out=self.rotor_commands)

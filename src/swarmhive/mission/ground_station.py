@@ -32,6 +32,7 @@ MOCAP_STALE_S = 0.3  # a drone unseen this long is flown blind: hold it and land
 HOLD_CLIMB_M = 0.3
 SEARCH_STANDOFF_M = 1.2  # behind the pad's last known centre, along its heading
 SEARCH_HEIGHT_ABOVE_PAD_M = 0.4  # extra height while the tag is lost, to widen the camera's view
+BLIND_KEEP_OUT_MARGIN_M = 0.25  # a drone landed blind touches down this far clear of the robot
 COMMIT_HEIGHT_M = 0.12  # below this over the pad, a lost tag no longer aborts the descent
 
 
@@ -70,7 +71,9 @@ class GroundStation:
         self.mocap = MocapHistory(self.n)
         self.log = MissionLog()
         # Drones that cannot be flown any more, and the tag's plausibility (mission.health).
-        self.health = SwarmHealth(self.n, MOCAP_STALE_S)
+        self.health = SwarmHealth(self.n, MOCAP_STALE_S, keep_out_m=BLIND_KEEP_OUT_MARGIN_M
+                                  + max(scenario.robot.body_radius_m, scenario.pad.radius_m)
+                                  + float(self.radii.max()))
         self.platform_gate = PlatformGate(1.5 * scenario.robot.path.speed_mps + 0.5)
         self.phase = Phase.TAKEOFF
         self.phase_since = 0.0
@@ -271,7 +274,9 @@ class GroundStation:
     def _check_health(self, t: float, obs: Observations, positions: np.ndarray) -> None:
         """Retire drones that cannot be flown (mission.health): out of the mission, landed
         blind in place; a lost leader aborts the mission for the others."""
-        newly = self.health.update(t, self.mocap.last_seen, positions, obs.link_ok, ~self.cut)
+        platform_xy = None if self.last_estimate is None else self.last_estimate.position[:2]
+        newly = self.health.update(t, self.mocap.last_seen, positions, obs.link_ok, ~self.cut,
+                                   platform_xy)
         if not newly:
             return
         self.cut[newly] = True

@@ -15,10 +15,13 @@ Three gates, each on what reaches the ground station only:
   than the robot can in the time since the last accepted one is rejected (false detections).
 
 A retired drone leaves the mission (the phase machine treats it as cut) but stays an obstacle at
-its last known position. It is landed in place, blind (`override`): a setpoint at its last known
-horizontal position descending at `BLIND_DESCENT_MPS`, and its motors are cut once that descent
-has had time to reach the floor. A drone whose link is lost cannot hear this: its onboard
-failsafe does the same after `LINK_FAILSAFE_S` without setpoints (sim.backend models it).
+its last known position. It is landed blind (`override`): where it was last seen, or, when that
+is over the robot, first moved radially out of the robot's disc (`keep_out_m` from the pad's
+last estimate) at its height; then a setpoint descending at `BLIND_DESCENT_MPS`, and its motors
+are cut once that descent has had time to reach the floor. The mission is not over while a
+drone that is not retired cannot hear its commands (a cut sent during a short link loss).
+A drone whose link is lost cannot hear any of this: its onboard failsafe does the same after
+`LINK_FAILSAFE_S` without setpoints (sim.backend models it).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ FROZEN_FRAMES = 10  # identical poses in a row (0.1 s at 100 Hz) from a noisy sy
 FROZEN_SETPOINT_GAP_M = 0.05  # ... while the drone's setpoint is at least this far from it
 BLIND_DESCENT_MPS = 0.3  # a blind landing's descent rate: slow enough to touch down softly
 BLIND_SETTLE_S = 1.5  # after the planned descent, before the motors are cut
+BLIND_MOVE_MPS = 0.5  # a blind move out of the robot's disc: slow, on the drone's own estimate
 # Tag gate: the robot's top speed and yaw rate, with margins for the tag's pose noise at 4 m.
 PLATFORM_GATE_MARGIN_M = 0.25
 PLATFORM_GATE_YAW_RAD = 0.5
@@ -54,6 +58,8 @@ class Retirement:
     t: float
     reason: str
     position: np.ndarray  # (3,) last known, world frame
+    spot: np.ndarray  # (2,) where it lands, world frame
+    move_s: float = 0.0  # time to reach the spot at its height, before descending
 
 
 @dataclass
@@ -62,6 +68,7 @@ class SwarmHealth:
 
     n: int
     stale_s: float
+    keep_out_m: float = 0.0  # radius around the pad's centre where no drone lands blind
     retired: np.ndarray = field(init=False)
     retirements: dict[int, Retirement] = field(init=False, default_factory=dict)
     mocap_rejected: int = 0
@@ -74,6 +81,7 @@ class SwarmHealth:
         self._link_lost_since = np.full(self.n, np.nan)
         self._setpoints: np.ndarray | None = None
         self._jumped = np.zeros(self.n, dtype=bool)
+        self.unreachable = np.zeros(self.n, dtype=bool)
         self._frozen = np.zeros(self.n, dtype=bool)
 
     # --- gates ------------------------------------------------------------------------------
@@ -105,12 +113,15 @@ class SwarmHealth:
         return MocapFrame(frame.t_capture, frame.positions, frame.quaternions, valid)
 
     def update(self, t: float, last_seen: np.ndarray, positions: np.ndarray,
-               link_ok: np.ndarray | None, watch: np.ndarray) -> list[int]:
-        """Retire watched drones whose pose is stale or whose link is lost; returns the newly
-        retired indices. `last_seen` (N,) capture times, `positions` (N, 3) last known."""
+               link_ok: np.ndarray | None, watch: np.ndarray,
+               platform_xy: np.ndarray | None = None) -> list[int]:
+        """Retire watched drones whose pose is stale or implausible or whose link is lost;
+        returns the newly retired indices. `last_seen` (N,) capture times, `positions` (N, 3)
+        last known, `platform_xy` (2,) the pad's last estimated centre (None: unknown)."""
         if link_ok is None:
             link_ok = np.ones(self.n, dtype=bool)
         lost = ~np.asarray(link_ok, bool)
+        self.unreachable = lost
         self._link_lost_since = np.where(lost, np.where(np.isnan(self._link_lost_since), t,
                                                         self._link_lost_since), np.nan)
         stale = t - last_seen > self.stale_s
@@ -120,7 +131,15 @@ class SwarmHealth:
             reason = ("motion capture jump" if self._jumped[i] else
                       "motion capture frozen" if self._frozen[i] else
                       "motion capture stale" if stale[i] else "radio link lost")
-            self.retirements[int(i)] = Retirement(t, reason, positions[i].copy())
+            spot = positions[i, :2].copy()
+            if platform_xy is not None:
+                away = spot - platform_xy
+                distance = float(np.hypot(*away))
+                if distance < self.keep_out_m:
+                    direction = away / distance if distance > 1e-6 else np.array([-1.0, 0.0])
+                    spot = platform_xy + direction * self.keep_out_m
+            move_s = float(np.hypot(*(spot - positions[i, :2]))) / BLIND_MOVE_MPS
+            self.retirements[int(i)] = Retirement(t, reason, positions[i].copy(), spot, move_s)
         self.retired |= newly
         return [int(i) for i in np.flatnonzero(newly)]
 
@@ -128,12 +147,15 @@ class SwarmHealth:
 
     def _descent(self, i: int, t: float, floor_z: float) -> tuple[float, bool]:
         r = self.retirements[i]
-        elapsed = t - r.t
+        elapsed = max(0.0, t - r.t - r.move_s)
         z = max(floor_z - 0.05, r.position[2] - BLIND_DESCENT_MPS * elapsed)
         down = elapsed > (r.position[2] - floor_z) / BLIND_DESCENT_MPS + BLIND_SETTLE_S
         return z, down
 
     def all_down(self, t: float, floor_z: np.ndarray) -> bool:
+        """Every retired drone down and cut, and every other one within reach of its commands."""
+        if (self.unreachable & ~self.retired).any():
+            return False
         return all(self._descent(i, t, float(floor_z[i]))[1] for i in self.retirements)
 
     def override(self, command: SwarmCommand, floor_z: np.ndarray) -> SwarmCommand:
@@ -145,9 +167,16 @@ class SwarmHealth:
         velocities, accelerations = command.velocities.copy(), command.accelerations.copy()
         for i, r in self.retirements.items():
             z, down = self._descent(i, command.t, float(floor_z[i]))
+            moving = command.t - r.t < r.move_s
+            share = min(1.0, (command.t - r.t) / r.move_s) if r.move_s > 0 else 1.0
+            xy = r.position[:2] + share * (r.spot - r.position[:2])
             modes[i] = Mode.CUT if down else Mode.FULL_STATE
-            positions[i] = [r.position[0], r.position[1], z]
-            velocities[i] = [0.0, 0.0, 0.0 if down else -BLIND_DESCENT_MPS]
+            positions[i] = [xy[0], xy[1], z]
+            velocities[i] = 0.0
+            if moving:
+                velocities[i, :2] = (r.spot - r.position[:2]) / r.move_s
+            elif not down:
+                velocities[i, 2] = -BLIND_DESCENT_MPS
             accelerations[i] = 0.0
         self._setpoints = positions.copy()
         return SwarmCommand(command.t, modes, positions, velocities, accelerations,

@@ -74,19 +74,35 @@ QUADRATIC_MAP = _quadratic_map()
 QUADRATIC_MAP_T = np.ascontiguousarray(QUADRATIC_MAP.T)  # (13, 49) for the (13, N) layout
 
 
-def _pair_map() -> tuple[np.ndarray, np.ndarray]:
-    """The 23 distinct products u_i u_j (i <= j) that QUADRATIC_MAP uses: their state rows (2, 23)
-    and the (10, 23) map from them to rows 3:13 of the derivative. Gathering and multiplying
-    only these costs half of forming all 49 (and a third of the matrix product)."""
+def _product_plan() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """How `RigidBodies.derivative` forms d(state)/dt as one constant (13, 32) matrix times 32
+    per-drone products, which are:
+        0:8    the q_i q_j of the body z axis (scaled by thrust per unit mass),
+        8:11   the omega_i omega_j of the gyroscopic terms (scaled by the inertia ratios),
+        11:23  the q_i omega_j of dq/dt,
+        23:26  velocity times the constant 1 (row 13 of the RK4 work rows): d(position)/dt,
+        26:32  the additive terms (gravity and drag, rotor torques), written by `step`.
+    Returns the state rows gathered for products 0:26 (2, 26), the (13, 32) matrix, and for
+    products 8:11 which inertia ratio (0, 1, 2) scales each. These 23 distinct products are all
+    that QUADRATIC_MAP uses: half of forming all 49, and no separate scale or add per stage."""
     m = QUADRATIC_MAP.reshape(7, 7, 13)
     iu, ju = np.triu_indices(7)
-    folded = np.where((iu == ju)[:, None], m[iu, ju], m[iu, ju] + m[ju, iu])
-    used = np.flatnonzero(np.any(folded != 0.0, axis=1))
-    rows = np.stack([iu[used], ju[used]]) + RATES.start  # u = state[6:13]
-    return rows, np.ascontiguousarray(folded[used, 3:].T)
+    folded = np.where((iu == ju)[:, None], m[iu, ju], m[iu, ju] + m[ju, iu])  # (28, 13)
+    groups = [np.flatnonzero(np.any(folded[:, cols] != 0.0, axis=1))
+              for cols in (slice(3, 6), slice(6, 9), slice(9, 13))]
+    pairs = np.concatenate(groups)
+    assert len(pairs) == len(np.unique(pairs)) == 23  # each product feeds one group of rows
+    rows = np.concatenate([np.stack([iu[pairs], ju[pairs]]) + RATES.start,
+                           np.stack([np.arange(VEL.start, VEL.stop), np.full(3, 13)])], axis=1)
+    matrix = np.zeros((13, 32))
+    matrix[:, 0:23] = folded[pairs].T
+    matrix[POS, 23:26] = np.eye(3)
+    matrix[3:9, 26:32] = np.eye(6)
+    gyro_axis = np.argmax(folded[groups[1], 6:9] != 0.0, axis=1)
+    return rows, matrix, gyro_axis
 
 
-PAIR_ROWS, PAIR_MAP_T = _pair_map()
+PRODUCT_ROWS, PRODUCT_MAP, _GYRO_AXIS = _product_plan()
 # Per rotor: thrust, roll moment arm (y), pitch moment arm (-x), yaw torque sign; unit arm.
 MIX_GEOMETRY = np.vstack([np.ones(4), np.sin(ROTOR_ANGLES), -np.cos(ROTOR_ANGLES),
                           ROTOR_DIRECTIONS])
@@ -162,10 +178,12 @@ class RigidBodies:
         self.dt = float(dt)
         n = params.n
         # RK4 workspace: the state and its four stage derivatives in one block, so that the
-        # final update is a single matrix product over it.
-        self._block = np.zeros((5, 13, n))
-        self._block_flat = self._block.reshape(5, 13 * n)
-        self.state = self._block[0]
+        # final update is a single matrix product over it. Row 13 is the constant 1 of the
+        # state (0 in the derivatives), which makes d(position)/dt one of the products.
+        self._block = np.zeros((5, 14, n))
+        self._block_flat = self._block.reshape(5, 14 * n)
+        self._block[0, 13] = 1.0
+        self.state = self._block[0, :13]
         self._k = self._block[1:]
         self.state[12] = 1.0
         self.rotor = np.zeros((4, n))
@@ -181,38 +199,40 @@ class RigidBodies:
         # drone and within (1 - cos tilt) * (c_z - c_xy) otherwise, a few % of a small force.
         self._drag_world = np.ascontiguousarray((-params.drag / params.mass[:, None]).T)
         self._has_drag = bool(np.any(params.drag != 0.0))
-        # Per stage (t, t + h/2, t + h), rows 3:9 of the derivative are quadratic terms times
-        # `_scale` plus `_offset`: velocity (z_b * thrust + gravity and drag), rates (gyroscopic
-        # products * (Iyy - Izz) / Ixx ... + rotor torques / inertia).
-        self._scale = np.zeros((3, 6, n))
-        self._scale[:, 3:6] = params.gyro_coeff.T
-        self._offset = np.zeros((3, 6, n))
-        self._offset[:, 2] = -GRAVITY
+        # Per stage (t, t + h/2, t + h) the products of _product_plan: rows 0:11 scaled by
+        # `_scale` (thrust per unit mass, then the gyroscopic inertia ratios), rows 26:32 the
+        # additive terms (gravity and drag, rotor torques / inertia).
+        self._products = np.zeros((3, 32, n))
+        self._products[:, 28] = -GRAVITY
+        self._scale = np.empty((3, 11, n))
+        self._scale[:, 8:11] = params.gyro_coeff.T[_GYRO_AXIS]
+        self._factors = np.empty((2, PRODUCT_ROWS.shape[1], n))  # gathered pairs of rows
         self._steps = 0
         # Exact motor lag over 0, h/2, h: r(t) = c + (r0 - c) exp(-t / tau).
         self._decay = np.exp(-np.array([0.0, 0.5, 1.0])[:, None, None] * self.dt
                              / params.motor_tau[None, None, :])
-        self._stage = np.empty((13, n))
-        self._factors = np.empty((2, PAIR_ROWS.shape[1], n))  # gathered u_i, u_j
-        self._products = np.empty((PAIR_ROWS.shape[1], n))
+        self._stage = np.zeros((14, n))
+        self._stage[13] = 1.0
         self._lag = np.empty((4, n))
         self._rotors, self._squares, self._wrench = np.empty((3, 3, 4, n))
         h = self.dt
-        self._final_weights = np.array([1.0, h / 6.0, h / 3.0, h / 3.0, h / 6.0])
+        # The stages come out as increments h/2 k1, h/2 k2, h k3, h k4 (the step length folded
+        # into the constant matrix saves a multiply per stage); RK4 weights on those.
+        self._half_map, self._full_map = 0.5 * h * PRODUCT_MAP, h * PRODUCT_MAP
+        self._final_weights = np.array([1.0, 1.0 / 3.0, 2.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0])
 
-    def derivative(self, x: np.ndarray, stage: int, out: np.ndarray) -> np.ndarray:
-        """d(state)/dt at state `x` (13, N) with the rotor wrench of RK `stage` (0: t, 1: t + h/2,
-        2: t + h) set by `step`; gravity and drag are held over the step."""
-        factors, products = self._factors, self._products
+    def derivative(self, x: np.ndarray, stage: int, out: np.ndarray,
+                   step_map: np.ndarray | None = None) -> np.ndarray:
+        """d(state)/dt (13, N) at `x`, the state rows followed by a row of ones (14, N), with the
+        rotor wrench of RK `stage` (0: t, 1: t + h/2, 2: t + h) set by `step`; gravity and drag
+        are held over the step. With `step_map` (PRODUCT_MAP times a step length) it returns
+        that step length times the derivative."""
+        factors, products = self._factors, self._products[stage]
         # mode="clip": the rows are in range, and the default mode would buffer `out`.
-        np.take(x, PAIR_ROWS, axis=0, out=factors, mode="clip")
-        np.multiply(factors[0], factors[1], out=products)
-        np.dot(PAIR_MAP_T, products, out=out[3:13])
-        out[POS] = x[VEL]
-        scaled = out[3:9]
-        scaled *= self._scale[stage]
-        scaled += self._offset[stage]
-        return out
+        np.take(x, PRODUCT_ROWS, axis=0, out=factors, mode="clip")
+        np.multiply(factors[0], factors[1], out=products[0:26])
+        products[0:11] *= self._scale[stage]
+        return np.dot(PRODUCT_MAP if step_map is None else step_map, products, out=out)
 
     def specific_wrench(self, rotor_speeds: np.ndarray) -> np.ndarray:
         """Rotor speeds (..., 4, N) rad/s -> (..., 4, N) [T/m (no ground effect), angular acc]."""
@@ -233,25 +253,23 @@ class RigidBodies:
         np.multiply(rotors, rotors, out=squares)
         np.matmul(MIX_GEOMETRY, squares, out=u)  # as specific_wrench, into buffers
         u *= self.params.mix_scale
-        np.multiply(u[:, 0:1], self.thrust_factor, out=self._scale[:, 0:3])
-        self._offset[:, 3:6] = u[:, 1:4]
+        np.multiply(u[:, 0:1], self.thrust_factor, out=self._scale[:, 0:8])
+        self._products[:, 29:32] = u[:, 1:4]
         if self._has_drag:
             air = self.state[VEL] - self.wind if self.wind_active else self.state[VEL]
             held = np.multiply(air, self._drag_world)
             held[2] -= GRAVITY
-            self._offset[:, 0:3] = held
-        x, k, stage, flat, h = self.state, self._k, self._stage, self._block_flat, self.dt
-        self.derivative(x, 0, k[0])
-        np.multiply(k[0], 0.5 * h, out=stage)
-        stage += x
-        self.derivative(stage, 1, k[1])
-        np.multiply(k[1], 0.5 * h, out=stage)
-        stage += x
-        self.derivative(stage, 1, k[2])
-        np.multiply(k[2], h, out=stage)
-        stage += x
-        self.derivative(stage, 2, k[3])
-        np.matmul(self._final_weights, flat, out=stage.reshape(-1))
+            self._products[:, 26:29] = held
+        x, k, stage = self._block[0], self._k, self._stage
+        half, full = self._half_map, self._full_map
+        self.derivative(x, 0, k[0, :13], half)
+        np.add(x, k[0], out=stage)
+        self.derivative(stage, 1, k[1, :13], half)
+        np.add(x, k[1], out=stage)
+        self.derivative(stage, 1, k[2, :13], full)
+        np.add(x, k[2], out=stage)
+        self.derivative(stage, 2, k[3, :13], full)
+        np.dot(self._final_weights, self._block_flat, out=stage.reshape(-1))
         x[...] = stage
         self.rotor[...] = rotors[2]
         self._steps += 1

@@ -50,19 +50,21 @@ class MocapSystem:
     def capture(self, t: float, positions: np.ndarray, quaternions: np.ndarray) -> None:
         """Take one frame of the true poses at time t (s)."""
         spec, rng, n = self.spec, self.rng, len(positions)
-        measured_p = positions.copy()
-        measured_q = quaternions.copy()
-        if spec.position_noise_m > 0 or spec.attitude_noise_rad > 0:
+        position_noise, attitude_noise = spec.position_noise_m, spec.attitude_noise_rad
+        if position_noise > 0 or attitude_noise > 0:
             noise = rng.standard_normal((n, 6))
-            measured_p += noise[:, 0:3] * spec.position_noise_m
-            if spec.attitude_noise_rad > 0:
-                # q (x) (h, 1) with h = half the rotation-vector noise, then renormalised.
-                perturbation = self._perturbation
-                perturbation[:, 0:3] = noise[:, 3:6]
-                perturbation[:, 0:3] *= 0.5 * spec.attitude_noise_rad
-                measured_q = (quaternions[:, :, None] * perturbation[:, None, :]).reshape(
-                    n, 16) @ PRODUCT_MAP
-                measured_q /= np.sqrt(np.einsum("ij,ij->i", measured_q, measured_q))[:, None]
+            measured_p = positions + noise[:, 0:3] * position_noise
+        else:
+            measured_p = positions.copy()
+        if attitude_noise > 0:
+            # q (x) (h, 1) with h = half the rotation-vector noise, then renormalised.
+            perturbation = self._perturbation
+            np.multiply(noise[:, 3:6], 0.5 * attitude_noise, out=perturbation[:, 0:3])
+            measured_q = (quaternions[:, :, None] * perturbation[:, None, :]).reshape(
+                n, 16) @ PRODUCT_MAP
+            measured_q /= np.sqrt(np.einsum("ij,ij->i", measured_q, measured_q))[:, None]
+        else:
+            measured_q = quaternions.copy()
         valid = np.ones(n, dtype=bool)
         if spec.dropout_prob > 0:
             valid = rng.random(n) >= spec.dropout_prob

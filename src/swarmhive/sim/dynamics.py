@@ -220,6 +220,25 @@ class RigidBodies:
         # into the constant matrix saves a multiply per stage); RK4 weights on those.
         self._half_map, self._full_map = 0.5 * h * PRODUCT_MAP, h * PRODUCT_MAP
         self._final_weights = np.array([1.0, 1.0 / 3.0, 2.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0])
+        self._views()
+
+    def _views(self) -> None:
+        """Slices of the work arrays that `step` uses, made once (a slice costs as much as a small
+        numpy operation, and a step would otherwise make ~40)."""
+        x, k, stage, p, scale = self._block[0], self._k, self._stage, self._products, self._scale
+        u = self._wrench
+        self._thrust_rows, self._torque_rows = u[:, 0:1], u[:, 1:4]
+        self._thrust_scale, self._drag_products, self._torque_products = (
+            scale[:, 0:8], p[:, 26:29], p[:, 29:32])
+        self._velocity_rows, self._held = self.state[VEL], np.empty((3, self.params.n))
+        self._rotor_end = self._rotors[2]
+        self._final_out = stage.reshape(-1)
+        # Per RK4 evaluation: gathered-from rows, derivative out, its increment (added to x for
+        # the next stage's rows, None for the last), products, their scaled rows, step map.
+        self._evals = [
+            (source, k[i, :13], k[i] if i < 3 else None, p[s], p[s, 0:26], p[s, 0:11], scale[s],
+             self._half_map if i < 2 else self._full_map)
+            for i, (source, s) in enumerate([(x, 0), (stage, 1), (stage, 1), (stage, 2)])]
 
     def derivative(self, x: np.ndarray, stage: int, out: np.ndarray,
                    step_map: np.ndarray | None = None) -> np.ndarray:
@@ -253,25 +272,31 @@ class RigidBodies:
         np.multiply(rotors, rotors, out=squares)
         np.matmul(MIX_GEOMETRY, squares, out=u)  # as specific_wrench, into buffers
         u *= self.params.mix_scale
-        np.multiply(u[:, 0:1], self.thrust_factor, out=self._scale[:, 0:8])
-        self._products[:, 29:32] = u[:, 1:4]
+        np.multiply(self._thrust_rows, self.thrust_factor, out=self._thrust_scale)
+        self._torque_products[...] = self._torque_rows
         if self._has_drag:
-            air = self.state[VEL] - self.wind if self.wind_active else self.state[VEL]
-            held = np.multiply(air, self._drag_world)
+            held = self._held
+            if self.wind_active:
+                np.subtract(self._velocity_rows, self.wind, out=held)
+                held *= self._drag_world
+            else:
+                np.multiply(self._velocity_rows, self._drag_world, out=held)
             held[2] -= GRAVITY
-            self._products[:, 26:29] = held
-        x, k, stage = self._block[0], self._k, self._stage
-        half, full = self._half_map, self._full_map
-        self.derivative(x, 0, k[0, :13], half)
-        np.add(x, k[0], out=stage)
-        self.derivative(stage, 1, k[1, :13], half)
-        np.add(x, k[1], out=stage)
-        self.derivative(stage, 1, k[2, :13], full)
-        np.add(x, k[2], out=stage)
-        self.derivative(stage, 2, k[3, :13], full)
-        np.dot(self._final_weights, self._block_flat, out=stage.reshape(-1))
+            self._drag_products[...] = held
+        # RK4, as `derivative` four times, inlined over the prepared views.
+        x, stage, factors, first, second = (self._block[0], self._stage, self._factors,
+                                            self._factors[0], self._factors[1])
+        take, multiply, dot, add = np.take, np.multiply, np.dot, np.add
+        for source, out, increment, products, formed, scaled, scale, step_map in self._evals:
+            take(source, PRODUCT_ROWS, axis=0, out=factors, mode="clip")
+            multiply(first, second, out=formed)
+            scaled *= scale
+            dot(step_map, products, out=out)
+            if increment is not None:
+                add(x, increment, out=stage)
+        dot(self._final_weights, self._block_flat, out=self._final_out)
         x[...] = stage
-        self.rotor[...] = rotors[2]
+        self.rotor[...] = self._rotor_end
         self._steps += 1
         if self._steps % 8 == 0:  # RK4 keeps |q| within 1e-12 per step; renormalise now and then
             self.normalize()

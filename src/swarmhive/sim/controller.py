@@ -99,9 +99,15 @@ class OnboardController:
         # error[r] = sum_i q[i] right[i, r], right (4, 4, N) signed copies of q_des.
         self._right = np.einsum("ijr,jn->irn", _CONJUGATE_PRODUCT_MAP_3, self.desired_quaternion)
         self._error = np.empty((4, n))
+        self._error_v, self._error_w = self._error[0:3], self._error[3]
         self._squared = np.empty((4, n))
+        self._rate_cmd = np.empty((3, n))  # body rates commanded, rad/s
+        self._yaw_cmd = self._rate_cmd[2]
+        self._signed_gain = np.empty((3, n))
+        self._state_rows: tuple = (None,)
         self.specific_thrust = np.zeros(n)  # m/s^2, collective thrust / mass
         self._u = np.zeros((4, n))  # mixer input, scaled by 1 / mix_scale
+        self._u_rates = self._u[1:4]
         self._tick = 0
         self.rotor_commands = np.zeros((4, n))
 
@@ -184,19 +190,23 @@ class OnboardController:
     def compute(self, state: np.ndarray) -> np.ndarray:
         """One controller tick at dt on `RigidBodies.state` (13, N): rotor-speed commands (4, N)
         within the rotor limits (zero for drones not armed)."""
+        if state is not self._state_rows[0]:  # views of the rows, made once per state array
+            self._state_rows = (state, state[POS], state[VEL], state[QUAT], state[RATES])
+        _, positions, velocities, quaternions, rates = self._state_rows
         if self._tick % self.position_every == 0:
-            self.position_loop(state[POS], state[VEL])
+            self.position_loop(positions, velocities)
         self._tick += 1
         # conj(q) (x) q_des: the rotation from the current to the desired attitude, body frame;
         # its vector part times 2 sign(w) is the small-angle attitude error (rad).
-        error = np.einsum("irn,in->rn", self._right, state[QUAT], out=self._error)
-        rate_cmd = error[0:3] * np.copysign(self._two_kp_att, error[3])
-        np.minimum(rate_cmd[2], self.max_yaw_rate, out=rate_cmd[2])
-        np.maximum(rate_cmd[2], -self.max_yaw_rate, out=rate_cmd[2])
-        u = self._u
-        rate_cmd -= state[RATES]
-        np.multiply(rate_cmd, self._rate_gain_mix, out=u[1:4])
-        squared = np.dot(MIX_GEOMETRY_INV, u, out=self._squared)
+        np.einsum("irn,in->rn", self._right, quaternions, out=self._error)
+        rate_cmd, yaw_cmd, gain = self._rate_cmd, self._yaw_cmd, self._signed_gain
+        np.copysign(self._two_kp_att, self._error_w, out=gain)
+        np.multiply(self._error_v, gain, out=rate_cmd)
+        np.minimum(yaw_cmd, self.max_yaw_rate, out=yaw_cmd)
+        np.maximum(yaw_cmd, -self.max_yaw_rate, out=yaw_cmd)
+        rate_cmd -= rates
+        np.multiply(rate_cmd, self._rate_gain_mix, out=self._u_rates)
+        squared = np.dot(MIX_GEOMETRY_INV, self._u, out=self._squared)
         np.maximum(squared, self.rotor_min_sq, out=squared)
         np.minimum(squared, self._rotor_max_sq_armed, out=squared)  # 0 where not armed
         np.sqrt(squared, out=self.rotor_commands)

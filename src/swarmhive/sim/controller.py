@@ -105,6 +105,8 @@ class OnboardController:
         self._yaw_cmd = self._rate_cmd[2]
         self._signed_gain = np.empty((3, n))
         self._state_rows: tuple = (None,)
+        self._yaw_half, self._tilt = np.empty((2, n)), np.empty((3, n))
+        self._tilt_products = np.empty((2, 3, n))
         self.specific_thrust = np.zeros(n)  # m/s^2, collective thrust / mass
         self._u = np.zeros((4, n))  # mixer input, scaled by 1 / mix_scale
         self._u_rates = self._u[1:4]
@@ -176,15 +178,17 @@ class OnboardController:
         # thrust pointing down). With c, s = cos, sin(yaw / 2) and z = f / |f| this reduces to
         # q = (s z0 - c z1, c z0 + s z1, s (1 + z2), c (1 + z2)) / sqrt(2 (1 + z2)).
         half = 0.5 * self._target_yaw
-        c, s = np.cos(half), np.sin(half)
-        lift = magnitude + f[2]
-        inv = 1.0 / np.sqrt(2.0 * magnitude * lift)
-        cs, ss = c * inv, s * inv
+        sc, tilt = self._yaw_half, self._tilt  # sc = (s, c) / sqrt(2 |f| lift), tilt (f0, f1, lift)
+        np.sin(half, out=sc[0])
+        np.cos(half, out=sc[1])
+        tilt[0:2] = f[0:2]
+        lift = np.add(magnitude, f[2], out=tilt[2])
+        sc *= 1.0 / np.sqrt(2.0 * magnitude * lift)
+        products = np.multiply(sc[:, None, :], tilt[None, :, :], out=self._tilt_products)
         q = self.desired_quaternion
-        np.subtract(ss * f[0], cs * f[1], out=q[0])
-        np.add(cs * f[0], ss * f[1], out=q[1])
-        np.multiply(ss, lift, out=q[2])
-        np.multiply(cs, lift, out=q[3])
+        np.subtract(products[0, 0], products[1, 1], out=q[0])  # s f0 - c f1
+        np.add(products[1, 0], products[0, 1], out=q[1])  # c f0 + s f1
+        q[2:4] = products[:, 2]  # (s, c) lift
         np.einsum("ijr,jn->irn", _CONJUGATE_PRODUCT_MAP_3, q, out=self._right)
 
     def compute(self, state: np.ndarray) -> np.ndarray:

@@ -42,6 +42,12 @@ def _conjugate_product_map() -> np.ndarray:
 CONJUGATE_PRODUCT_MAP = _conjugate_product_map()
 CONJUGATE_PRODUCT_MAP_T = np.ascontiguousarray(CONJUGATE_PRODUCT_MAP.T)  # (4, 16)
 _CONJUGATE_PRODUCT_MAP_3 = CONJUGATE_PRODUCT_MAP.reshape(4, 4, 4)  # (a, b, result)
+# Each (a, result) pair takes exactly one component b of the second factor, with sign +-1:
+# conj(a) (x) b = sum_a a[a] * sign[a, r] * b[index[a, r]].
+_RIGHT_INDEX = np.argmax(_CONJUGATE_PRODUCT_MAP_3 != 0.0, axis=1).ravel()  # (16,) over (a, r)
+_RIGHT_SIGN = np.take_along_axis(_CONJUGATE_PRODUCT_MAP_3, _RIGHT_INDEX.reshape(4, 1, 4),
+                                 axis=1).reshape(16, 1)
+assert np.all(np.count_nonzero(_CONJUGATE_PRODUCT_MAP_3, axis=1) == 1)
 
 
 def _gain_array(gains: list[ControllerGains], name: str) -> np.ndarray:
@@ -97,7 +103,9 @@ class OnboardController:
         self.desired_quaternion[3] = 1.0
         # conj(q) (x) q_des is linear in q for the q_des held between position-loop ticks:
         # error[r] = sum_i q[i] right[i, r], right (4, 4, N) signed copies of q_des.
-        self._right = np.einsum("ijr,jn->irn", _CONJUGATE_PRODUCT_MAP_3, self.desired_quaternion)
+        self._right = np.empty((4, 4, n))
+        self._right_flat = self._right.reshape(16, n)
+        self._update_right()
         self._error = np.empty((4, n))
         self._error_v, self._error_w = self._error[0:3], self._error[3]
         self._squared = np.empty((4, n))
@@ -189,7 +197,12 @@ class OnboardController:
         np.subtract(products[0, 0], products[1, 1], out=q[0])  # s f0 - c f1
         np.add(products[1, 0], products[0, 1], out=q[1])  # c f0 + s f1
         q[2:4] = products[:, 2]  # (s, c) lift
-        np.einsum("ijr,jn->irn", _CONJUGATE_PRODUCT_MAP_3, q, out=self._right)
+        self._update_right()
+
+    def _update_right(self) -> None:
+        """The signed copies of q_des that make the attitude error linear in q (see compute)."""
+        self.desired_quaternion.take(_RIGHT_INDEX, axis=0, out=self._right_flat, mode="clip")
+        self._right_flat *= _RIGHT_SIGN
 
     def compute(self, state: np.ndarray) -> np.ndarray:
         """One controller tick at dt on `RigidBodies.state` (13, N): rotor-speed commands (4, N)

@@ -236,8 +236,8 @@ class RigidBodies:
         # Per RK4 evaluation: gathered-from rows, derivative out, its increment (added to x for
         # the next stage's rows, None for the last), products, their scaled rows, step map.
         self._evals = [
-            (source, k[i, :13], k[i] if i < 3 else None, p[s], p[s, 0:26], p[s, 0:11], scale[s],
-             self._half_map if i < 2 else self._full_map)
+            (source.take, k[i, :13], k[i] if i < 3 else None, p[s], p[s, 0:26], p[s, 0:11],
+             scale[s], self._half_map if i < 2 else self._full_map)
             for i, (source, s) in enumerate([(x, 0), (stage, 1), (stage, 1), (stage, 2)])]
 
     def derivative(self, x: np.ndarray, stage: int, out: np.ndarray,
@@ -286,9 +286,9 @@ class RigidBodies:
         # RK4, as `derivative` four times, inlined over the prepared views.
         x, stage, factors, first, second = (self._block[0], self._stage, self._factors,
                                             self._factors[0], self._factors[1])
-        take, multiply, dot, add = np.take, np.multiply, np.dot, np.add
-        for source, out, increment, products, formed, scaled, scale, step_map in self._evals:
-            take(source, PRODUCT_ROWS, axis=0, out=factors, mode="clip")
+        multiply, dot, add = np.multiply, np.dot, np.add
+        for take, out, increment, products, formed, scaled, scale, step_map in self._evals:
+            take(PRODUCT_ROWS, axis=0, out=factors, mode="clip")  # ndarray.take: no wrapper
             multiply(first, second, out=formed)
             scaled *= scale
             dot(step_map, products, out=out)

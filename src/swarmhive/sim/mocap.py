@@ -27,6 +27,7 @@ def _product_map() -> np.ndarray:
 
 
 PRODUCT_MAP = _product_map()
+PRODUCT_MAP_T = np.ascontiguousarray(PRODUCT_MAP.T)  # (4, 16), for quaternions as (4, N) rows
 
 
 class MocapSystem:
@@ -40,8 +41,10 @@ class MocapSystem:
         self._captures = 0
         self._last_positions = np.zeros((n_drones, 3))
         self._last_quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (n_drones, 1))
-        self._perturbation = np.zeros((n_drones, 4))
-        self._perturbation[:, 3] = 1.0
+        # (4, N): products over rows of N (the world's quaternions are rows of its state).
+        self._perturbation = np.zeros((4, n_drones))
+        self._perturbation[3] = 1.0
+        self._products = np.empty((4, 4, n_drones))
         self._in_flight: deque[tuple[float, MocapFrame]] = deque()
 
     def due(self, t: float) -> bool:
@@ -58,10 +61,11 @@ class MocapSystem:
             measured_p = positions.copy()
         if attitude_noise > 0:
             # q (x) (h, 1) with h = half the rotation-vector noise, then renormalised.
-            perturbation = self._perturbation
-            np.multiply(noise[:, 3:6], 0.5 * attitude_noise, out=perturbation[:, 0:3])
-            measured_q = (quaternions[:, :, None] * perturbation[:, None, :]).reshape(
-                n, 16) @ PRODUCT_MAP
+            perturbation, products = self._perturbation, self._products
+            np.multiply(noise[:, 3:6].T, 0.5 * attitude_noise, out=perturbation[0:3])
+            q = quaternions.T
+            np.multiply(q[:, None, :], perturbation[None, :, :], out=products)
+            measured_q = np.ascontiguousarray((PRODUCT_MAP_T @ products.reshape(16, n)).T)
             measured_q /= np.sqrt(np.einsum("ij,ij->i", measured_q, measured_q))[:, None]
         else:
             measured_q = quaternions.copy()

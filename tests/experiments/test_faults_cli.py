@@ -6,6 +6,7 @@ import pytest
 
 from swarmhive.cli import main
 
+
 def _paper_with(tmp_path, extra: str):
     from swarmhive.config import default_scenario_text
 

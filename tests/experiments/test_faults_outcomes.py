@@ -119,3 +119,33 @@ def test_fault_table_counts_each_fault_of_a_mixed_trial():
     assert rows["all trials"]["worst_landing_error_m"] == pytest.approx(0.08)
     assert "| gust | 2 | 1 | 1 | 0 | 0 | 0 | 0 | 0 | 0 | 8.0 |" in faults_markdown(trials, "mixed")
     assert np.isfinite(rows["blur"]["worst_landing_error_m"])
+
+
+def test_blind_landing_moves_out_of_the_robot_disc_then_descends_and_cuts():
+    from swarmhive.mission.health import BLIND_DESCENT_MPS, BLIND_MOVE_MPS, SwarmHealth
+    from swarmhive.mission.interface import Mode, SwarmCommand
+
+    health = SwarmHealth(3, 0.3, keep_out_m=0.9)
+    positions = np.array([[-0.3, 0.0, 1.0], [-0.3, 0.28, 1.0], [-3.0, -0.28, 1.0]])
+    last_seen = np.array([1.0, 0.5, 0.5])  # drones 1 and 2 unseen for 0.5 s
+    newly = health.update(1.0, last_seen, positions, None, np.ones(3, bool),
+                          platform_xy=np.zeros(2))
+    assert newly == [1, 2]
+    spot = health.retirements[1].spot
+    assert np.hypot(*spot) == pytest.approx(0.9)  # pushed radially to the keep-out circle
+    assert np.allclose(health.retirements[2].spot, positions[2, :2])  # already clear: in place
+    hover = SwarmCommand.hold(0.0, np.full(3, Mode.FULL_STATE), positions, np.zeros(3))
+    move_s = float(np.hypot(*(spot - positions[1, :2]))) / BLIND_MOVE_MPS
+    for t, z_drop in ((1.0 + move_s, 0.0), (1.0 + move_s + 1.0, BLIND_DESCENT_MPS)):
+        command = health.override(SwarmCommand(t, hover.modes, hover.positions, hover.velocities,
+                                               hover.accelerations, hover.yaws), np.zeros(3))
+        assert np.allclose(command.positions[1, :2], spot, atol=1e-9)
+        assert command.positions[1, 2] == pytest.approx(1.0 - z_drop)
+        assert command.modes[1] == Mode.FULL_STATE
+    late = health.override(SwarmCommand(20.0, hover.modes, hover.positions, hover.velocities,
+                                        hover.accelerations, hover.yaws), np.zeros(3))
+    assert list(late.modes) == [Mode.FULL_STATE, Mode.CUT, Mode.CUT]
+    assert health.all_down(20.0, np.zeros(3))
+    health.update(20.0, np.full(3, 20.0), positions, np.array([False, True, True]),
+                  np.array([True, False, False]))
+    assert not health.all_down(20.0, np.zeros(3))  # the leader cannot hear its commands yet

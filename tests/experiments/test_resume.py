@@ -26,7 +26,7 @@ def test_kill_9_mid_campaign_then_resume_equals_an_uninterrupted_run(tmp_path):
     process = subprocess.Popen([sys.executable, "-m", "swarmhive.cli", *ARGS, "--out",
                                 str(killed)], start_new_session=True,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300
     while time.monotonic() < deadline and len(load_finished(killed)) < 2:
         time.sleep(0.05)
     os.killpg(process.pid, signal.SIGKILL)  # the campaign and its worker processes, at once

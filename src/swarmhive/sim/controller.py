@@ -115,6 +115,11 @@ class OnboardController:
         self._state_rows: tuple = (None,)
         self._yaw_half, self._tilt = np.empty((2, n)), np.empty((3, n))
         self._tilt_products = np.empty((2, 3, n))
+        # Position-loop work arrays and their row views.
+        self._pos_error, self._v_cmd, self._v_error, self._f, self._work = np.empty((5, 3, n))
+        self._v_cmd_xy, self._v_cmd_z = self._v_cmd[0:2], self._v_cmd[2]
+        self._f_xy, self._f_z = self._f[0:2], self._f[2]
+        self._limit, self._tilt_limit = np.empty((2, n))
         self.specific_thrust = np.zeros(n)  # m/s^2, collective thrust / mass
         self._u = np.zeros((4, n))  # mixer input, scaled by 1 / mix_scale
         self._u_rates = self._u[1:4]
@@ -152,9 +157,9 @@ class OnboardController:
         """100 Hz: position and velocity PI -> desired attitude and collective thrust.
 
         positions, velocities: (3, N) rows of the state."""
-        dt = self.position_dt
-        error = self._target_p - positions
-        v_cmd = self.kp_pos * error
+        dt, v_cmd, f, work = self.position_dt, self._v_cmd, self._f, self._work
+        error = np.subtract(self._target_p, positions, out=self._pos_error)
+        np.multiply(self.kp_pos, error, out=v_cmd)
         v_cmd += self._target_v
         if self._use_pos_integral:
             self.pos_integral += error * dt
@@ -162,22 +167,28 @@ class OnboardController:
             np.maximum(self.pos_integral, -self.pos_integral_limit, out=self.pos_integral)
             v_cmd += self.ki_pos * self.pos_integral
         # Velocity limits as the firmware's xyVelMax / zVelMax.
-        speed_xy = np.hypot(v_cmd[0], v_cmd[1])
-        v_cmd[0:2] *= np.minimum(1.0, self.max_velocity / np.maximum(speed_xy, 1e-9))
-        np.minimum(v_cmd[2], self.max_climb, out=v_cmd[2])
-        np.maximum(v_cmd[2], -self.max_climb, out=v_cmd[2])
-        v_error = v_cmd - velocities
-        self.vel_integral += v_error * dt
+        v_xy, v_z, limit = self._v_cmd_xy, self._v_cmd_z, self._limit
+        np.hypot(v_cmd[0], v_cmd[1], out=limit)
+        np.maximum(limit, 1e-9, out=limit)
+        np.divide(self.max_velocity, limit, out=limit)
+        v_xy *= np.minimum(limit, 1.0, out=limit)
+        np.minimum(v_z, self.max_climb, out=v_z)
+        np.maximum(v_z, -self.max_climb, out=v_z)
+        v_error = np.subtract(v_cmd, velocities, out=self._v_error)
+        self.vel_integral += np.multiply(v_error, dt, out=work)
         np.minimum(self.vel_integral, self.vel_integral_limit, out=self.vel_integral)
         np.maximum(self.vel_integral, -self.vel_integral_limit, out=self.vel_integral)
-        f = self.kp_vel * v_error  # specific thrust vector, m/s^2
-        f += self.ki_vel * self.vel_integral
+        np.multiply(self.kp_vel, v_error, out=f)  # specific thrust vector, m/s^2
+        f += np.multiply(self.ki_vel, self.vel_integral, out=work)
         f += self._target_a
-        f[2] += GRAVITY
-        np.maximum(f[2], 0.2 * GRAVITY, out=f[2])
+        f_xy, f_z = self._f_xy, self._f_z
+        f_z += GRAVITY
+        np.maximum(f_z, 0.2 * GRAVITY, out=f_z)
         # Tilt limit: shorten the horizontal part so the thrust stays within max tilt.
-        horizontal = np.hypot(f[0], f[1])
-        f[0:2] *= np.minimum(1.0, f[2] * self.tan_tilt / np.maximum(horizontal, 1e-9))
+        np.hypot(f[0], f[1], out=limit)
+        np.maximum(limit, 1e-9, out=limit)
+        np.divide(np.multiply(f_z, self.tan_tilt, out=self._tilt_limit), limit, out=limit)
+        f_xy *= np.minimum(limit, 1.0, out=limit)
         magnitude = np.sqrt(np.einsum("ij,ij->j", f, f))
         self.specific_thrust = np.minimum(magnitude, self.max_specific_thrust)
         self._u[0] = self.specific_thrust * self._thrust_to_mix

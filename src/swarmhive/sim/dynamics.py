@@ -75,14 +75,16 @@ QUADRATIC_MAP_T = np.ascontiguousarray(QUADRATIC_MAP.T)  # (13, 49) for the (13,
 
 
 def _product_plan() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """How `RigidBodies.derivative` forms d(state)/dt as one constant (13, 32) matrix times 32
+    """How `RigidBodies.derivative` forms d(state)/dt as one constant (13, 34) matrix times 34
     per-drone products, which are:
         0:8    the q_i q_j of the body z axis (scaled by thrust per unit mass),
         8:11   the omega_i omega_j of the gyroscopic terms (scaled by the inertia ratios),
         11:23  the q_i omega_j of dq/dt,
         23:26  velocity times the constant 1 (row 13 of the RK4 work rows): d(position)/dt,
-        26:32  the additive terms (gravity and drag, rotor torques), written by `step`.
-    Returns the state rows gathered for products 0:26 (2, 26), the (13, 32) matrix, and for
+        26     1 * 1, for gravity,
+        27:30  drag (m/s^2), written by `step`,
+        30:34  the rotor wrench [T/m (not used here), angular accelerations], written by `step`.
+    Returns the state rows gathered for products 0:27 (2, 27), the (13, 34) matrix, and for
     products 8:11 which inertia ratio (0, 1, 2) scales each. These 23 distinct products are all
     that QUADRATIC_MAP uses: half of forming all 49, and no separate scale or add per stage."""
     m = QUADRATIC_MAP.reshape(7, 7, 13)
@@ -93,11 +95,14 @@ def _product_plan() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pairs = np.concatenate(groups)
     assert len(pairs) == len(np.unique(pairs)) == 23  # each product feeds one group of rows
     rows = np.concatenate([np.stack([iu[pairs], ju[pairs]]) + RATES.start,
-                           np.stack([np.arange(VEL.start, VEL.stop), np.full(3, 13)])], axis=1)
-    matrix = np.zeros((13, 32))
+                           np.stack([np.arange(VEL.start, VEL.stop), np.full(3, 13)]),
+                           [[13], [13]]], axis=1)
+    matrix = np.zeros((13, 34))
     matrix[:, 0:23] = folded[pairs].T
     matrix[POS, 23:26] = np.eye(3)
-    matrix[3:9, 26:32] = np.eye(6)
+    matrix[5, 26] = -GRAVITY
+    matrix[VEL, 27:30] = np.eye(3)
+    matrix[RATES, 31:34] = np.eye(3)
     gyro_axis = np.argmax(folded[groups[1], 6:9] != 0.0, axis=1)
     return rows, matrix, gyro_axis
 
@@ -186,10 +191,13 @@ class RigidBodies:
         self.state = self._block[0, :13]
         self._k = self._block[1:]
         self.state[12] = 1.0
-        self.rotor = np.zeros((4, n))
+        self._products = np.zeros((3, 34, n))  # see _product_plan; filled per step
         self.wind = np.zeros((3, n))  # m/s world frame, air velocity at each drone
         self.wind_active = False  # set when `wind` is not all zero
         self.thrust_factor = np.ones(n)  # ground effect multiplier on thrust, set per step
+        # Rotor speeds at t, t + h/2, t + h over a step; those at t + h are `rotor` for the next.
+        self._rotors, self._squares = np.zeros((2, 3, 4, n))
+        self.rotor = self._rotors[2]
         self.positions = self.state[POS].T
         self.velocities = self.state[VEL].T
         self.quaternions = self.state[QUAT].T
@@ -200,10 +208,8 @@ class RigidBodies:
         self._drag_world = np.ascontiguousarray((-params.drag / params.mass[:, None]).T)
         self._has_drag = bool(np.any(params.drag != 0.0))
         # Per stage (t, t + h/2, t + h) the products of _product_plan: rows 0:11 scaled by
-        # `_scale` (thrust per unit mass, then the gyroscopic inertia ratios), rows 26:32 the
-        # additive terms (gravity and drag, rotor torques / inertia).
-        self._products = np.zeros((3, 32, n))
-        self._products[:, 28] = -GRAVITY
+        # `_scale` (thrust per unit mass, then the gyroscopic inertia ratios), rows 27:34 drag
+        # and the rotor wrench, written in place by `step`.
         self._scale = np.empty((3, 11, n))
         self._scale[:, 8:11] = params.gyro_coeff.T[_GYRO_AXIS]
         self._factors = np.empty((2, PRODUCT_ROWS.shape[1], n))  # gathered pairs of rows
@@ -214,7 +220,7 @@ class RigidBodies:
         self._stage = np.zeros((14, n))
         self._stage[13] = 1.0
         self._lag = np.empty((4, n))
-        self._rotors, self._squares, self._wrench = np.empty((3, 3, 4, n))
+        self._wrench = self._products[:, 30:34]  # (3, 4, N) [T/m, angular accelerations]
         h = self.dt
         # The stages come out as increments h/2 k1, h/2 k2, h k3, h k4 (the step length folded
         # into the constant matrix saves a multiply per stage); RK4 weights on those.
@@ -227,16 +233,14 @@ class RigidBodies:
         numpy operation, and a step would otherwise make ~40)."""
         x, k, stage, p, scale = self._block[0], self._k, self._stage, self._products, self._scale
         u = self._wrench
-        self._thrust_rows, self._torque_rows = u[:, 0:1], u[:, 1:4]
-        self._thrust_scale, self._drag_products, self._torque_products = (
-            scale[:, 0:8], p[:, 26:29], p[:, 29:32])
-        self._velocity_rows, self._held = self.state[VEL], np.empty((3, self.params.n))
-        self._rotor_end = self._rotors[2]
+        self._thrust_rows, self._thrust_scale, self._drag_products = (
+            u[:, 0:1], scale[:, 0:8], p[:, 27:30])
+        self._velocity_rows, self._air = self.state[VEL], np.empty((3, self.params.n))
         self._final_out = stage.reshape(-1)
         # Per RK4 evaluation: gathered-from rows, derivative out, its increment (added to x for
         # the next stage's rows, None for the last), products, their scaled rows, step map.
         self._evals = [
-            (source.take, k[i, :13], k[i] if i < 3 else None, p[s], p[s, 0:26], p[s, 0:11],
+            (source.take, k[i, :13], k[i] if i < 3 else None, p[s], p[s, 0:27], p[s, 0:11],
              scale[s], self._half_map if i < 2 else self._full_map)
             for i, (source, s) in enumerate([(x, 0), (stage, 1), (stage, 1), (stage, 2)])]
 
@@ -273,16 +277,11 @@ class RigidBodies:
         np.matmul(MIX_GEOMETRY, squares, out=u)  # as specific_wrench, into buffers
         u *= self.params.mix_scale
         np.multiply(self._thrust_rows, self.thrust_factor, out=self._thrust_scale)
-        self._torque_products[...] = self._torque_rows
-        if self._has_drag:
-            held = self._held
+        if self._has_drag:  # held over the step: the same in the three stages
+            air = self._velocity_rows
             if self.wind_active:
-                np.subtract(self._velocity_rows, self.wind, out=held)
-                held *= self._drag_world
-            else:
-                np.multiply(self._velocity_rows, self._drag_world, out=held)
-            held[2] -= GRAVITY
-            self._drag_products[...] = held
+                air = np.subtract(air, self.wind, out=self._air)
+            np.multiply(air, self._drag_world, out=self._drag_products)
         # RK4, as `derivative` four times, inlined over the prepared views.
         x, stage, factors, first, second = (self._block[0], self._stage, self._factors,
                                             self._factors[0], self._factors[1])
@@ -296,7 +295,6 @@ class RigidBodies:
                 add(x, increment, out=stage)
         dot(self._final_weights, self._block_flat, out=self._final_out)
         x[...] = stage
-        self.rotor[...] = self._rotor_end
         self._steps += 1
         if self._steps % 8 == 0:  # RK4 keeps |q| within 1e-12 per step; renormalise now and then
             self.normalize()

@@ -10,12 +10,12 @@ thrust, yaw reaction k_m r^2 with spin directions (+1, -1, +1, -1), gyroscopic -
 Rotors follow a first-order lag dr/dt = (r_cmd - r) / tau, solved exactly over a step (r_cmd is
 held for the step), so the RK4 stages see the exact rotor speeds at t, t + h/2 and t + h.
 
-Speed: a step is ~25 numpy calls whatever N, on contiguous (k, N) rows. The quadratic terms
-(body z axis, quaternion derivative, gyroscopic products) come out of the 23 distinct products
-of pairs of [omega, q] (one gather, one multiply) times one constant (10, 23) matrix, so no
-scipy Rotation in the loop; all work arrays are preallocated; the per-drone factors (thrust,
-inertia ratios) and additive terms (gravity, drag, rotor torques) are one multiply and one add
-on adjacent rows.
+Speed: a step is ~30 numpy calls whatever N, on contiguous (k, N) rows, into preallocated work
+arrays through views made once. Each RK4 stage is four calls: gather pairs of state rows, multiply
+them (the 23 distinct products of [omega, q] the quadratic terms need, velocity times a constant
+row of ones, 1 * 1 for gravity), scale the thrust and gyroscopic products per drone, and one
+constant (13, 34) matrix (times the stage length) over those products plus the per-step drag and
+rotor wrench rows; no scipy Rotation in the loop (see _product_plan).
 """
 
 from __future__ import annotations
@@ -253,7 +253,7 @@ class RigidBodies:
         factors, products = self._factors, self._products[stage]
         # mode="clip": the rows are in range, and the default mode would buffer `out`.
         np.take(x, PRODUCT_ROWS, axis=0, out=factors, mode="clip")
-        np.multiply(factors[0], factors[1], out=products[0:26])
+        np.multiply(factors[0], factors[1], out=products[0:PRODUCT_ROWS.shape[1]])
         products[0:11] *= self._scale[stage]
         return np.dot(PRODUCT_MAP if step_map is None else step_map, products, out=out)
 

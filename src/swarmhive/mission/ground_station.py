@@ -73,7 +73,10 @@ class GroundStation:
         # Drones that cannot be flown any more, and the tag's plausibility (mission.health).
         self.health = SwarmHealth(self.n, MOCAP_STALE_S, keep_out_m=BLIND_KEEP_OUT_MARGIN_M
                                   + max(scenario.robot.body_radius_m, scenario.pad.radius_m)
-                                  + float(self.radii.max()))
+                                  + float(self.radii.max()),
+                                  pad_safe_m=scenario.pad.radius_m - scenario.pad.edge_margin_m
+                                  - float(self.radii.max()),
+                                  noisy_mocap=scenario.mocap.position_noise_m > 0)
         self.platform_gate = PlatformGate(1.5 * scenario.robot.path.speed_mps + 0.5)
         self.phase = Phase.TAKEOFF
         self.phase_since = 0.0
@@ -263,7 +266,7 @@ class GroundStation:
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
         self._cut_touchdowns(t, positions, goal_estimate)
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
-                                 active=~self.cut)
+                                 active=~self.cut & ~self.health.unreachable)
         modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)
         self._command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
                                      goal_yaws)

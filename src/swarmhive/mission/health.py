@@ -5,8 +5,9 @@ Three gates, each on what reaches the ground station only:
 
 - Motion capture plausibility (`screen`): a sample that moved farther from the drone's last
   accepted pose than any drone can fly in the time between them (a swapped rigid body, a jump)
-  is marked invalid; so is a pose repeated bit for bit while the drone is told to be elsewhere
-  (a frozen stream re-sent as new: a real system's noise never repeats a pose).
+  is marked invalid; so is a pose repeated bit for bit for `FROZEN_FRAMES` frames (a frozen
+  stream re-sent as new: a real system's noise never repeats a pose) while the drone is told to
+  be elsewhere (with a noiseless mocap, more than `FROZEN_SETPOINT_GAP_M` away).
 - Staleness and links (`update`): a drone whose last valid pose is older than `stale_s`, or
   whose radio link has been down for `LINK_FAILSAFE_S`, is retired for good; so is a drone whose
   pose failed the plausibility gate (after a swap, the time-scaled bound would soon accept the
@@ -15,11 +16,13 @@ Three gates, each on what reaches the ground station only:
   than the robot can in the time since the last accepted one is rejected (false detections).
 
 A retired drone leaves the mission (the phase machine treats it as cut) but stays an obstacle at
-its last known position. It is landed blind (`override`): where it was last seen, or, when that
-is over the robot, first moved radially out of the robot's disc (`keep_out_m` from the pad's
-last estimate) at its height; then a setpoint descending at `BLIND_DESCENT_MPS`, and its motors
-are cut once that descent has had time to reach the floor. The mission is not over while a
-drone that is not retired cannot hear its commands (a cut sent during a short link loss).
+its last known position. It is landed blind (`override`): where it was last seen (well over
+the pad: `pad_safe_m` from its centre, it lands there; moving out would cross its neighbours),
+or, when that is over the robot's rim or beside it, first moved radially out of the robot's
+disc (`keep_out_m` from the pad's last estimate) at its height; then a setpoint descending
+at `BLIND_DESCENT_MPS`, and its motors are cut once that descent has had time to reach the
+floor. The mission is not over while a drone that is not retired cannot hear its commands (a
+cut sent during a short link loss).
 A drone whose link is lost cannot hear any of this: its onboard failsafe does the same after
 `LINK_FAILSAFE_S` without setpoints (sim.backend models it).
 """
@@ -57,7 +60,7 @@ PLATFORM_GATE_RESET = 8  # this many rejections in a row: the track itself was w
 class Retirement:
     t: float
     reason: str
-    position: np.ndarray  # (3,) last known, world frame
+    position: np.ndarray  # (3,) its last setpoint (or last known pose), world frame
     spot: np.ndarray  # (2,) where it lands, world frame
     move_s: float = 0.0  # time to reach the spot at its height, before descending
 
@@ -69,6 +72,10 @@ class SwarmHealth:
     n: int
     stale_s: float
     keep_out_m: float = 0.0  # radius around the pad's centre where no drone lands blind
+    pad_safe_m: float = 0.0  # ... except within this of the centre: over the pad, it lands there
+    # With measurement noise a repeated pose is proof of a frozen stream; without (a test world),
+    # only a repeat while the drone is told to be elsewhere is.
+    noisy_mocap: bool = False
     retired: np.ndarray = field(init=False)
     retirements: dict[int, Retirement] = field(init=False, default_factory=dict)
     mocap_rejected: int = 0
@@ -98,7 +105,10 @@ class SwarmHealth:
         self._repeats = np.where(valid & same, self._repeats + 1, 0)
         frozen = self._repeats >= FROZEN_FRAMES
         if self._setpoints is not None:
-            frozen &= np.linalg.norm(self._setpoints - p, axis=1) > FROZEN_SETPOINT_GAP_M
+            # A point that has converged onto its setpoint exactly (a noiseless test world)
+            # repeats too; a frozen stream is never exactly where the drone is told to be.
+            gap = 1e-6 if self.noisy_mocap else FROZEN_SETPOINT_GAP_M
+            frozen &= np.linalg.norm(self._setpoints - p, axis=1) > gap
         else:
             frozen[:] = False
         bad = valid & (jumped | frozen)
@@ -131,15 +141,18 @@ class SwarmHealth:
             reason = ("motion capture jump" if self._jumped[i] else
                       "motion capture frozen" if self._frozen[i] else
                       "motion capture stale" if stale[i] else "radio link lost")
-            spot = positions[i, :2].copy()
+            # Where it was told to be, not where mocap last put it: the drone is tracking that
+            # setpoint, and a frozen or swapped pose may be off by the planner's lead.
+            last = positions[i] if self._setpoints is None else self._setpoints[i]
+            spot = last[:2].copy()
             if platform_xy is not None:
                 away = spot - platform_xy
                 distance = float(np.hypot(*away))
-                if distance < self.keep_out_m:
+                if self.pad_safe_m <= distance < self.keep_out_m:
                     direction = away / distance if distance > 1e-6 else np.array([-1.0, 0.0])
                     spot = platform_xy + direction * self.keep_out_m
-            move_s = float(np.hypot(*(spot - positions[i, :2]))) / BLIND_MOVE_MPS
-            self.retirements[int(i)] = Retirement(t, reason, positions[i].copy(), spot, move_s)
+            move_s = float(np.hypot(*(spot - last[:2]))) / BLIND_MOVE_MPS
+            self.retirements[int(i)] = Retirement(t, reason, last.copy(), spot, move_s)
         self.retired |= newly
         return [int(i) for i in np.flatnonzero(newly)]
 

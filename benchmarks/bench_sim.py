@@ -29,6 +29,11 @@ def scenario_with(n: int):
     document["drones"] = [{"name": "leader", "role": "leader", "vehicle": "leader262"}] + [
         {"name": f"follower_{k}", "role": "follower", "vehicle": "crazyflie21"}
         for k in range(1, n)]
+    # A pad with a slot for every drone (the drones hover far from it: timing is unaffected).
+    side = int(np.ceil(np.sqrt(n)))
+    document["pad"]["slots_xy"] = [(0.3 * (k // side), 0.3 * (k % side)) for k in range(n)]
+    document["pad"]["radius_m"] = 0.3 * side * 1.5 + 0.5
+    document["robot"]["body_radius_m"] = document["pad"]["radius_m"]
     return parse_scenario(document)
 
 

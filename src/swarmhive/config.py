@@ -274,6 +274,12 @@ class EstimatorSpec(StrictModel):
     # Coordinated-turn prediction: rotate the velocity by the filtered yaw rate over each step
     # (estimation.kalman); False gives the plain constant-velocity model.
     coordinated_turn: bool = True
+    # The pad rides on a ground robot: its height is a slow random walk with no vertical velocity
+    # (this PSD, m^2/s: 5 cm drift per sqrt(s)). With a free vertical velocity a few pitched tag
+    # poses gave the height a 0.3 m/s rate that 0.5 s of extrapolation turned into a pad 24 cm
+    # too high, and motors cut 30 cm in the air (fast, 4.2 m/s). False: constant velocity in z.
+    level_platform: bool = True
+    process_height_psd_m2_s: PositiveFloat = 0.0025
     # Innovation gates, NIS against chi-square at p = 0.999: 3 dof 16.27, 1 dof 10.83.
     gate_nis_position: PositiveFloat = 16.27
     gate_nis_yaw: PositiveFloat = 10.83

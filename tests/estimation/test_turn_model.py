@@ -62,3 +62,22 @@ def test_far_fix_a_few_centimetres_off_is_kept_where_a_near_one_is_rejected():
         verdicts[range_m] = estimator.update(
             PlatformMeasurement(2.0, np.array([0.0, 0.12, 0.7]), 0.0, range_m=range_m))
     assert verdicts == {0.6: False, 4.5: True}
+
+
+def test_level_platform_height_does_not_run_away_through_a_gap_in_the_fixes():
+    """Fixes whose heights wander by a few cm (pitched tag poses) must not give the pad a
+    vertical velocity that a gap then extrapolates into a pad far too high or low."""
+    rng = np.random.default_rng(5)
+    errors = {}
+    for level in (False, True):
+        estimator = KalmanPlatformEstimator(EstimatorSpec(level_platform=level))
+        for k in range(20):  # 1.3 s at 15 Hz, heights drifting up 3 cm, then a 0.6 s gap
+            t = k / 15
+            z = 0.70 + 0.03 * t / 1.3 + rng.normal(0.0, 0.005)
+            estimator.update(PlatformMeasurement(t, np.array([t, 0.0, z]), 0.0, range_m=1.0))
+        estimate = estimator.estimate(19 / 15 + 0.6)
+        errors[level] = abs(estimate.position[2] - 0.73)
+        if level:
+            assert estimate.velocity[2] == 0.0
+    assert errors[True] < 0.02  # m: the last heights, not extrapolated
+    assert errors[True] < errors[False]

@@ -207,6 +207,13 @@ class KalmanPlatformEstimator(PlatformEstimator):
             # (its uncertainty is not propagated into p, v: at |w| <= 1 rad/s and 70 ms steps
             # the velocity rotates by under 4 degrees, well inside the white-noise Q).
             F = _turn_transition(dt, float(yaw_rate))
+        if self.spec.level_platform:
+            # Height: a random walk; the vertical velocity is held at zero (F and Q on vz zero).
+            F = F.copy()
+            F[2, 5] = F[5, 5] = 0.0
+            Q = Q.copy()
+            Q[5, :] = Q[:, 5] = Q[2, :] = Q[:, 2] = 0.0
+            Q[2, 2] = self.spec.process_height_psd_m2_s * abs(dt)
         return F @ x, F @ P @ F.T + Q
 
     def _predict_yaw(self, h: np.ndarray, Ph: np.ndarray, dt: float):

@@ -255,6 +255,7 @@ class GroundStation:
             self.home_yaws = yaws.copy()
             self.formation.assign(positions)
         self._check_health(t, obs, positions)
+        positions = self.health.believed_positions(t, positions)
         estimate = self._platform_goal(t)
         if estimate is not None and estimate.valid:
             self.last_estimate = estimate

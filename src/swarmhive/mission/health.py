@@ -165,6 +165,19 @@ class SwarmHealth:
         down = elapsed > (r.position[2] - floor_z) / BLIND_DESCENT_MPS + BLIND_SETTLE_S
         return z, down
 
+    def believed_positions(self, t: float, positions: np.ndarray) -> np.ndarray:
+        """`positions` (N, 3) with each retired drone where its blind landing puts it now: the
+        obstacle the others avoid (its mocap is lost, stale, frozen or another body's)."""
+        if not self.retirements:
+            return positions
+        believed = positions.copy()
+        for i, r in self.retirements.items():
+            share = min(1.0, (t - r.t) / r.move_s) if r.move_s > 0 else 1.0
+            believed[i, :2] = r.position[:2] + share * (r.spot - r.position[:2])
+            believed[i, 2] = max(0.0, r.position[2]
+                                 - BLIND_DESCENT_MPS * max(0.0, t - r.t - r.move_s))
+        return believed
+
     def all_down(self, t: float, floor_z: np.ndarray) -> bool:
         """Every retired drone down and cut, and every other one within reach of its commands."""
         if (self.unreachable & ~self.retired).any():

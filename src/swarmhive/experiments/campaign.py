@@ -10,6 +10,7 @@ so it is the same whichever executor ran it and in whatever order trials finishe
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import traceback
 from collections.abc import Callable, Iterable
@@ -22,6 +23,7 @@ import numpy as np
 from swarmhive.config import Scenario, parse_scenario
 
 TRIALS_FILE = "trials.jsonl"
+WORKER_TASKS = 100  # trials a worker process runs before it is replaced
 
 
 @dataclass(frozen=True)
@@ -166,7 +168,12 @@ def run_local(scenario_doc: dict, jobs: list[TrialJob], on_done: Callable[[dict]
         for job in jobs:
             on_done(run_job(scenario_doc, job, job.key in trajectory_keys))
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # forkserver, not fork: a process forked from one that runs threads (a Dask client, a
+    # progress bar, OpenCV's pool) can inherit a held lock and hang. Recycling workers keeps a
+    # long campaign's native memory flat (each trial leaves ~0.1 MiB in a worker).
+    context = multiprocessing.get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                             max_tasks_per_child=WORKER_TASKS) as pool:
         pending = {pool.submit(run_job, scenario_doc, job, job.key in trajectory_keys)
                    for job in jobs}
         try:

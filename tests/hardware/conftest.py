@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
@@ -41,17 +42,26 @@ def free_tcp_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(autouse=True)
-def time_limit():
-    """Bound every hardware test (no pytest-timeout here): fail after 30 s."""
+@contextlib.contextmanager
+def time_bound(seconds: float):
+    """Fail the code inside with TimeoutError after `seconds` (no pytest-timeout here)."""
     def expired(signum, frame):
-        raise TimeoutError("test ran past its 30 s bound")
+        raise TimeoutError(f"test ran past its {seconds:g} s bound")
 
     previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, 30.0)
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0.0)
-    signal.signal(signal.SIGALRM, previous)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+@pytest.fixture(autouse=True)
+def time_limit():
+    """Bound every hardware test: fail after 30 s."""
+    with time_bound(30.0):
+        yield
 
 
 @pytest.fixture

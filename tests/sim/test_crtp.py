@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import signal
-import socket
 import struct
 import time
 
@@ -16,6 +14,7 @@ from cflib.crazyflie import Crazyflie  # noqa: E402
 from cflib.crazyflie.log import LogConfig  # noqa: E402
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie  # noqa: E402
 from cflib.crazyflie.syncLogger import SyncLogger  # noqa: E402
+from tests.hardware.conftest import START, free_base_port, time_bound  # noqa: E402
 
 from swarmhive.config import load_scenario  # noqa: E402
 from swarmhive.mission.interface import Mode  # noqa: E402
@@ -23,38 +22,12 @@ from swarmhive.sim.crtp import CrtpServer, SimulatedCrazyflie, wire  # noqa: E40
 from swarmhive.sim.crtp.firmware import DroneState  # noqa: E402
 from swarmhive.sim.world import World  # noqa: E402
 
-START = np.array([[-3.0, 0.0, 0.0], [-3.4, 0.4, 0.0], [-3.4, -0.4, 0.0]])
-
-
-def free_base_port(n: int) -> int:
-    """A base port with n consecutive free UDP ports on loopback (tests may run in parallel)."""
-    for base in range(19950, 29950, 10):
-        sockets = []
-        try:
-            for i in range(n):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                sockets.append(s)
-                s.bind(("127.0.0.1", base + i))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in sockets:
-                s.close()
-    raise RuntimeError("no free UDP ports")
-
 
 @pytest.fixture(autouse=True)
 def time_limit():
-    """Bound every test here (no pytest-timeout in this environment): fail after 20 s."""
-    def expired(signum, frame):
-        raise TimeoutError("test ran past its 20 s bound")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, 20.0)
-    yield
-    signal.setitimer(signal.ITIMER_REAL, 0.0)
-    signal.signal(signal.SIGALRM, previous)
+    """Bound every test here: fail after 20 s."""
+    with time_bound(20.0):
+        yield
 
 
 @pytest.fixture

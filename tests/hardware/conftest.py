@@ -6,6 +6,7 @@ import contextlib
 import os
 import signal
 import socket
+import time
 
 import numpy as np
 import pytest
@@ -55,6 +56,42 @@ def time_bound(seconds: float):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
+
+
+class CameraHeartbeats:
+    """A camera node's messages with the tag out of view, at 30 Hz on a ZeroMQ PUB socket: the
+    stream is alive but carries no detection. `stop()` is the Pi's node dying."""
+
+    def __init__(self):
+        import threading
+
+        import zmq
+
+        from swarmhive.hardware.camera_node import encode_result
+
+        self.address = f"tcp://127.0.0.1:{free_tcp_port()}"
+        self._publisher = zmq.Context.instance().socket(zmq.PUB)
+        self._publisher.bind(self.address)
+        self._encode = encode_result
+        self._alive = threading.Event()
+        self._alive.set()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        frame = 0
+        while self._alive.is_set():
+            self._publisher.send(self._encode(frame, time.time(), None, time.time()))
+            frame += 1
+            time.sleep(1 / 30)
+
+    def stop(self) -> None:
+        self._alive.clear()
+
+    def close(self) -> None:
+        self.stop()
+        self._thread.join(timeout=1)
+        self._publisher.close()
 
 
 @pytest.fixture(autouse=True)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import signal
-import threading
 import time
 from dataclasses import replace
 
@@ -16,13 +15,13 @@ import pytest
 pytest.importorskip("cflib")
 zmq = pytest.importorskip("zmq")
 
-from swarmhive.hardware.camera_node import DetectionReceiver, encode_result  # noqa: E402
+from swarmhive.hardware.camera_node import DetectionReceiver  # noqa: E402
 from swarmhive.hardware.cflib_backend import CflibBackend, SafetyStop  # noqa: E402
 from swarmhive.hardware.dry_run import dry_run  # noqa: E402
 from swarmhive.hardware.safety import SafetyLimits, SafetyState  # noqa: E402
 from swarmhive.hardware.swarm_file import parse_swarm  # noqa: E402
 from swarmhive.mission.interface import Mode, SwarmCommand, check_backend  # noqa: E402
-from tests.hardware.conftest import START, free_tcp_port  # noqa: E402
+from tests.hardware.conftest import START, CameraHeartbeats, free_tcp_port  # noqa: E402
 
 HOVER_M = 0.5
 FLOOR_M = 0.08  # a drone below this height counts as on the floor
@@ -149,37 +148,20 @@ def test_motion_capture_silence_lands_every_drone(sitl):
 
 
 def test_leader_camera_silence_lands_every_drone(sitl):
-    address = f"tcp://127.0.0.1:{free_tcp_port()}"
-    context = zmq.Context.instance()
-    publisher = context.socket(zmq.PUB)
-    publisher.bind(address)
-    streaming = threading.Event()
-    streaming.set()
-
-    def heartbeats():  # a camera node's messages, tag out of view: alive but no detection
-        frame = 0
-        while streaming.is_set():
-            publisher.send(encode_result(frame, time.time(), None, time.time()))
-            frame += 1
-            time.sleep(1 / 30)
-
-    thread = threading.Thread(target=heartbeats, daemon=True)
-    thread.start()
-    receiver = DetectionReceiver(address)
+    camera = CameraHeartbeats()
+    receiver = DetectionReceiver(camera.address)
     backend = make_backend(sitl, detections=receiver)
     try:
         backend.prepare(timeout_s=5.0)
         fly_up(backend, sitl)
         assert backend.safety.state == SafetyState.NOMINAL, backend.safety.reason
-        streaming.clear()  # the Pi's node dies
+        camera.stop()  # the Pi's node dies
         assert "camera silent" in run_until_safety_stop(backend)
         assert_all_down(sitl)
     finally:
-        streaming.clear()
-        thread.join(timeout=1)
+        camera.close()
         backend.close()
         receiver.close()
-        publisher.close()
 
 
 def test_radio_link_loss_lands_the_others_and_the_lost_drone_stops_its_motors(sitl):

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import threading
-import time
-
 import numpy as np
 import pytest
 import yaml
@@ -12,9 +9,8 @@ import yaml
 zmq = pytest.importorskip("zmq")
 
 from swarmhive.config import load_scenario  # noqa: E402
-from swarmhive.hardware.camera_node import encode_result  # noqa: E402
 from swarmhive.hardware.cli import HardwareInputError, fly_hardware  # noqa: E402
-from tests.hardware.conftest import START, free_tcp_port  # noqa: E402
+from tests.hardware.conftest import START, CameraHeartbeats  # noqa: E402
 
 
 def _mock_bodies(names, positions) -> str:
@@ -34,28 +30,12 @@ def _swarm_file(sitl, tmp_path):
 def test_dry_run_passes_with_every_stream_alive_and_arms_nothing(sitl, tmp_path):
     scenario = load_scenario()
     names = [d.name for d in scenario.drones]
-    address = f"tcp://127.0.0.1:{free_tcp_port()}"
-    publisher = zmq.Context.instance().socket(zmq.PUB)
-    publisher.bind(address)
-    alive = threading.Event()
-    alive.set()
-
-    def heartbeats():
-        frame = 0
-        while alive.is_set():
-            publisher.send(encode_result(frame, time.time(), None, time.time()))
-            frame += 1
-            time.sleep(1 / 30)
-
-    thread = threading.Thread(target=heartbeats, daemon=True)
-    thread.start()
+    camera = CameraHeartbeats()
     try:
         result = fly_hardware(scenario, "paper", tmp_path / "out", _swarm_file(sitl, tmp_path),
-                              _mock_bodies(names, START), address, True, quiet=True)
+                              _mock_bodies(names, START), camera.address, True, quiet=True)
     finally:
-        alive.clear()
-        thread.join(timeout=1)
-        publisher.close()
+        camera.close()
     assert all(line.startswith("[ok]") for line in result["dry_run"]), result["dry_run"]
     assert len(result["dry_run"]) == 2 * len(names) + 2
     assert (tmp_path / "out" / "dry_run.txt").read_text().count("[ok]") == 2 * len(names) + 2

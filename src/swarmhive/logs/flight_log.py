@@ -7,12 +7,20 @@ Topics (log time = the backend's clock, so a simulated flight replays on sim tim
                                                   world -> platform_estimate
     /platform/truth     foxglove.PoseInFrame      the platform's true pose (simulator only)
     /vision/detections  JSON  tag detections with capture/arrival times and latency_s
-    /setpoints          JSON  per drone: mode, position, velocity
+    /setpoints          JSON  per drone: mode, position, velocity, acceleration, yaw
     /apf/goals          foxglove.SceneUpdate      one sphere per drone at its APF goal
     /mission/phase      JSON  phase changes with the reason
     /log                foxglove.Log              the same phase changes, for the Log panel
     /camera/image       foxglove.CompressedImage  the leader's frames (JPEG), every n-th
     /estimate           JSON  the estimator's platform position, velocity and yaw
+    /mission/config     JSON  once, first: the scenario as YAML text, the method, the drones
+    /ground_station/observations
+                        JSON  each tick's Observations exactly as the ground station got them
+                              (mocap frames, tag detections, link_ok), logged at the tick time
+
+The last two and the commands on /setpoints are what `swarmhive replay` (logs.replay) feeds
+a fresh GroundStation and compares against. Numbers are JSON floats, which Python writes and
+reads back bit for bit; a non-finite value (a stale mocap row on hardware) is written as null.
 
 Every FlightLog has its own foxglove Context, so logs written at the same time (trials in
 threads) never share channels. Arrays follow DESIGN.md: (N, 3) over drones in the order of
@@ -27,6 +35,7 @@ from typing import Any
 import cv2
 import foxglove
 import numpy as np
+import yaml
 from foxglove.channels import (
     CompressedImageChannel,
     FrameTransformsChannel,
@@ -51,6 +60,9 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+
+from swarmhive.config import Scenario
+from swarmhive.mission.interface import Observations
 
 WORLD_FRAME = "world"
 PLATFORM_FRAME = "platform"
@@ -78,7 +90,8 @@ SETPOINTS_SCHEMA = {
     "properties": {"t": _NUMBER, "drones": {"type": "array", "items": {
         "type": "object",
         "properties": {"name": {"type": "string"}, "mode": {"type": "integer"},
-                       "position": _VEC3, "velocity": _VEC3},
+                       "position": _VEC3, "velocity": _VEC3, "acceleration": _VEC3,
+                       "yaw": _NUMBER},
     }}},
 }
 PHASE_SCHEMA = {
@@ -89,6 +102,65 @@ ESTIMATE_SCHEMA = {
     "title": "swarmhive.PlatformEstimate", "type": "object",
     "properties": {"t": _NUMBER, "position": _VEC3, "velocity": _VEC3, "yaw": _NUMBER},
 }
+
+CONFIG_TOPIC = "/mission/config"
+OBSERVATIONS_TOPIC = "/ground_station/observations"
+SETPOINTS_TOPIC = "/setpoints"
+PHASE_TOPIC = "/mission/phase"
+LOG_FORMAT = 1  # version of the /mission/config and /ground_station/observations layout
+
+_ROWS = {"type": "array", "items": {"type": "array", "items": {"type": ["number", "null"]}}}
+_FLAGS = {"type": "array", "items": {"type": "boolean"}}
+CONFIG_SCHEMA = {
+    "title": "swarmhive.MissionConfig", "type": "object",
+    "properties": {"t": _NUMBER, "format": {"type": "integer"}, "method": {"type": "string"},
+                   "drone_names": {"type": "array", "items": {"type": "string"}},
+                   "scenario_yaml": {"type": "string"}},
+}
+OBSERVATIONS_SCHEMA = {
+    "title": "swarmhive.Observations", "type": "object",
+    "properties": {
+        "t": _NUMBER,
+        "mocap": {"type": "array", "items": {"type": "object", "properties": {
+            "t_capture": _NUMBER, "positions": _ROWS, "quaternions": _ROWS, "valid": _FLAGS}}},
+        "detections": {"type": "array", "items": {"type": "object", "properties": {
+            "t_capture": _NUMBER, "t_arrival": _NUMBER, "tag_id": {"type": "integer"},
+            "position_m": _VEC3, "rotation": {"type": "array", "items": _VEC3},
+            "corners_px": _ROWS, "predicted": {"type": "boolean"},
+            "decision_margin": _NUMBER}}},
+        "link_ok": {"type": ["array", "null"], "items": {"type": "boolean"}},
+    },
+}
+
+
+def _numbers(array) -> list:
+    """An array as nested lists of floats, non-finite entries as None (JSON null)."""
+    values = np.asarray(array, float)
+    if np.isfinite(values).all():
+        return values.tolist()
+    return np.where(np.isfinite(values), values, None).tolist()
+
+
+def scenario_yaml(scenario: Scenario) -> str:
+    """The scenario as YAML text that `config.parse_scenario` reads back to an equal Scenario."""
+    return yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False)
+
+
+def observations_document(obs: Observations) -> dict:
+    """Observations as the JSON document of /ground_station/observations (every field the
+    ground station may read; times in backend seconds, poses as in mission.interface)."""
+    return {
+        "t": float(obs.t),
+        "mocap": [{"t_capture": float(f.t_capture), "positions": _numbers(f.positions),
+                   "quaternions": _numbers(f.quaternions),
+                   "valid": np.asarray(f.valid, bool).tolist()} for f in obs.mocap],
+        "detections": [{"t_capture": float(d.t_capture), "t_arrival": float(d.t_arrival),
+                        "tag_id": int(d.tag_id), "position_m": _numbers(d.position_m),
+                        "rotation": _numbers(d.rotation), "corners_px": _numbers(d.corners_px),
+                        "predicted": bool(d.predicted),
+                        "decision_margin": float(d.decision_margin)} for d in obs.detections],
+        "link_ok": None if obs.link_ok is None else np.asarray(obs.link_ok, bool).tolist(),
+    }
 
 
 def _nanoseconds(t: float) -> int:
@@ -146,6 +218,9 @@ class FlightLog:
         self._log = LogChannel("/log", context=ctx)
         self._camera = CompressedImageChannel("/camera/image", context=ctx)
         self._estimate = foxglove.Channel("/estimate", schema=ESTIMATE_SCHEMA, context=ctx)
+        self._config: foxglove.Channel | None = None  # created by log_mission_config
+        self._observations = foxglove.Channel(OBSERVATIONS_TOPIC, schema=OBSERVATIONS_SCHEMA,
+                                              context=ctx)
         self._closed = False
 
     # --- context manager ---------------------------------------------------------------------
@@ -202,16 +277,42 @@ class FlightLog:
         }, log_time=_nanoseconds(t_arrival))
 
     def log_setpoints(self, t: float, modes: np.ndarray, positions: np.ndarray,
-                      velocities: np.ndarray) -> None:
+                      velocities: np.ndarray, accelerations: np.ndarray | None = None,
+                      yaws: np.ndarray | None = None) -> None:
         """The setpoints sent to the drones: modes (N,) (mission.interface.Mode values),
-        positions (N, 3) m, velocities (N, 3) m/s."""
+        positions (N, 3) m, velocities (N, 3) m/s and, when given, accelerations (N, 3) m/s^2
+        and yaws (N,) rad: a whole SwarmCommand, at full float precision."""
         drones = [
             {"name": name, "mode": int(mode), "position": p, "velocity": v}
             for name, mode, p, v in zip(self.drone_names, np.asarray(modes).tolist(),
-                                        np.asarray(positions, float).tolist(),
-                                        np.asarray(velocities, float).tolist(), strict=True)
+                                        _numbers(positions), _numbers(velocities), strict=True)
         ]
+        if accelerations is not None:
+            for drone, a in zip(drones, _numbers(accelerations), strict=True):
+                drone["acceleration"] = a
+        if yaws is not None:
+            for drone, yaw in zip(drones, _numbers(yaws), strict=True):
+                drone["yaw"] = yaw
         self._setpoints.log({"t": float(t), "drones": drones}, log_time=_nanoseconds(t))
+
+    def log_mission_config(self, t: float, scenario: Scenario, method: str) -> None:
+        """What the ground station was built from, once, before the first observations: the
+        scenario (YAML text), the method name and the drone order. A second call raises."""
+        if self._config is not None:
+            raise ValueError("log_mission_config: the mission config is already logged")
+        self._config = foxglove.Channel(CONFIG_TOPIC, schema=CONFIG_SCHEMA,
+                                        context=self._context)
+        self._config.log({"t": float(t), "format": LOG_FORMAT, "method": str(method),
+                          "drone_names": self.drone_names,
+                          "scenario_yaml": scenario_yaml(scenario)}, log_time=_nanoseconds(t))
+
+    @property
+    def has_mission_config(self) -> bool:
+        return self._config is not None
+
+    def log_observations(self, obs: Observations) -> None:
+        """One tick's Observations as the ground station received them, at obs.t."""
+        self._observations.log(observations_document(obs), log_time=_nanoseconds(obs.t))
 
     def log_goals(self, t: float, goals: np.ndarray) -> None:
         """The APF goals (N, 3) m, world frame, as one sphere per drone (entity "apf_goals")."""

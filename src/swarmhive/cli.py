@@ -1,4 +1,4 @@
-"""The `swarmhive` command line: fly, campaign, scenario, vision-sweep.
+"""The `swarmhive` command line: fly, campaign, replay, scenario, vision-sweep.
 
 Exit codes (DESIGN.md section 5): 0 for a run that completed, whatever the landing outcome;
 2 for bad input, with one line naming what is wrong and nothing written; 1 for an internal
@@ -217,6 +217,28 @@ def campaign(
         request = CampaignRequest(loaded, method_list, speed_list, trials, seed, out,
                                   workers, dask, faults)
     run_campaign_command(request, quiet=quiet)
+
+
+@app.command()
+def replay(
+    log: Annotated[Path, typer.Argument(help="A flight.mcap written by `swarmhive fly`.")],
+    out: Annotated[Path, typer.Option(help="Folder for replay.json.")],
+    quiet: Annotated[bool, typer.Option(help="No verdict on stdout.")] = False,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="Replay with a changed "
+                                                   "scenario field, e.g. --set planner.xi=1.5 "
+                                                   "(repeatable).")] = None,
+) -> None:
+    """Rerun a flight's ground station on its logged observations; compare its commands."""
+    from swarmhive.experiments.replay_cli import run_replay
+    from swarmhive.logs.log_reader import LogError, read_flight_log
+
+    _check_out(out)
+    try:
+        flight = read_flight_log(log)
+    except LogError as err:
+        raise BadInput(str(err)) from None
+    scenario = _apply_sets(flight.scenario, set_)
+    run_replay(flight, scenario, list(set_ or []), out, quiet=quiet)
 
 
 @app.command("vision-sweep")

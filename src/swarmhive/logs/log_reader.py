@@ -74,13 +74,19 @@ def read_flight_log(path: str | Path) -> LoggedFlight:
     """Read and check a flight log written by logs.FlightLog. Raises LogError (one line)."""
     path = Path(path)
     messages = _read_topics(path)
+    try:
+        return _flight(path, messages)
+    except LogError as err:
+        raise LogError(f"{path}: {err}") from None
+
+
+def _flight(path: Path, messages: dict[str, list[bytes]]) -> LoggedFlight:
     for topic in (CONFIG_TOPIC, OBSERVATIONS_TOPIC, SETPOINTS_TOPIC):
         if not messages[topic]:
-            raise LogError(f"{path}: {topic}: missing (not a log written for replay: no "
-                           "mission config, observations or setpoints)")
+            raise LogError(f"{topic}: missing (not a log written for replay: no mission "
+                           "config, observations or setpoints)")
     if len(messages[CONFIG_TOPIC]) != 1:
-        raise LogError(f"{path}: {CONFIG_TOPIC}: {len(messages[CONFIG_TOPIC])} messages, "
-                       "expected one")
+        raise LogError(f"{CONFIG_TOPIC}: {len(messages[CONFIG_TOPIC])} messages, expected one")
     scenario, method, names = _config(_json(CONFIG_TOPIC, messages[CONFIG_TOPIC][0]))
     n = len(scenario.drones)
     observations = _observations(messages[OBSERVATIONS_TOPIC], n)

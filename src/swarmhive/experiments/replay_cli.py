@@ -5,7 +5,8 @@ stdout and `DIR/replay.json`, written under a temporary name and renamed into pl
 
     replay.json: {"log": str, "scenario": str, "method": str, "overrides": [str],
                   "ticks": int, "t_first": float, "t_last": float, "identical": bool,
-                  "max_position_diff_m": float, "max_velocity_diff_mps": float,
+                  "max_position_diff_m": float, "max_position_diff_t": float,
+                  "max_velocity_diff_mps": float,
                   "max_acceleration_diff_mps2": float, "max_yaw_diff_rad": float,
                   "mode_mismatches": int,
                   "first_divergence": {"tick": int, "t": float, "what": str, "detail": str}
@@ -52,7 +53,9 @@ def verdict(flight: LoggedFlight, result: ReplayResult, overrides: list[str]) ->
     lines = [
         f"replayed {result.ticks} ticks ({result.t_first:.2f}-{result.t_last:.2f} s) of "
         f"{flight.scenario.name}/{flight.method}{changed}: {head}",
-        f"max setpoint difference: position {result.max_position_diff_m:.3g} m, velocity "
+        f"max setpoint difference: position {result.max_position_diff_m:.3g} m"
+        f"{f' (at {result.max_position_diff_t:.2f} s)' if result.max_position_diff_m else ''}, "
+        "velocity "
         f"{result.max_velocity_diff_mps:.3g} m/s (acceleration "
         f"{result.max_acceleration_diff_mps2:.3g} m/s^2, yaw {result.max_yaw_diff_rad:.3g} rad, "
         f"{result.mode_mismatches} mode mismatches)",
@@ -61,8 +64,10 @@ def verdict(flight: LoggedFlight, result: ReplayResult, overrides: list[str]) ->
     if result.phases_identical:
         lines.append(f"phases: identical ({sequence})")
     else:
-        logged = " -> ".join(p.phase for p in result.phases_logged) or "none"
-        lines.append(f"phases: logged {logged}; replayed {sequence}")
+        def timed(phases):
+            return " -> ".join(f"{p.phase} {p.t:.2f} s" for p in phases) or "none"
+        lines.append(f"phases: logged {timed(result.phases_logged)}; replayed "
+                     f"{timed(result.phases_replayed)}")
     divergence = result.first_divergence
     if divergence is not None:
         lines.append(f"first divergence at t = {divergence.t:.3f} s (tick {divergence.tick}): "

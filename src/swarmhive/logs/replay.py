@@ -46,6 +46,7 @@ class ReplayResult:
     t_first: float
     t_last: float
     max_position_diff_m: float
+    max_position_diff_t: float  # s, when the largest position difference occurred
     max_velocity_diff_mps: float
     max_acceleration_diff_mps2: float
     max_yaw_diff_rad: float
@@ -68,6 +69,7 @@ class ReplayResult:
             "ticks": self.ticks, "t_first": self.t_first, "t_last": self.t_last,
             "identical": self.identical,
             "max_position_diff_m": self.max_position_diff_m,
+            "max_position_diff_t": self.max_position_diff_t,
             "max_velocity_diff_mps": self.max_velocity_diff_mps,
             "max_acceleration_diff_mps2": self.max_acceleration_diff_mps2,
             "max_yaw_diff_rad": self.max_yaw_diff_rad,
@@ -113,6 +115,8 @@ def replay_flight(flight: LoggedFlight, scenario: Scenario | None = None) -> Rep
     return ReplayResult(
         ticks=ticks, t_first=float(logged.t[0]), t_last=float(logged.t[-1]),
         max_position_diff_m=float(position_diff.max()),
+        max_position_diff_t=float(logged.t[np.unravel_index(position_diff.argmax(),
+                                                            position_diff.shape)[0]]),
         max_velocity_diff_mps=float(velocity_diff.max()),
         max_acceleration_diff_mps2=float(acceleration_diff.max()),
         max_yaw_diff_rad=float(yaw_diff.max()), mode_mismatches=int(mode_diff.sum()),

@@ -11,11 +11,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from swarmhive.config import load_scenario, parse_scenario, shipped_scenarios
+from swarmhive.experiments.trial import start_positions
 from swarmhive.logs import FlightLog
 from swarmhive.logs.flight_log import OBSERVATIONS_TOPIC, scenario_yaml
 from swarmhive.logs.log_reader import LogError, read_flight_log
+from swarmhive.logs.recorder import GroundStationRecorder
 from swarmhive.logs.replay import replay_flight
+from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.interface import MocapFrame, Observations, TagDetection
+from swarmhive.sim.backend import SimBackend
 from tests.logs.log_edit import fly_short_flight
 
 PAPER = load_scenario(None)
@@ -53,6 +57,27 @@ def test_a_stiffer_attraction_gain_diverges_after_take_off(logged) -> None:
     assert result.first_divergence.what == "setpoints"
     assert result.first_divergence.t <= logged.phases[0].t  # already during take-off
     assert result.max_position_diff_m > 0.01  # m: a planner change worth seeing
+
+
+def test_recorder_log_of_any_backend_loop_replays_identically(tmp_path: Path) -> None:
+    """The hardware path's logging (a loop over any Backend with GroundStationRecorder as its
+    tick sink), here on the simulator for 3 s: take-off, search, tag found."""
+    positions, yaws = start_positions(PAPER, np.random.default_rng(1))
+    backend = SimBackend(PAPER, 1, positions, yaws)
+    gs = GroundStation(PAPER, "paper")
+    with FlightLog(tmp_path / "loop.mcap", NAMES) as log:
+        recorder = GroundStationRecorder(log)
+        for k in range(1, 151):  # 50 Hz
+            obs = backend.advance(k * 0.02)
+            command = gs.tick(obs)
+            backend.send(command)
+            recorder(gs, obs, command)
+    backend.close()
+    logged = read_flight_log(tmp_path / "loop.mcap")
+    result = replay_flight(logged)
+    assert result.ticks == 150 and result.identical and result.max_position_diff_m == 0.0
+    assert [p.phase for p in logged.phases] == [p.phase for p in gs.log.phases]
+    assert len(logged.phases) >= 1  # airborne at least
 
 
 @pytest.mark.parametrize("name", shipped_scenarios())

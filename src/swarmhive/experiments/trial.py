@@ -179,14 +179,10 @@ def _log_tick(flight_log, backend, gs, obs, command, phases_logged) -> None:
     world = backend.world
     # What the ground station was built from and what it received and sent: enough for
     # `swarmhive replay` to rerun it tick by tick (logs.replay).
-    if not flight_log.has_mission_config:
-        flight_log.log_mission_config(t, gs.scenario, gs.method_name)
-    flight_log.log_observations(obs)
+    flight_log.log_ground_station_io(obs, command, gs.scenario, gs.method_name)
     flight_log.log_drone_poses(t, world.positions, world.quaternions)
     platform = world.platform_state()
     flight_log.log_platform_pose(t, platform.position, platform.yaw)
-    flight_log.log_setpoints(t, command.modes, command.positions, command.velocities,
-                             command.accelerations, command.yaws)
     if gs.goals is not None:
         flight_log.log_goals(t, gs.goals)
     for change in gs.log.phases[phases_logged:]:

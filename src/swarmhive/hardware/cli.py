@@ -16,6 +16,7 @@ import json
 import logging
 import os
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -29,7 +30,11 @@ from swarmhive.hardware.link import LinkError
 from swarmhive.hardware.mocap import MocapError, MotionCaptureSource
 from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
 from swarmhive.mission.ground_station import GroundStation
+from swarmhive.mission.interface import Observations, SwarmCommand
 from swarmhive.mission.phases import Phase
+
+# Called after every tick with what the ground station received and sent (the flight log).
+TickSink = Callable[[GroundStation, Observations, SwarmCommand], None]
 
 
 class HardwareInputError(ScenarioError):
@@ -38,8 +43,9 @@ class HardwareInputError(ScenarioError):
 
 def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | None,
                  mocap: str | None, camera: str | None, dry_run_only: bool,
-                 quiet: bool = False) -> dict:
-    """Connect, prepare and fly one mission on the swarm in `crazyflies` (or only check it)."""
+                 quiet: bool = False, tick_sink: TickSink | None = None) -> dict:
+    """Connect, prepare and fly one mission on the swarm in `crazyflies` (or only check it).
+    `tick_sink`: see run_hardware_trial."""
     if crazyflies is None:
         raise HardwareInputError("--crazyflies: the cflib backend needs a swarm file")
     if mocap is None:
@@ -74,7 +80,7 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
     except LinkError as err:
         backend.close()
         raise HardwareInputError(str(err)) from None
-    return run_hardware_trial(backend, scenario, method, out)
+    return run_hardware_trial(backend, scenario, method, out, tick_sink=tick_sink)
 
 
 def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:
@@ -94,8 +100,11 @@ def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:
 
 
 def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
-                       out: Path | None = None, seed: int = 0) -> dict:
+                       out: Path | None = None, seed: int = 0,
+                       tick_sink: TickSink | None = None) -> dict:
     """The ground-station loop on a prepared backend; writes `out/trial.json` when given.
+    `tick_sink(gs, obs, command)` is called after every tick: the flight log
+    (logs.recorder.GroundStationRecorder; hardware may not import logs, so it is passed in).
 
     Always closes the backend (landing whoever is still airborne)."""
     wall_start = time.perf_counter()
@@ -121,6 +130,8 @@ def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
                 break
             command = gs.tick(obs)
             backend.send(command)
+            if tick_sink is not None:
+                tick_sink(gs, obs, command)
             for frame in obs.mocap:
                 last_positions = frame.positions
                 clearance, now_touching = _clearances(frame.positions, radii)

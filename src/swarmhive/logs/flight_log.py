@@ -62,7 +62,7 @@ from foxglove.messages import (
 )
 
 from swarmhive.config import Scenario
-from swarmhive.mission.interface import Observations
+from swarmhive.mission.interface import Observations, SwarmCommand
 
 WORLD_FRAME = "world"
 PLATFORM_FRAME = "platform"
@@ -313,6 +313,17 @@ class FlightLog:
     def log_observations(self, obs: Observations) -> None:
         """One tick's Observations as the ground station received them, at obs.t."""
         self._observations.log(observations_document(obs), log_time=_nanoseconds(obs.t))
+
+    def log_ground_station_io(self, obs: Observations, command: SwarmCommand,
+                              scenario: Scenario, method: str) -> None:
+        """One tick of any backend: what the ground station received (obs) and sent (command),
+        preceded on the first call by what it was built from. All `swarmhive replay` needs
+        besides the phase changes (log_phase)."""
+        if self._config is None:
+            self.log_mission_config(obs.t, scenario, method)
+        self.log_observations(obs)
+        self.log_setpoints(obs.t, command.modes, command.positions, command.velocities,
+                           command.accelerations, command.yaws)
 
     def log_goals(self, t: float, goals: np.ndarray) -> None:
         """The APF goals (N, 3) m, world frame, as one sphere per drone (entity "apf_goals")."""

@@ -228,6 +228,14 @@ class PlannerSpec(StrictModel):
     goal_aware_influence: bool = True
     # Closing speed of a pair capped so both can stop, each braking at this share of max_accel.
     braking_accel_fraction: Annotated[float, Field(gt=0, le=1)] = 0.5
+    # The drones' lag in following a velocity setpoint (s), which the braking cap allows for:
+    # the onboard velocity loop (kp_vel = 4.6 1/s) behind a 30 ms motor and attitude response
+    # follows a step with ~0.15-0.2 s delay (tests/sim: a closing pair kept closing ~0.15 s
+    # after its commanded velocity reversed). 0 = the instant-response cap.
+    response_time_s: NonNegativeFloat = 0.15
+    # The onboard position loop's gain (ControllerGains.kp_pos, 1/s): a position setpoint d
+    # metres ahead of a drone adds kp_pos d to the velocity it flies, which the cap counts.
+    tracking_gain_per_s: NonNegativeFloat = 2.0
     oscillation_window_s: PositiveFloat = 1.0  # decay time of the force-reversal count
     oscillation_flips: PositiveFloat = 4.0  # reversals within the window that mean oscillating
     oscillation_damping: Annotated[float, Field(gt=0, le=1)] = 0.25  # gain factor; 1 = off
@@ -329,6 +337,21 @@ class MethodSpec(StrictModel):
     look_at_tag: bool = False
     # Descend only once every drone also moves with its slot within this speed (m/s); None: off.
     settle_speed_mps: PositiveFloat | None = None
+    # The leader has right of way: the followers take all of each leader-follower avoidance
+    # (planner yield weight 0 for the leader), so a follower swinging round to its slot never
+    # pushes the one drone with the camera off its track. False: the paper's equal split.
+    leader_priority: bool = False
+    # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
+    # for up to this long after the last fix (s), instead of the last estimate: a moving robot
+    # is searched for where it will be, not where it was. 0: off (the paper's behaviour).
+    coast_when_lost_s: NonNegativeFloat = 0.0
+    # Approach in an opened formation: each follower's offset from the leader is scaled by
+    # 1 + approach_spread while the leader is farther than approach_spread_range_m (plus the
+    # landing threshold) from its slot, closing linearly to the pad's own layout as the leader
+    # arrives. The swarm converges at speed with wide gaps and closes up only at the pad,
+    # where it moves with it. 0: off (the paper's fixed slots).
+    approach_spread: NonNegativeFloat = 0.0
+    approach_spread_range_m: PositiveFloat = 1.0
 
 
 def _default_methods() -> dict[str, MethodSpec]:
@@ -338,7 +361,10 @@ def _default_methods() -> dict[str, MethodSpec]:
                                  predict_to_now=True,
                                  descend_when_confident=True, look_at_tag=True,
                                  # 0.15 m/s drifts 9 cm over the 0.6 s descent from 0.2 m
-                                 settle_speed_mps=0.15),
+                                 settle_speed_mps=0.15, leader_priority=True,
+                                 # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
+                                 # coordinated-turn prediction still has it within ~0.3 m
+                                 coast_when_lost_s=5.0, approach_spread=1.0),
     }
 
 

@@ -207,3 +207,15 @@ def test_touchdown_scatter_grows_with_the_impact_speed():
     assert spreads[0.03] == pytest.approx(k * np.sqrt(2 * 9.81 * 0.03), rel=0.35)
     assert spreads[0.12] == pytest.approx(k * np.sqrt(2 * 9.81 * 0.12), rel=0.35)
     assert spreads[0.12] > 1.5 * spreads[0.03]
+
+
+def test_a_pad_overhanging_the_robot_is_solid_out_to_its_own_radius():
+    # A 0.72 m pad for ten drones on a 0.5 m robot: a drone touching down at 0.57 m (outside
+    # the robot's body plus its own radius) lands on the overhang; past the rim it crashes;
+    # a drone flying under the overhang, well below its top, touches nothing.
+    common = dict(pad_height=0.7, pad_radius=0.72, edge_margin=0.03, robot_radius=0.5,
+                  body_radius=np.full(3, 0.07), crash_speed=2.0)
+    status = classify_touch(np.array([0.699, 0.699, 0.4]), np.array([0.57, 0.71, 0.65]),
+                            np.full(3, 1.0), **common)
+    np.testing.assert_array_equal(status, [DroneStatus.LANDED_PAD, DroneStatus.CRASHED,
+                                           DroneStatus.FLYING])

@@ -64,7 +64,11 @@ class GroundStation:
         self.radii = np.array([scenario.vehicles[d.vehicle].body_radius_m
                                for d in scenario.drones])
         self.formation = FormationPlan(scenario, self.radii)
-        self.planner = ApfPlanner(scenario.planner, self.radii)
+        weights = None
+        if self.method.leader_priority:
+            weights = np.ones(self.n)
+            weights[self.leader] = 0.0
+        self.planner = ApfPlanner(scenario.planner, self.radii, yield_weights=weights)
         self.estimator = make_estimator(
             self.method.estimator, scenario.estimator,
             finite_difference_velocity=self.method.goal_velocity == "finite_difference")
@@ -205,14 +209,20 @@ class GroundStation:
         limit = self.method.settle_speed_mps
         if limit is None or self._slot_velocities is None:
             return True
-        # Both ends interpolated in the history: the newest frame is a few ms older than t.
+        velocity = self._measured_velocities(t)
+        if velocity is None:
+            return False
+        relative = np.linalg.norm((velocity - self._slot_velocities)[:, :2], axis=1)
+        return bool(np.all(relative[~self.cut] <= limit))
+
+    def _measured_velocities(self, t: float) -> np.ndarray | None:
+        """(N,3) m/s: differences of mocap poses 40 ms apart, both ends interpolated in the
+        history (the newest frame is a few ms older than t); None until the history has them."""
         ends = [(self.mocap.pose_at(i, t - 0.05), self.mocap.pose_at(i, t - 0.01))
                 for i in range(self.n)]
         if any(a is None or b is None for a, b in ends):
-            return False
-        velocity = np.array([(b[0] - a[0]) / 0.04 for a, b in ends])
-        relative = np.linalg.norm((velocity - self._slot_velocities)[:, :2], axis=1)
-        return bool(np.all(relative[~self.cut] <= limit))
+            return None
+        return np.array([(b[0] - a[0]) / 0.04 for a, b in ends])
 
     def _confident(self, estimate: PlatformEstimate) -> bool:
         if not self.method.descend_when_confident:
@@ -225,6 +235,13 @@ class GroundStation:
         if estimate is not None and estimate.valid:
             return float(estimate.position[2])
         return self.scenario.pad.height_m
+
+    def _floor_z(self, estimate) -> float | None:
+        """Lowest setpoint (m) while the swarm flies over the robot but is not landing: half the
+        tracking height above the pad, so the APF cannot press a drone into the pad."""
+        if self.phase not in (Phase.TRACK, Phase.HOLD, Phase.SEARCH):
+            return None
+        return self._pad_z(estimate) + 0.5 * self.scenario.mission.track_height_above_pad_m
 
     def _track_z(self) -> float:
         return self._pad_z(self.last_estimate) + self.scenario.mission.track_height_above_pad_m
@@ -267,7 +284,9 @@ class GroundStation:
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
         self._cut_touchdowns(t, positions, goal_estimate)
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
-                                 active=~self.cut & ~self.health.unreachable)
+                                 active=~self.cut & ~self.health.unreachable,
+                                 floor_z=self._floor_z(goal_estimate),
+                                 measured_velocities=self._measured_velocities(t))
         modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)
         self._command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
                                      goal_yaws)
@@ -292,7 +311,16 @@ class GroundStation:
         if estimate is None or not estimate.valid:
             return None
         centre = np.append(estimate.position[:2], 0.0)
-        return self.formation.goals(centre, estimate.yaw)[:, :2]
+        goals = self.formation.goals(centre, estimate.yaw)[:, :2]
+        spread = self.method.approach_spread
+        if spread > 0 and self.phase != Phase.DESCEND:
+            leader_goal = goals[self.leader]
+            far = np.linalg.norm(positions[self.leader, :2] - leader_goal)
+            reach = (far - self.scenario.mission.landing_threshold_m) / \
+                self.method.approach_spread_range_m
+            scale = 1.0 + spread * float(np.clip(reach, 0.0, 1.0))
+            goals = leader_goal + scale * (goals - leader_goal)
+        return goals
 
     def _goals(self, t, positions, yaws, estimate):
         """Goals (N,3), goal velocities (N,3) and yaws (N,) for the current phase."""
@@ -309,9 +337,10 @@ class GroundStation:
             leader_goal[2] = max(self.home[self.leader, 2] + mission.takeoff_height_m,
                                  leader_goal[2])
             if self.last_estimate is not None:
-                # Stand off behind where the pad was last seen, above the tracking height: the
-                # forward camera sees the upright tag from there, not from over the pad.
-                e = self.last_estimate
+                # Stand off behind where the pad was last seen (or is predicted to be now),
+                # above the tracking height: the forward camera sees the upright tag from there,
+                # not from over the pad.
+                e = self._coasted(t) or self.last_estimate
                 heading = e.yaw
                 behind = np.array([np.cos(heading), np.sin(heading)]) * SEARCH_STANDOFF_M
                 leader_goal[:2] = e.position[:2] - behind
@@ -322,7 +351,16 @@ class GroundStation:
             goals = self.formation.around_leader(leader_goal, heading)
             return goals, zero_v, np.full(n, heading)
         if phase == Phase.HOLD:
-            return self.hold_point.copy(), zero_v, yaws.copy()
+            coasted = self._coasted(t)
+            if coasted is None:
+                return self.hold_point.copy(), zero_v, yaws.copy()
+            # Follow where the platform is predicted to be, at the hold's climbed height.
+            centre = np.append(coasted.position[:2], 0.0)
+            goals = self.formation.goals(centre, coasted.yaw)
+            goals[:, 2] = self.hold_point[:, 2]
+            velocity = np.tile(coasted.velocity, (n, 1))
+            velocity[:, 2] = 0.0
+            return goals, velocity, np.full(n, coasted.yaw)
         if phase == Phase.ABORT:
             return self._abort_goals(positions, estimate), zero_v, yaws.copy()
         if phase == Phase.LANDED:
@@ -365,6 +403,23 @@ class GroundStation:
         distance = float(np.linalg.norm(leader_goal[:2] - leader_position[:2]))
         weight = float(np.clip((distance - 0.3) / 0.7, 0.0, 1.0))
         return float(estimate.yaw + weight * wrap_angle(bearing - estimate.yaw))
+
+    def _coasted(self, t: float) -> PlatformEstimate | None:
+        """The estimator's prediction of the platform while the tag is lost, carried at most
+        the method's coast_when_lost_s past the last fix and then held there (its velocity
+        zeroed); None when the method does not coast or nothing was ever seen."""
+        horizon = self.method.coast_when_lost_s
+        if horizon <= 0 or self.last_estimate is None:
+            return None
+        now = self.estimator.estimate(t)
+        if not np.isfinite(now.age_s):
+            return None
+        last_fix = t - now.age_s
+        if t <= last_fix + horizon:
+            return now
+        held = self.estimator.estimate(last_fix + horizon)
+        return PlatformEstimate(t, held.position, np.zeros(3), held.yaw, 0.0,
+                                held.position_cov, held.valid, now.age_s)
 
     def _abort_goals(self, positions, estimate) -> np.ndarray:
         """Fly clear of the robot, then descend to the floor."""

@@ -115,7 +115,7 @@ def _scatter3(i: np.ndarray, j: np.ndarray, per_pair: np.ndarray, n: int) -> np.
     return fm.scatter_rows(i, per_pair, n) - fm.scatter_rows(j, per_pair, n)
 
 
-def _field(positions, goals, radii, spec, anchors, pairs=None):
+def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None):
     positions = np.asarray(positions, dtype=float)
     goals = np.asarray(goals, dtype=float)
     radii = np.asarray(radii, dtype=float)
@@ -135,7 +135,16 @@ def _field(positions, goals, radii, spec, anchors, pairs=None):
     potential, magnitude = _pair_terms(geometry, d0, spec.eta * (d0 / spec.d0_m) ** 4)
     attraction = -2.0 * spec.xi * (positions - goals)
     n = len(positions)
-    repulsion = _scatter3(geometry.i, geometry.j, magnitude[:, None] * geometry.grad, n)
+    per_pair = magnitude[:, None] * geometry.grad
+    if yield_weights is None:
+        repulsion = _scatter3(geometry.i, geometry.j, per_pair, n)
+    else:
+        # A pair's push goes to its agents in proportion to their yield weights, doubled so
+        # the pair separates as fast as under the paper's equal split.
+        share_i, share_j = fm.yield_shares(geometry.i, geometry.j, np.ones(n, bool),
+                                           yield_weights)
+        repulsion = 2.0 * (fm.scatter_rows(geometry.i, per_pair * share_i[:, None], n)
+                           - fm.scatter_rows(geometry.j, per_pair * share_j[:, None], n))
     u_rep = np.bincount(
         np.concatenate([geometry.i, geometry.j]), np.concatenate([potential, potential]), n
     )
@@ -196,11 +205,18 @@ class ApfPlanner:
     first and to the other side each time the agent stalls again before reaching its goal.
     """
 
-    def __init__(self, spec: PlannerSpec, radii: np.ndarray):
+    def __init__(self, spec: PlannerSpec, radii: np.ndarray,
+                 yield_weights: np.ndarray | None = None):
         self.spec = spec
         self.radii = np.asarray(radii, dtype=float)
         if self.radii.ndim != 1 or (self.radii <= 0).any():
             raise ValueError(f"radii must be a 1-D array of positive metres, got {self.radii}")
+        self.yield_weights = None
+        if yield_weights is not None:
+            self.yield_weights = np.asarray(yield_weights, dtype=float)
+            if self.yield_weights.shape != self.radii.shape or (self.yield_weights < 0).any():
+                raise ValueError("yield_weights must be (N,) non-negative, one per agent, got "
+                                 f"{self.yield_weights}")
         self.reset()
 
     def reset(self) -> None:
@@ -223,8 +239,19 @@ class ApfPlanner:
         dt: float,
         goal_velocities: np.ndarray | None = None,
         active: np.ndarray | None = None,
+        floor_z: np.ndarray | float | None = None,
+        measured_velocities: np.ndarray | None = None,
     ) -> PlannerOutput:
-        """One tick. positions, goals, goal_velocities (N,3) world frame; dt s; active (N,)."""
+        """One tick. positions, goals, goal_velocities (N,3) world frame; dt s; active (N,).
+
+        floor_z (N,) or scalar, m: no setpoint is moved below it (an agent already below keeps
+        its height). The field knows only the other agents: a drone pushed down by one above it
+        would otherwise be pressed into the robot's pad.
+
+        measured_velocities (N,3) m/s, the drones' own (from motion capture): when given, the
+        braking cap counts what a pair already closes at. A drone's velocity lags the velocity
+        it aims at by its response time, so a pair closing at c keeps closing for about
+        response_time_s whatever is commanded: that distance comes off the pair's gap."""
         spec, radii = self.spec, self.radii
         n = len(radii)
         positions = np.asarray(positions, dtype=float).reshape(n, 3)
@@ -248,8 +275,9 @@ class ApfPlanner:
         # The braking cap must see every pair that could close faster than it can brake:
         # beyond a gap of v_max^2 / a_brake even a head-on pair at 2 v_max is within its limit.
         brake = spec.braking_accel_fraction * spec.max_accel_mps2
+        reaction = 2.0 * spec.max_velocity_mps * spec.response_time_s
         cap_cutoff = max(cutoff, spec.safety_clearance_m + spec.max_velocity_mps**2 / brake
-                         + 2.0 * radii.max())
+                         + reaction + 2.0 * radii.max())
         anchors = np.where(active[:, None], goals, positions)
         # Goals conflict only within the safety clearance of another body.
         anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + 2.0 * radii.max(), scale)
@@ -258,7 +286,7 @@ class ApfPlanner:
         )
         pairs = candidate_pairs(positions, cap_cutoff, scale)
         _, attraction, repulsion, geometry = _field(
-            positions, anchors, radii, spec, anchors, pairs
+            positions, anchors, radii, spec, anchors, pairs, self.yield_weights
         )
         force = attraction + repulsion
         local_minimum = self._update_escape(positions, anchors, feed_forward, active, dt)
@@ -273,11 +301,30 @@ class ApfPlanner:
         velocity = self._velocity + _clip_norm(desired - self._velocity, spec.max_accel_mps2 * dt)
         # Inactive agents stand still; the cap must see them so.
         velocity[~active] = 0.0
-        velocity = fm.cap_closing_speed(
-            velocity, active, (geometry.i, geometry.j), geometry.grad,
-            geometry.clearance - spec.safety_clearance_m,
-            brake, dt, max_speed=spec.max_velocity_mps,
+        # The drones chase their modelled points (the position setpoints), which lead them by
+        # up to max_lead: onboard, the velocity each drone aims at is v + kp_pos (point - p).
+        # The cap must limit that velocity, not v alone, or a pair whose points lead them
+        # together closes faster than the cap allowed; its correction is then taken off v.
+        pull = np.where(active[:, None],
+                        spec.tracking_gain_per_s * (self._model + velocity * dt - positions), 0.0)
+        gap = geometry.clearance - spec.safety_clearance_m
+        response = spec.response_time_s
+        if measured_velocities is not None:
+            measured = np.asarray(measured_velocities, dtype=float).reshape(n, 3)
+            closing = -np.einsum("pk,pk->p", geometry.grad,
+                                 measured[geometry.i] - measured[geometry.j])
+            gap = gap - response * np.maximum(closing, 0.0)
+        aimed = fm.cap_closing_speed(
+            velocity + pull, active, (geometry.i, geometry.j), geometry.grad, gap,
+            brake, dt, max_speed=np.inf, response_time_s=response,
+            yield_weights=self.yield_weights,
         )
+        velocity = _clip_norm(aimed - pull, spec.max_velocity_mps)
+        if floor_z is not None:
+            floor = np.minimum(np.broadcast_to(np.asarray(floor_z, float), (n,)),
+                               np.minimum(positions[:, 2], self._model[:, 2]))
+            sinking = (self._model[:, 2] + velocity[:, 2] * dt < floor) & (velocity[:, 2] < 0)
+            velocity[sinking, 2] = 0.0
         acceleration = np.where(active[:, None], (velocity - self._velocity) / dt, 0.0)
         self._velocity = velocity
 

@@ -81,11 +81,23 @@ def resolve_unreachable(
     return anchors, unreachable
 
 
-def braking_speed_limit(gap_m: np.ndarray, brake_accel: float, dt: float) -> np.ndarray:
+def braking_speed_limit(
+    gap_m: np.ndarray, brake_accel: float, dt: float, response_time_s: float = 0.0
+) -> np.ndarray:
     """Largest closing speed (m/s) from which two agents, each braking at `brake_accel`, stop
-    within `gap_m`; and no more than half the gap per tick, so one tick never crosses it."""
+    within `gap_m`; and no more than half the gap per tick, so one tick never crosses it.
+
+    A drone follows a new velocity setpoint only after its response time tau: the pair keeps
+    closing at v for tau, then brakes at 2 a, so gap = v tau + v^2 / (4 a), solved for v:
+    v = 2 a (sqrt(tau^2 + gap / a) - tau). tau = 0 gives the instant-response 2 sqrt(a gap).
+    A negative gap (the pair already inside the margin) gives a negative limit: the pair must
+    open at gap / tau."""
     gap = np.maximum(gap_m, 0.0)
-    return np.minimum(2.0 * np.sqrt(brake_accel * gap), gap / (2.0 * dt))
+    tau = response_time_s
+    stop = 2.0 * brake_accel * (np.sqrt(tau * tau + gap / brake_accel) - tau)
+    limit = np.minimum(stop, gap / (2.0 * dt))
+    # Already inside the margin (a negative gap): open it again within a response time.
+    return np.where(gap_m < 0.0, np.asarray(gap_m) / max(tau, 2.0 * dt), limit)
 
 
 def cap_closing_speed(
@@ -98,12 +110,15 @@ def cap_closing_speed(
     dt: float,
     max_speed: float = np.inf,
     iterations: int = 8,
+    response_time_s: float = 0.0,
+    yield_weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """Limit each pair's closing speed -d(rho)/dt to `braking_speed_limit(gap_m)`.
 
     velocities (N,3); grad (P,3) = d rho / d p_i for each pair (unit-length or shorter in the
     stretched metric); gap_m (P,) = clearance minus the safety clearance. The excess is removed
-    along grad, shared equally by two movable agents, all by the one movable agent otherwise;
+    along grad, shared by two movable agents in proportion to `yield_weights` (None: equally),
+    all by the one movable agent otherwise;
     a few Jacobi passes settle agents with several neighbours, speeds are clipped back to
     max_speed, and any agent still closing too fast after that is stopped. This is the
     planner's last word: it may exceed max_accel, never max_speed.
@@ -112,7 +127,7 @@ def cap_closing_speed(
     i, j = pairs
     if len(i) == 0:
         return v
-    limit = braking_speed_limit(gap_m, brake_accel, dt)
+    limit = braking_speed_limit(gap_m, brake_accel, dt, response_time_s)
     n = len(v)
     # A pair closes no faster than the sum of its speeds: pairs within their limit at those
     # speeds are skipped, and later passes see only pairs touching an agent just pushed. A
@@ -130,8 +145,7 @@ def cap_closing_speed(
         ki, kj = i[k], j[k]
         grad_sq = np.maximum(np.einsum("pk,pk->p", grad[k], grad[k]), _TINY)
         push = (excess[violated] / grad_sq)[:, None] * grad[k]
-        share_i = np.where(movable[kj], 0.5, 1.0) * movable[ki]
-        share_j = np.where(movable[ki], 0.5, 1.0) * movable[kj]
+        share_i, share_j = yield_shares(ki, kj, movable, yield_weights)
         v += scatter_rows(ki, push * share_i[:, None], n)
         v -= scatter_rows(kj, push * share_j[:, None], n)
         changed = np.zeros(n, dtype=bool)
@@ -169,6 +183,25 @@ def cap_closing_speed(
             v[touched] = 0.0
         check = np.flatnonzero(touched[i] | touched[j])
     return v
+
+
+def yield_shares(
+    i: np.ndarray, j: np.ndarray, movable: np.ndarray, weights: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(P,), (P,): each pair's avoidance split between its agents, in proportion to their
+    yield weights among the movable ones (equal weights: half each; a weight-0 agent, such as
+    a leader given priority, is avoided by the other, which takes all of it). A pair whose
+    movable agents all have weight 0 splits equally between them."""
+    mi, mj = movable[i].astype(float), movable[j].astype(float)
+    equal_i = np.where(mj > 0, 0.5, 1.0) * mi
+    equal_j = np.where(mi > 0, 0.5, 1.0) * mj
+    if weights is None:
+        return equal_i, equal_j
+    wi, wj = weights[i] * mi, weights[j] * mj
+    total = wi + wj
+    has = total > 0
+    return (np.where(has, wi / np.where(has, total, 1.0), equal_i),
+            np.where(has, wj / np.where(has, total, 1.0), equal_j))
 
 
 def count_reversals(

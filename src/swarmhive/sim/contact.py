@@ -46,11 +46,14 @@ def classify_touch(heights: np.ndarray, distances_xy: np.ndarray, rel_speeds: np
     (N,) m/s relative to the surface it may touch (pad speed over the robot, floor otherwise).
     """
     below_pad = heights < pad_height
-    overlapping_robot = distances_xy < robot_radius + body_radius
     through_top = heights > pad_height - MAX_PENETRATION_M
-    robot_contact = below_pad & overlapping_robot
+    # The pad may overhang the robot's body (a pad sized for ten on a 0.5 m robot): its top is
+    # solid out to its own radius, the body below it only to the robot's.
+    under_pad = distances_xy < np.maximum(pad_radius, robot_radius) + body_radius
+    overlapping_robot = distances_xy < robot_radius + body_radius
+    robot_contact = below_pad & ((through_top & under_pad) | overlapping_robot)
     on_pad = robot_contact & through_top & (distances_xy <= pad_radius - edge_margin)
-    floor_contact = (heights <= 0.0) & ~overlapping_robot
+    floor_contact = (heights <= 0.0) & ~overlapping_robot & ~(through_top & under_pad)
     fast = rel_speeds > crash_speed
     status = np.full(len(heights), int(DroneStatus.FLYING))
     status[floor_contact] = DroneStatus.LANDED_FLOOR

@@ -250,7 +250,7 @@ class World:
     def _resolve_contact(self) -> None:
         platform = self.robot.state(self.t)
         distances = self._distances_to_robot(platform)
-        over_robot = distances < self._robot_radius + self.params.body_radius
+        over_robot = distances < max(self._robot_radius, self._pad_radius) + self.params.body_radius
         relative = self.velocities - np.where(over_robot[:, None], platform.velocity, 0.0)
         speeds = np.sqrt(np.einsum("ij,ij->i", relative, relative))
         outcome = classify_touch(self.positions[:, 2], distances, speeds, self._pad_height,

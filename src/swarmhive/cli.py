@@ -137,8 +137,15 @@ def fly(
     _check_out(out)
     if backend == "cflib":
         from swarmhive.hardware.cli import fly_hardware
+        from swarmhive.logs.recorder import FlightLogFile
 
-        fly_hardware(loaded, method, out, crazyflies, mocap, camera, dry_run, quiet)
+        # The flight log of a real flight: what `swarmhive replay` reruns.
+        log_file = FlightLogFile(out, [d.name for d in loaded.drones])
+        try:
+            fly_hardware(loaded, method, out, crazyflies, mocap, camera, dry_run, quiet,
+                         tick_sink=log_file)
+        finally:
+            log_file.finish()
         return
     if backend != "sim":
         raise BadInput(f"--backend: unknown backend {backend!r} (sim or cflib)")

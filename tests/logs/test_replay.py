@@ -169,3 +169,31 @@ def test_random_bytes_and_truncations_are_one_line_log_errors(tmp_path_factory, 
     with pytest.raises(LogError) as caught:
         read_flight_log(path)
     assert "\n" not in str(caught.value)
+
+
+def test_flight_log_file_writes_nothing_until_a_tick_and_keeps_the_log_of_a_failed_flight(
+        tmp_path: Path) -> None:
+    """The hardware `fly`'s log: no file for a flight that never ticks (a bad swarm file), and a
+    replayable flight.mcap, put in place, for one that raised after some ticks."""
+    from swarmhive.logs.recorder import FlightLogFile
+
+    never = FlightLogFile(tmp_path / "never", NAMES)
+    assert never.finish() is None and not (tmp_path / "never").exists()
+    positions, yaws = start_positions(PAPER, np.random.default_rng(2))
+    backend = SimBackend(PAPER, 2, positions, yaws)
+    gs = GroundStation(PAPER, "paper")
+    sink = FlightLogFile(tmp_path / "run", NAMES)
+    with pytest.raises(RuntimeError):
+        try:
+            for k in range(1, 51):
+                obs = backend.advance(k * 0.02)
+                command = gs.tick(obs)
+                backend.send(command)
+                sink(gs, obs, command)
+            raise RuntimeError("link lost in the lab")
+        finally:
+            sink.finish()
+            backend.close()
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["flight.mcap"]
+    result = replay_flight(read_flight_log(tmp_path / "run" / "flight.mcap"))
+    assert result.ticks == 50 and result.identical

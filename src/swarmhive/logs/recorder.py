@@ -10,6 +10,9 @@ it as its `tick_sink`.
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from swarmhive.logs.flight_log import FlightLog
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.interface import Observations, SwarmCommand
@@ -36,3 +39,33 @@ class GroundStationRecorder:
         if gs.last_estimate is not None:
             e = gs.last_estimate
             log.log_estimate(t, e.position, e.velocity, e.yaw)
+
+
+class FlightLogFile:
+    """A tick sink that opens `out/flight.mcap` on the first tick and puts it in place on
+    `finish()`: a flight that never starts (a bad swarm file, a failed dry run) writes nothing,
+    and one that ends in an exception still leaves its log, which is then most needed."""
+
+    def __init__(self, out: Path, drone_names: list[str]) -> None:
+        self.out = out
+        self.drone_names = list(drone_names)
+        self._partial = out / ".flight.mcap.partial"
+        self._log: FlightLog | None = None
+        self._recorder: GroundStationRecorder | None = None
+
+    def __call__(self, gs: GroundStation, obs: Observations, command: SwarmCommand) -> None:
+        if self._log is None:
+            self.out.mkdir(parents=True, exist_ok=True)
+            self._log = FlightLog(self._partial, self.drone_names)
+            self._recorder = GroundStationRecorder(self._log)
+        self._recorder(gs, obs, command)
+
+    def finish(self) -> Path | None:
+        """Close the log and rename it into place; its path, or None if nothing was flown."""
+        if self._log is None:
+            return None
+        self._log.close()
+        self._log = None
+        final = self.out / "flight.mcap"
+        os.replace(self._partial, final)
+        return final

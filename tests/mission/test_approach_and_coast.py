@@ -1,0 +1,73 @@
+"""The predictive method's approach in an opened formation, and its coasting on the platform
+prediction while the tag is lost, in the kinematic world (tests/mission/kinematic_world.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmhive.config import load_scenario
+from swarmhive.mission.ground_station import GroundStation
+from swarmhive.mission.phases import Phase
+from tests.mission.kinematic_world import KinematicWorld, start_line
+
+
+def fly_recording(world, gs, max_t=60.0):
+    """Fly; per tick (t, phase, leader distance to its goal, goals (N,3))."""
+    dt = 1.0 / gs.scenario.mission.control_rate_hz
+    t, trace = 0.0, []
+    while not gs.finished and t < max_t:
+        t += dt
+        world.send(gs.tick(world.advance(t)))
+        if gs.goals is not None:
+            far = float(np.linalg.norm(world.positions[gs.leader, :2] - gs.goals[gs.leader, :2]))
+            trace.append((t, gs.phase, far, gs.goals.copy()))
+    return trace
+
+
+def follower_spread(goals, gs):
+    """Largest follower-goal distance from the leader's goal, over the pad slot's own (m/m)."""
+    offsets = np.linalg.norm(goals[:, :2] - goals[gs.leader, :2], axis=1)
+    slots = np.linalg.norm(gs.formation.slots - gs.formation.slots[gs.leader], axis=1)
+    followers = np.arange(gs.n) != gs.leader
+    return float(np.max(offsets[followers] / slots[followers]))
+
+
+def test_the_formation_opens_on_the_approach_and_closes_to_the_pad_slots_on_arrival():
+    scenario = load_scenario()
+    world = KinematicWorld(scenario, start_line(scenario, distance_m=4.0), robot_speed_mps=1.0)
+    gs = GroundStation(scenario, "predictive")
+    trace = fly_recording(world, gs)
+    spread = scenario.methods["predictive"].approach_spread
+    far = [follower_spread(g, gs) for _, phase, d, g in trace if phase == Phase.TRACK and d > 1.5]
+    descent = [follower_spread(g, gs) for _, phase, _, g in trace if phase == Phase.DESCEND]
+    assert far and np.allclose(far, 1.0 + spread, rtol=1e-6)
+    assert descent and np.allclose(descent, 1.0, rtol=1e-6)
+    assert gs.phase == Phase.LANDED
+    paper = GroundStation(scenario, "paper")  # the paper's fixed slots throughout
+    paper_trace = fly_recording(KinematicWorld(scenario, start_line(scenario, distance_m=4.0),
+                                               robot_speed_mps=1.0), paper)
+    assert all(follower_spread(g, paper) == pytest.approx(1.0)
+               for _, phase, _, g in paper_trace if phase == Phase.TRACK)
+
+
+@pytest.mark.parametrize("method", ["paper", "predictive"])
+def test_while_the_tag_is_lost_only_the_predictive_method_follows_the_predicted_platform(method):
+    scenario = load_scenario()
+
+    def occluded(t):  # lost for 2 s in the middle of the chase
+        return 5.0 < t < 7.0
+
+    world = KinematicWorld(scenario, start_line(scenario, distance_m=3.0), occluded=occluded,
+                           robot_speed_mps=1.0)
+    gs = GroundStation(scenario, method)
+    trace = fly_recording(world, gs)
+    hold = [(t, g[gs.leader]) for t, phase, _, g in trace if phase == Phase.HOLD]
+    assert len(hold) > 10
+    (t0, g0), (t1, g1) = hold[0], hold[-1]
+    moved = (g1[0] - g0[0]) / (t1 - t0)  # m/s along the robot's line
+    if method == "predictive":
+        assert moved == pytest.approx(1.0, abs=0.15)  # kept pace with the unseen robot
+    else:
+        assert moved == pytest.approx(0.0, abs=1e-9)  # the paper holds where it was
+    assert gs.phase == Phase.LANDED

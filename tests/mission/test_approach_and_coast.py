@@ -71,3 +71,23 @@ def test_while_the_tag_is_lost_only_the_predictive_method_follows_the_predicted_
     else:
         assert moved == pytest.approx(0.0, abs=1e-9)  # the paper holds where it was
     assert gs.phase == Phase.LANDED
+
+
+def test_a_stale_track_neither_starts_nor_continues_a_descent():
+    """Confidence is judged on the estimate predicted to now: once the fixes stop, its
+    covariance grows, and the predictive method neither descends on it nor keeps descending."""
+    scenario = load_scenario()
+    first = GroundStation(scenario, "predictive")
+    fly_recording(KinematicWorld(scenario, start_line(scenario), robot_speed_mps=1.0), first)
+    t_descend = next(c.t for c in first.log.phases if c.phase == Phase.DESCEND)
+
+    def occluded(t):  # the tag vanishes just before the descent would have begun
+        return t_descend - 0.3 < t < t_descend + 0.7
+
+    gs = GroundStation(scenario, "predictive")
+    world = KinematicWorld(scenario, start_line(scenario), occluded=occluded,
+                           robot_speed_mps=1.0)
+    trace = fly_recording(world, gs)
+    stale = [phase for t, phase, _, _ in trace if t_descend < t < t_descend + 0.7]
+    assert Phase.DESCEND not in stale
+    assert gs.phase == Phase.LANDED  # it descends once the tag is back

@@ -34,6 +34,9 @@ SEARCH_STANDOFF_M = 1.2  # behind the pad's last known centre, along its heading
 SEARCH_HEIGHT_ABOVE_PAD_M = 0.4  # extra height while the tag is lost, to widen the camera's view
 BLIND_KEEP_OUT_MARGIN_M = 0.25  # a drone landed blind touches down this far clear of the robot
 COMMIT_HEIGHT_M = 0.12  # below this over the pad, a lost tag no longer aborts the descent
+# A descent (not yet committed) climbs back to TRACK once the estimate's 1-sigma exceeds this
+# times the method's confidence bound; between 1 and this factor it goes on (hysteresis).
+UNSURE_FACTOR = 2.0
 
 
 @dataclass
@@ -168,6 +171,8 @@ class GroundStation:
                 self._lose_tag(t, positions)
             elif not committed and not self._within(positions, mission.abort_threshold_m):
                 self._enter(t, Phase.TRACK, "swarm out of threshold: climbing back")
+            elif not committed and not self._confident(estimate, UNSURE_FACTOR):
+                self._enter(t, Phase.TRACK, "platform estimate too uncertain: climbing back")
             elif self.cut.all():
                 self._enter(t, Phase.LANDED, "all motors off on the pad")
         elif self.phase == Phase.HOLD:
@@ -224,10 +229,13 @@ class GroundStation:
             return None
         return np.array([(b[0] - a[0]) / 0.04 for a, b in ends])
 
-    def _confident(self, estimate: PlatformEstimate) -> bool:
+    def _confident(self, estimate: PlatformEstimate, factor: float = 1.0) -> bool:
+        """The estimate the swarm aims at now (predicted from the newest fix, its covariance
+        grown by the prediction) within the method's confidence bound times `factor`: a track
+        whose last fixes are 0.4 s old is not confident, however tight it was then."""
         if not self.method.descend_when_confident:
             return True
-        return bool(self.estimator.confident(self.method.confidence_std_m))
+        return bool(estimate.confident(factor * self.method.confidence_std_m))
 
     # --- goals -----------------------------------------------------------------------------
 
@@ -284,7 +292,7 @@ class GroundStation:
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
         self._cut_touchdowns(t, positions, goal_estimate)
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
-                                 active=~self.cut & ~self.health.unreachable,
+                                 active=self.health.plannable(self.cut),
                                  floor_z=self._floor_z(goal_estimate),
                                  measured_velocities=self._measured_velocities(t))
         modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)

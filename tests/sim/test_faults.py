@@ -148,3 +148,43 @@ def test_weak_motor_needs_faster_rotors_to_hover():
     speeds = np.sqrt((world.rotor_speeds**2).mean(axis=1))  # (N, 4) rad/s -> (N,)
     # Same airframes for both followers: thrust ~ omega^2, so 1 / sqrt(0.81) = 1.11 faster.
     assert speeds[1] / speeds[2] == pytest.approx(1 / 0.9, rel=0.01)
+
+
+def test_deaf_drone_brakes_to_its_last_setpoint_and_lands_there():
+    """A follower losing its radio at 1.5 m/s: its watchdog zeroes the stale velocity feed-
+    forward (LINK_HOLD_S), so it brakes, tilt-limited, instead of running on to v / kp_pos past
+    its last setpoint; its failsafe then lands it straight down from that setpoint."""
+    from swarmhive.mission.health import BLIND_DESCENT_MPS, LINK_FAILSAFE_S, LINK_HOLD_S
+    from swarmhive.mission.interface import Mode, SwarmCommand
+    from swarmhive.sim.backend import SimBackend
+
+    loss_t, v = 4.0, 1.5
+    scenario = load_scenario().with_overrides(**{"faults.follower_link_loss_drone": 1,
+                                                 "faults.follower_link_loss_start_s": loss_t,
+                                                 "faults.follower_link_loss_duration_s": 10.0})
+    start = np.array([[-4.0, 0.0, 0.0], [-4.0, 1.0, 0.0], [-4.0, -1.0, 0.0]])
+    backend = SimBackend(scenario, 0, start, np.zeros(3))
+    t, dt, track = 0.0, 0.02, []
+    while t < 6.5:
+        t = round(t + dt, 6)
+        backend.advance(t)
+        moving = 1.0 < t < 5.0  # climbing to 1 m while moving off, then steady at v for 3 s
+        setpoints = start + [v * max(0.0, min(t, 5.0) - 1.0), 0.0, 1.0]
+        velocities = np.tile([v if moving else 0.0, 0.0, 0.0], (3, 1))
+        backend.send(SwarmCommand(t, np.full(3, Mode.FULL_STATE), setpoints, velocities,
+                                  np.zeros((3, 3)), np.zeros(3)))
+        track.append((t, *backend.world.positions[1]))
+    track = np.array(track)
+    last_x = start[1, 0] + v * (loss_t - dt - 1.0)  # the last setpoint it heard
+    overrun = track[track[:, 0] > loss_t, 1].max() - last_x
+    # Braking bound: the watchdog's delay, then the tilt-limited stop (firmware 20 deg), plus
+    # about 0.1 s of attitude response. The stale setpoint ran it on 0.78 m here.
+    tilt = scenario.controller_for(scenario.drones[1].vehicle).max_tilt_rad
+    bound = v * LINK_HOLD_S + v**2 / (2 * 9.81 * np.tan(tilt)) + v * 0.1
+    assert overrun < bound
+    # The failsafe lands it from the setpoint it holds: 5 cm, at the blind-landing rate.
+    landing = track[track[:, 0] > loss_t + LINK_FAILSAFE_S + 0.5]
+    assert np.all(np.abs(landing[:, 1] - last_x) < 0.05)
+    assert np.all(np.abs(landing[:, 2] - 1.0) < 0.05)
+    rate = -np.polyfit(landing[:, 0], landing[:, 3], 1)[0]
+    assert rate == pytest.approx(BLIND_DESCENT_MPS, abs=0.05)

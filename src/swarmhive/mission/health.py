@@ -40,6 +40,13 @@ from swarmhive.mission.interface import MocapFrame, Mode, SwarmCommand
 # gives it up. The Crazyflie's commander watchdog levels out after 0.5 s without setpoints and
 # stops the motors after 2 s (firmware commander.c); 1 s sits between the two.
 LINK_FAILSAFE_S = 1.0
+# Before that, a deaf drone holds: after `LINK_HOLD_S` without a setpoint (5 missed setpoints
+# at the 50 Hz control rate) its watchdog zeroes the last setpoint's velocity and acceleration
+# feed-forward and holds its last position setpoint. The stock firmware instead keeps the stale
+# full-state setpoint for 0.5 s (the drone runs on along the feed-forward, up to v / kp_pos past
+# its setpoint, into its neighbours) and then levels out (coasting at its speed). The planner
+# keeps a deaf drone as a standing obstacle at that same setpoint, so the hold is what it assumes.
+LINK_HOLD_S = 0.1
 # Mocap jump gate: the drones fly at up to 2.5 m/s (ControllerGains.max_velocity_mps in the paper
 # profile); 4 m/s over the sample interval, plus noise margin, is beyond any real motion.
 MAX_PLAUSIBLE_SPEED_MPS = 4.0
@@ -49,6 +56,9 @@ FROZEN_SETPOINT_GAP_M = 0.05  # ... while the drone's setpoint is at least this 
 BLIND_DESCENT_MPS = 0.3  # a blind landing's descent rate: slow enough to touch down softly
 BLIND_SETTLE_S = 1.5  # after the planned descent, before the motors are cut
 BLIND_MOVE_MPS = 0.5  # a blind move out of the robot's disc: slow, on the drone's own estimate
+MOVING_PLATFORM_MPS = 0.05  # a pad estimated faster than this is moving (noise: ~1 cm/s)
+BLIND_PASS_MARGIN_S = 0.3  # after the robot's predicted passage, before descending
+BLIND_MAX_WAIT_S = 8.0  # longest hover for the robot to pass (a drone far ahead of it)
 # Tag gate: the robot's top speed and yaw rate, with margins for the tag's pose noise at 4 m.
 PLATFORM_GATE_MARGIN_M = 0.25
 PLATFORM_GATE_YAW_RAD = 0.5
@@ -124,10 +134,12 @@ class SwarmHealth:
 
     def update(self, t: float, last_seen: np.ndarray, positions: np.ndarray,
                link_ok: np.ndarray | None, watch: np.ndarray,
-               platform_xy: np.ndarray | None = None) -> list[int]:
+               platform_xy: np.ndarray | None = None,
+               platform_velocity_xy: np.ndarray | None = None) -> list[int]:
         """Retire watched drones whose pose is stale or implausible or whose link is lost;
         returns the newly retired indices. `last_seen` (N,) capture times, `positions` (N, 3)
-        last known, `platform_xy` (2,) the pad's last estimated centre (None: unknown)."""
+        last known, `platform_xy` (2,) the pad's last estimated centre (None: unknown) and
+        `platform_velocity_xy` (2,) m/s its estimated velocity (None: static)."""
         if link_ok is None:
             link_ok = np.ones(self.n, dtype=bool)
         lost = ~np.asarray(link_ok, bool)
@@ -145,16 +157,58 @@ class SwarmHealth:
             # setpoint, and a frozen or swapped pose may be off by the planner's lead.
             last = positions[i] if self._setpoints is None else self._setpoints[i]
             spot = last[:2].copy()
-            if platform_xy is not None:
+            # A deaf drone's own failsafe lands it straight down from the setpoint it holds
+            # (sim.backend): the others must avoid it there, not where we would move it.
+            moving = (platform_velocity_xy is not None
+                      and float(np.hypot(*platform_velocity_xy)) > MOVING_PLATFORM_MPS)
+            wait_s = 0.0
+            if platform_xy is not None and moving:
+                # A moving pad slides out from under a drone landing blind in place (it came
+                # down on the rim and tipped over): it hovers where it is until the robot's
+                # disc, carried on at the estimated velocity, has passed, then descends.
+                wait_s = self._robot_passed_s(spot - platform_xy, platform_velocity_xy)
+            elif platform_xy is not None and not reason == "radio link lost":
                 away = spot - platform_xy
                 distance = float(np.hypot(*away))
                 if self.pad_safe_m <= distance < self.keep_out_m:
                     direction = away / distance if distance > 1e-6 else np.array([-1.0, 0.0])
                     spot = platform_xy + direction * self.keep_out_m
-            move_s = float(np.hypot(*(spot - last[:2]))) / BLIND_MOVE_MPS
+            move_s = float(np.hypot(*(spot - last[:2]))) / BLIND_MOVE_MPS + wait_s
             self.retirements[int(i)] = Retirement(t, reason, last.copy(), spot, move_s)
         self.retired |= newly
         return [int(i) for i in np.flatnonzero(newly)]
+
+    def _robot_passed_s(self, offset: np.ndarray, velocity: np.ndarray) -> float:
+        """Seconds until the disc of radius keep_out_m about the pad's centre, now `offset`
+        (2,) m from the drone's spot and moving at `velocity` (2,) m/s, has left the spot for
+        good (0 when it never covers it again), plus BLIND_PASS_MARGIN_S, at most
+        BLIND_MAX_WAIT_S. Roots of |offset + velocity t| = keep_out_m."""
+        a = float(velocity @ velocity)
+        b = float(offset @ velocity)
+        c = float(offset @ offset) - self.keep_out_m**2
+        disc = b * b - a * c
+        if disc < 0:
+            return 0.0  # the disc misses the spot
+        leaves = (-b + np.sqrt(disc)) / a
+        if leaves <= 0:
+            return 0.0  # already passed
+        return float(min(leaves + BLIND_PASS_MARGIN_S, BLIND_MAX_WAIT_S))
+
+    def plannable(self, cut: np.ndarray) -> np.ndarray:
+        """(N,) the drones the planner moves this tick; the others hold their last position
+        setpoint at rest (ApfPlanner's inactive agents) and stay obstacles there.
+
+        While a drone that is not retired cannot hear its commands, none is moved: its watchdog
+        holds it at its last position setpoint and it brakes (LINK_HOLD_S), and the others are
+        held the same way, so the swarm brakes together and keeps its shape. Flying on past a
+        stopping drone abeam (0.3 m apart in the paper's formation) had the planner, which
+        counts an inactive drone as a standing obstacle at its position rather than as a
+        neighbour at its slot, push the drone beside it into the next one. The hold ends when
+        the link returns (the planner restarts every drone from its measured position at rest)
+        or after LINK_FAILSAFE_S, when the deaf drone is retired and lands in place."""
+        if (self.unreachable & ~self.retired).any():
+            return np.zeros(self.n, dtype=bool)
+        return ~np.asarray(cut, bool) & ~self.unreachable
 
     # --- the blind landing -------------------------------------------------------------------
 

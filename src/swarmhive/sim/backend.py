@@ -8,9 +8,11 @@ busy with the previous frame skips the new one, as the real one does. Setpoints 
 after the command link's delay.
 
 Faults (`scenario.faults`, sim.faults) enter at each of these points. A drone whose radio link
-is down keeps its last setpoint; after `LINK_FAILSAFE_S` without one, its onboard failsafe lands
-it where it is and stops its motors on the ground (the behaviour the hardware's firmware must be
-configured with; the ground station assumes it, mission.health).
+is down keeps its last setpoint; after `LINK_HOLD_S` without one its onboard watchdog holds the
+last position setpoint with the velocity and acceleration feed-forward zeroed (so it brakes
+instead of running on along a stale velocity), and after `LINK_FAILSAFE_S` its failsafe lands it
+where it is and stops its motors on the ground. Both are what the hardware's firmware must be
+configured with (mission.health says how); the ground station assumes them.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from swarmhive.config import Scenario
-from swarmhive.mission.health import LINK_FAILSAFE_S
+from swarmhive.mission.health import BLIND_DESCENT_MPS, LINK_FAILSAFE_S, LINK_HOLD_S
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
 from swarmhive.sim.contact import DroneStatus
 from swarmhive.sim.faults import FaultInjector
@@ -69,6 +71,9 @@ class SimBackend:
         self.frames_detected = 0
         self._last_reached = np.zeros(len(self.drone_names))  # last setpoint received, s
         self._failsafe = np.zeros(len(self.drone_names), dtype=bool)
+        self._holding = np.zeros(len(self.drone_names), dtype=bool)  # watchdog hold, link down
+        self._failsafe_from = np.zeros((len(self.drone_names), 3))  # where its landing starts
+        self._failsafe_t = np.zeros(len(self.drone_names))  # s, when it started
         self._tag_points = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]],
                                     float) * (scenario.tag.size_m / 2)
 
@@ -108,17 +113,29 @@ class SimBackend:
         if gust is not None:
             world.set_wind(np.asarray(self.scenario.wind.mean_mps, float) + gust)
         self._last_reached[link_ok] = world.t
-        due = (~link_ok) & (world.t - self._last_reached > LINK_FAILSAFE_S)
-        if self._held is None or not (due.any() or self._failsafe.any()):
+        silent_s = world.t - self._last_reached
+        hold = (~link_ok) & (silent_s > LINK_HOLD_S) & ~self._holding & ~self._failsafe
+        due = (~link_ok) & (silent_s > LINK_FAILSAFE_S)
+        if self._held is None or not (hold.any() or due.any() or self._failsafe.any()):
             return
-        self._failsafe |= due
-        # Onboard failsafe: descend in place at about 0.6 m/s (a setpoint 0.3 m below the
-        # drone, position gain 2 1/s), motors off once it rests on a surface.
         modes, positions, velocities, accelerations, yaws = self._held
+        # Onboard watchdog: hold the last position setpoint, feed-forward zeroed (the stale
+        # velocity would carry the drone on by up to v / kp_pos, into its neighbours).
+        self._holding |= hold
+        velocities[hold] = 0.0
+        accelerations[hold] = 0.0
+        # Onboard failsafe: land in place, from the held position setpoint straight down at
+        # BLIND_DESCENT_MPS (what the ground station predicts for it), motors off once it rests
+        # on a surface.
+        started = due & ~self._failsafe
+        self._failsafe_from[started] = positions[started]
+        self._failsafe_t[started] = world.t
+        self._failsafe |= due
         idx = np.flatnonzero(self._failsafe)
         resting = world.status[idx] != DroneStatus.FLYING
-        positions[idx] = world.positions[idx] - [0.0, 0.0, 0.3]
-        velocities[idx] = 0.0
+        positions[idx] = self._failsafe_from[idx]
+        positions[idx, 2] -= BLIND_DESCENT_MPS * (world.t - self._failsafe_t[idx])
+        velocities[idx] = [0.0, 0.0, -BLIND_DESCENT_MPS]
         accelerations[idx] = 0.0
         modes[idx] = np.where(resting, Mode.CUT, Mode.FULL_STATE)
         world.set_setpoints(modes, positions, velocities, accelerations, yaws)
@@ -126,6 +143,7 @@ class SimBackend:
     def _apply(self, command: SwarmCommand) -> None:
         # A drone whose radio link is down keeps the last setpoint it received.
         reachable = self.faults.link_ok(self.world.t) & ~self._failsafe
+        self._holding &= ~reachable  # a fresh setpoint ends the watchdog's hold
         if self._held is not None and not reachable.all():
             lost = ~reachable
             fields = [np.array(a, copy=True) for a in (command.modes, command.positions,

@@ -5,6 +5,7 @@ mission.health.LINK_HOLD_S); the ground station holds every other drone the same
 link returns or the deaf drone is retired, so the swarm brakes together and keeps its shape."""
 
 import numpy as np
+import pytest
 
 from swarmhive.config import load_scenario
 from swarmhive.mission.ground_station import GroundStation
@@ -85,3 +86,37 @@ def test_hold_ends_when_the_deaf_drone_is_retired():
     assert newly == [2] and health.retirements[2].reason == "radio link lost"
     cut[newly] = True
     assert list(health.plannable(cut)) == [True, True, False]
+
+
+def test_retired_drone_over_a_moving_pad_hovers_until_the_robot_has_passed():
+    """Landing blind in place over a pad moving at 0.5 m/s put the drone on the rim (it tipped
+    over): it holds its height until the robot's disc has left its spot, then descends."""
+    from swarmhive.mission.health import BLIND_PASS_MARGIN_S, SwarmHealth
+
+    keep_out = 0.8
+    health = SwarmHealth(3, stale_s=0.3, keep_out_m=keep_out, pad_safe_m=0.2)
+    seen = np.array([1.0, 1.0, 0.0])  # drone 2's mocap went stale
+    positions = np.array([[0.0, 0.0, 1.0], [0.0, 0.3, 1.0], [0.1, -0.3, 1.0]])
+    pad, velocity = np.array([0.0, 0.0]), np.array([0.5, 0.0])
+    assert health.update(1.0, seen, positions, None, np.ones(3, bool), pad, velocity) == [2]
+    retirement = health.retirements[2]
+    # |(0.1, -0.3) - (0.5 t, 0)| = 0.8 when the robot has gone on: t = 1.68 s.
+    passed = (0.1 + np.sqrt(keep_out**2 - 0.3**2)) / 0.5
+    assert retirement.move_s == pytest.approx(passed + BLIND_PASS_MARGIN_S, abs=1e-6)
+    assert np.allclose(retirement.spot, positions[2, :2])  # in place: no sideways move
+    hovering = health.believed_positions(1.0 + passed, positions)[2]
+    assert hovering == pytest.approx(positions[2], abs=1e-9)
+    # The robot's disc, carried on, is clear of the spot when the descent starts.
+    start_s = 1.0 + retirement.move_s
+    assert np.hypot(*(positions[2, :2] - (pad + velocity * (start_s - 1.0)))) > keep_out
+    assert health.believed_positions(start_s + 1.0, positions)[2, 2] == pytest.approx(0.7)
+
+
+def test_retired_drone_over_a_static_pad_lands_in_place_at_once():
+    from swarmhive.mission.health import SwarmHealth
+
+    health = SwarmHealth(3, stale_s=0.3, keep_out_m=0.8, pad_safe_m=0.2)
+    positions = np.array([[0.0, 0.0, 1.0], [0.0, 0.3, 1.0], [0.1, -0.1, 1.0]])
+    health.update(1.0, np.array([1.0, 1.0, 0.0]), positions, None, np.ones(3, bool),
+                  np.zeros(2), np.zeros(2))
+    assert health.retirements[2].move_s == 0.0

@@ -305,9 +305,11 @@ class GroundStation:
     def _check_health(self, t: float, obs: Observations, positions: np.ndarray) -> None:
         """Retire drones that cannot be flown (mission.health): out of the mission, landed
         blind in place; a lost leader aborts the mission for the others."""
-        platform_xy = None if self.last_estimate is None else self.last_estimate.position[:2]
+        e = self.last_estimate
+        platform_xy = None if e is None else e.position[:2]
+        platform_v = None if e is None or e.velocity is None else e.velocity[:2]
         newly = self.health.update(t, self.mocap.last_seen, positions, obs.link_ok, ~self.cut,
-                                   platform_xy)
+                                   platform_xy, platform_v)
         if not newly:
             return
         self.cut[newly] = True

@@ -166,7 +166,7 @@ class SwarmHealth:
                 # A moving pad slides out from under a drone landing blind in place (it came
                 # down on the rim and tipped over): it hovers where it is until the robot's
                 # disc, carried on at the estimated velocity, has passed, then descends.
-                wait_s = self._robot_passed_s(spot - platform_xy, platform_velocity_xy)
+                wait_s = self._robot_passed_s(platform_xy - spot, platform_velocity_xy)
             elif platform_xy is not None and not reason == "radio link lost":
                 away = spot - platform_xy
                 distance = float(np.hypot(*away))

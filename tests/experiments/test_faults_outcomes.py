@@ -149,3 +149,18 @@ def test_blind_landing_moves_out_of_the_robot_disc_then_descends_and_cuts():
     health.update(20.0, np.full(3, 20.0), positions, np.array([False, True, True]),
                   np.array([True, False, False]))
     assert not health.all_down(20.0, np.zeros(3))  # the leader cannot hear its commands yet
+
+
+def test_follower_radio_loss_in_a_tight_formation_touches_no_neighbour():
+    """Slots 0.24 m apart (5 cm between bodies), robot at 0.5 m/s, follower_3R deaf for 0.78 s
+    while the swarm closes on the pad (the profile's draw for seed 1007). On its stale full-state
+    setpoint it ran on along the feed-forward into the leader (contact at 4.87 s); its watchdog
+    now holds it at its last setpoint at rest, and it rejoins and lands when the link returns."""
+    scenario = scenario_for_speed(load_scenario(), 0.5).with_overrides(
+        **{"pad.slot_spacing_m": 0.24})
+    kinds, overrides = draw_faults("follower_link_loss", 1007, 3, 0)
+    assert overrides["faults.follower_link_loss_drone"] == 2
+    record = _fly(apply_fault_profile(scenario, "follower_link_loss", seed=1007), seed=1007)
+    assert record["collisions"] == 0 and record["min_separation_m"] > 0.0
+    assert record["outcome"] == "landed" and record["retired"] == []
+    assert all(d["landed"] for d in record["drones"])

@@ -292,7 +292,7 @@ class GroundStation:
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
         self._cut_touchdowns(t, positions, goal_estimate)
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
-                                 active=self.health.plannable(self.cut),
+                                 active=~self.cut & ~self.health.unreachable,
                                  floor_z=self._floor_z(goal_estimate),
                                  measured_velocities=self._measured_velocities(t))
         modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)

@@ -23,8 +23,11 @@ disc (`keep_out_m` from the pad's last estimate) at its height; then a setpoint 
 at `BLIND_DESCENT_MPS`, and its motors are cut once that descent has had time to reach the
 floor. The mission is not over while a drone that is not retired cannot hear its commands (a
 cut sent during a short link loss).
-A drone whose link is lost cannot hear any of this: its onboard failsafe does the same after
-`LINK_FAILSAFE_S` without setpoints (sim.backend models it).
+A drone whose link is lost cannot hear any of this: its onboard watchdog holds it at its last
+position setpoint at rest after `LINK_HOLD_S`, and its failsafe lands it straight down from there
+after `LINK_FAILSAFE_S` (sim.backend models both); the others avoid it there. A drone retired
+over a moving pad hovers until the robot has passed (predicted from the pad's estimate), then
+descends: landing in place, it came down on the rim of a pad sliding away.
 """
 
 from __future__ import annotations
@@ -45,7 +48,8 @@ LINK_FAILSAFE_S = 1.0
 # feed-forward and holds its last position setpoint. The stock firmware instead keeps the stale
 # full-state setpoint for 0.5 s (the drone runs on along the feed-forward, up to v / kp_pos past
 # its setpoint, into its neighbours) and then levels out (coasting at its speed). The planner
-# keeps a deaf drone as a standing obstacle at that same setpoint, so the hold is what it assumes.
+# counts a deaf drone as a standing obstacle (ApfPlanner's inactive agents): the hold is what it
+# assumes. Neither is stock firmware: README "Faults" says how to configure both.
 LINK_HOLD_S = 0.1
 # Mocap jump gate: the drones fly at up to 2.5 m/s (ControllerGains.max_velocity_mps in the paper
 # profile); 4 m/s over the sample interval, plus noise margin, is beyond any real motion.
@@ -193,22 +197,6 @@ class SwarmHealth:
         if leaves <= 0:
             return 0.0  # already passed
         return float(min(leaves + BLIND_PASS_MARGIN_S, BLIND_MAX_WAIT_S))
-
-    def plannable(self, cut: np.ndarray) -> np.ndarray:
-        """(N,) the drones the planner moves this tick; the others hold their last position
-        setpoint at rest (ApfPlanner's inactive agents) and stay obstacles there.
-
-        While a drone that is not retired cannot hear its commands, none is moved: its watchdog
-        holds it at its last position setpoint and it brakes (LINK_HOLD_S), and the others are
-        held the same way, so the swarm brakes together and keeps its shape. Flying on past a
-        stopping drone abeam (0.3 m apart in the paper's formation) had the planner, which
-        counts an inactive drone as a standing obstacle at its position rather than as a
-        neighbour at its slot, push the drone beside it into the next one. The hold ends when
-        the link returns (the planner restarts every drone from its measured position at rest)
-        or after LINK_FAILSAFE_S, when the deaf drone is retired and lands in place."""
-        if (self.unreachable & ~self.retired).any():
-            return np.zeros(self.n, dtype=bool)
-        return ~np.asarray(cut, bool) & ~self.unreachable
 
     # --- the blind landing -------------------------------------------------------------------
 

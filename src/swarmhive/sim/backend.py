@@ -33,6 +33,7 @@ from swarmhive.vision import Camera, LeaderTracker, PiLatencyModel, TagDetector
 
 FrameSink = Callable[[float, np.ndarray], None]
 TIME_EPS = 1e-9  # s, as World.step_to
+LANDING_VZ_MPS = 0.05  # a setpoint descending faster than this is a landing in progress
 
 
 class SimBackend:
@@ -120,7 +121,10 @@ class SimBackend:
             return
         modes, positions, velocities, accelerations, yaws = self._held
         # Onboard watchdog: hold the last position setpoint, feed-forward zeroed (the stale
-        # velocity would carry the drone on by up to v / kp_pos, into its neighbours).
+        # velocity would carry the drone on by up to v / kp_pos, into its neighbours). Not in a
+        # landing (a descending setpoint): its feed-forward carries the pad's velocity, and a
+        # hold strands the drone over a pad sliding away; it goes on until the failsafe.
+        hold &= velocities[:, 2] > -LANDING_VZ_MPS
         self._holding |= hold
         velocities[hold] = 0.0
         accelerations[hold] = 0.0

@@ -258,11 +258,12 @@ class EstimatorSpec(StrictModel):
     # circle of tests/estimation (0.1: 19 cm/s velocity lag on the circle; 1.0: 26 cm/s noise).
     process_accel_std_mps2: PositiveFloat = 0.2
     # Same for the heading / yaw-rate filter: an S-curve of 1 m amplitude and 6 m wavelength at
-    # 1 m/s needs about 1.2 rad/s^2. 0.5 (less yaw-rate noise on the circle) let the heading lag
-    # 20 degrees behind the S-curve's turns: the re-derived pad centre moved 10-20 cm and the
-    # leader lost the tag (s_curve seed 15). 1.2 tracks them; on the straight line the landing
-    # RMSE is unchanged (8 trials at 0 and 1.5 m/s: 4.05 / 4.42 cm against 4.25 / 4.45 at 0.5).
-    process_yaw_accel_std_rad_s2: PositiveFloat = 1.2
+    # 1 m/s needs about 1.2 rad/s^2. 0.5 let the heading lag 20 degrees behind the S-curve's
+    # turns: the re-derived pad centre moved 10-20 cm and the leader lost the tag (s_curve seed
+    # 15); 1.2 tracked them but its yaw-rate noise lost the tag on arrival over the circle
+    # (seeds 0-1 at 6 s). 0.8 is the compromise both survive (probes: circle seeds 0-3 and
+    # s_curve seeds 3, 4, 15 land; seed 15 with one drone at 23 cm).
+    process_yaw_accel_std_rad_s2: PositiveFloat = 0.8
     # Tag position error, 1 sigma per axis: 0.4 cm at 2 m to 3-4 cm at 4 m (DESIGN.md section 6).
     measurement_std_m: PositiveFloat = 0.02
     predicted_measurement_std_m: PositiveFloat = 0.06  # optical-flow carried poses drift

@@ -63,8 +63,8 @@ def test_kalman_tracks_turning_target_on_two_metre_circle(rate_hz: float) -> Non
     assert rms(errors["horizontal"]) < 0.035
     assert rms(errors["velocity"]) < 0.2  # the CV model lags the 0.5 m/s^2 turn a little
     assert rms(errors["yaw"]) < 0.03
-    # rad/s, about v / r = 0.5 rad/s; the yaw filter's 1.2 rad/s^2 process noise, set for the
-    # S-curve's turns, leaves ~0.08 rad/s of yaw-rate noise here (0.5 rad/s^2: ~0.05).
+    # rad/s, about v / r = 0.5 rad/s; the yaw filter's 0.8 rad/s^2 process noise, raised for
+    # the S-curve's turns, leaves more yaw-rate noise here than 0.5 did.
     assert rms(errors["yaw_rate"] - 0.5) < 0.1
     # The turn must not look like outliers: the p = 0.999 gate rejects ~0.1 % of good fixes.
     assert estimator.rejections <= 0.01 * len(arrivals)

@@ -97,3 +97,22 @@ def test_two_planned_drones_sent_to_one_goal_end_clear_of_each_other() -> None:
     np.testing.assert_allclose(flight.positions[-1, 0], goals[0], atol=0.02)
     np.testing.assert_allclose(flight.positions[-1, 1], last.goals[1], atol=0.02)
     assert flight.min_clearance_m >= spec.safety_clearance_m
+
+
+def test_a_squeeze_in_a_moving_swarm_moves_as_one_body_instead_of_stopping_dead():
+    # Three agents in a row inside each other's margins, cruising at 2 m/s along the row with
+    # the middle one catching up: the cap cannot open every gap, so the squeeze moves together
+    # at its mean velocity (no pair closes), not at rest (a 2 m/s swarm stopped at once scatters).
+    from swarmhive.planning.failure_modes import cap_closing_speed
+    positions = np.array([[0.0, 0.0, 1.0], [0.15, 0.0, 1.0], [0.30, 0.0, 1.0]])
+    v = np.array([[2.0, 0.0, 0.0], [2.6, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    i, j = np.array([0, 0, 1]), np.array([1, 2, 2])
+    offset = positions[i] - positions[j]
+    grad = offset / np.linalg.norm(offset, axis=1)[:, None]
+    gap = np.array([-0.01, 0.02, -0.01])  # two pairs already inside the margin
+    out = cap_closing_speed(v, np.ones(3, bool), (i, j), grad, gap, brake_accel=1.5, dt=0.02,
+                            max_speed=3.0)
+    closing = -np.einsum("pk,pk->p", grad, out[i] - out[j])
+    assert np.all(closing <= 1e-9)
+    np.testing.assert_allclose(out.mean(axis=0), v.mean(axis=0), atol=1e-9)
+    assert np.all(out[:, 0] > 1.9)

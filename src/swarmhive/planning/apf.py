@@ -44,6 +44,10 @@ DENSE_PAIR_LIMIT = 50  # agents; measured cross-over of triu pairs vs a KD-tree 
 # Clearances below this (m) are treated as this: bodies already touching get the largest push
 # the field can give instead of a division by zero.
 RHO_FLOOR_M = 1e-3
+# A drone below the planner's floor climbs back at least this fast: 2 1/s x its depth (the
+# position loop's bandwidth), at most 0.5 m/s (the mission's gentle vertical speeds).
+FLOOR_CLIMB_GAIN = 2.0
+FLOOR_CLIMB_MPS = 0.5
 
 
 @dataclass(frozen=True)
@@ -244,9 +248,10 @@ class ApfPlanner:
     ) -> PlannerOutput:
         """One tick. positions, goals, goal_velocities (N,3) world frame; dt s; active (N,).
 
-        floor_z (N,) or scalar, m: no setpoint is moved below it (an agent already below keeps
-        its height). The field knows only the other agents: a drone pushed down by one above it
-        would otherwise be pressed into the robot's pad.
+        floor_z (N,) or scalar, m: no setpoint is moved below it, and an agent below it climbs
+        back (at least FLOOR_CLIMB_GAIN x its depth, up to FLOOR_CLIMB_MPS). The field knows
+        only the other agents: a drone pushed down by one above it would otherwise be pressed
+        into the robot's pad, or fly low into its edge.
 
         measured_velocities (N,3) m/s, the drones' own (from motion capture): when given, the
         braking cap counts what a pair already closes at. A drone's velocity lags the velocity
@@ -299,8 +304,19 @@ class ApfPlanner:
 
         desired = _clip_norm(feed_forward + gain[:, None] * force, spec.max_velocity_mps)
         velocity = self._velocity + _clip_norm(desired - self._velocity, spec.max_accel_mps2 * dt)
-        # Inactive agents stand still; the cap must see them so.
+        floor = None
+        if floor_z is not None:
+            floor = np.broadcast_to(np.asarray(floor_z, float), (n,))
+            # Below the floor (pushed there by a drone above): climb back, at least at
+            # FLOOR_CLIMB_GAIN x the depth, before the cap sees the velocities.
+            climb = np.minimum(FLOOR_CLIMB_GAIN * (floor - positions[:, 2]), FLOOR_CLIMB_MPS)
+            velocity[:, 2] = np.where(active & (climb > 0), np.maximum(velocity[:, 2], climb),
+                                      velocity[:, 2])
+        # The cap must see inactive agents as they move: standing still, or measured (a drone
+        # landed on the moving pad rides it). Their setpoints do not change (zeroed below).
         velocity[~active] = 0.0
+        if measured_velocities is not None:
+            velocity[~active] = np.asarray(measured_velocities, float).reshape(n, 3)[~active]
         # The drones chase their modelled points (the position setpoints), which lead them by
         # up to max_lead: onboard, the velocity each drone aims at is v + kp_pos (point - p).
         # The cap must limit that velocity, not v alone, or a pair whose points lead them
@@ -320,9 +336,8 @@ class ApfPlanner:
             yield_weights=self.yield_weights,
         )
         velocity = _clip_norm(aimed - pull, spec.max_velocity_mps)
-        if floor_z is not None:
-            floor = np.minimum(np.broadcast_to(np.asarray(floor_z, float), (n,)),
-                               np.minimum(positions[:, 2], self._model[:, 2]))
+        velocity[~active] = 0.0
+        if floor is not None:  # and the cap's corrections may not sink anyone below it
             sinking = (self._model[:, 2] + velocity[:, 2] * dt < floor) & (velocity[:, 2] < 0)
             velocity[sinking, 2] = 0.0
         acceleration = np.where(active[:, None], (velocity - self._velocity) / dt, 0.0)

@@ -15,6 +15,8 @@ the planner's state. All positions in the world frame (m), velocities in m/s.
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 # Below this a vector has no usable direction (m or m/s).
 _TINY = 1e-9
@@ -120,7 +122,11 @@ def cap_closing_speed(
     along grad, shared by two movable agents in proportion to `yield_weights` (None: equally),
     all by the one movable agent otherwise;
     a few Jacobi passes settle agents with several neighbours, speeds are clipped back to
-    max_speed, and any agent still closing too fast after that is stopped. This is the
+    max_speed; a pair still closing too fast after that first stops closing (its velocities
+    along its line averaged), and a squeeze that still remains moves as one body at its mean
+    velocity: relative motion is what collides, so nobody is stopped dead in a moving swarm
+    (a 2 m/s swarm told to stop at once keeps going for its response time, and scatters).
+    Negative limits (a pair inside the margin) ask it to open. This is the
     planner's last word: it may exceed max_accel, never max_speed.
     """
     v = np.array(velocities, dtype=float)
@@ -162,27 +168,53 @@ def cap_closing_speed(
     # it: zeroing it would deadlock the swarm); if that is not enough, they stop. Changing one
     # agent may make a neighbour's approach too fast, so repeat until no pair is.
     check = np.flatnonzero(changed_any[i] | changed_any[j])
+    fallback = v.copy()  # the velocities the fallback averages, fixed so that it converges
+    edges = np.zeros(len(i), dtype=bool)
+    members = None
     for round_ in range(n + _SLIDE_ROUNDS):
         ci, cj = i[check], j[check]
         closing = -np.einsum("pk,pk->p", grad[check], v[ci] - v[cj])
         bad = check[closing > limit[check] + _CLOSING_TOLERANCE_MPS]
-        touched = np.zeros(n, dtype=bool)
-        touched[i[bad]] = touched[j[bad]] = True
-        touched &= movable & (v != 0.0).any(axis=1)
-        if not touched.any():
+        bad = bad[movable[i[bad]] | movable[j[bad]]]
+        if not len(bad):
             break
         if round_ < _SLIDE_ROUNDS:
+            # Each offending pair's velocities along its line replaced by their mean (the
+            # movable one takes the other's when only one can move): the pair stops closing
+            # but keeps moving with the swarm and across the line (a chain pressed along a line
+            # still slides past), and nobody brakes harder than the pair's own motion needs.
             bi, bj = i[bad], j[bad]
             unit = grad[bad] / np.maximum(row_norm(grad[bad]), _TINY)[:, None]
-            along_i = np.einsum("pk,pk->p", v[bi], unit)[:, None] * unit
-            along_j = np.einsum("pk,pk->p", v[bj], unit)[:, None] * unit
-            count = np.bincount(np.concatenate([bi, bj]), minlength=n)
-            removed = scatter_rows(bi, along_i, n) + scatter_rows(bj, along_j, n)
-            v[touched] -= removed[touched] / count[touched][:, None]
+            si, sj = yield_shares(bi, bj, movable, weights=None)
+            relative = np.einsum("pk,pk->p", v[bi] - v[bj], unit)[:, None] * unit
+            count = np.bincount(np.concatenate([bi, bj]), minlength=n).clip(1)[:, None]
+            v -= (scatter_rows(bi, relative * si[:, None], n)
+                  - scatter_rows(bj, relative * sj[:, None], n)) / count
         else:
-            v[touched] = 0.0
+            # Still squeezed: each cluster of offending pairs moves as one body, at the mean
+            # velocity of its members (the fixed ones' if it has any), so no pair in it closes.
+            edges[bad] = True
+            grown = _clusters(i[edges], j[edges], n)
+            if members is not None and np.array_equal(grown, members):
+                break
+            members = grown
+            for label in np.unique(members[members >= 0]):
+                cluster = members == label
+                fixed = cluster & ~movable
+                v[cluster & movable] = fallback[fixed if fixed.any() else cluster].mean(axis=0)
+        touched = np.zeros(n, dtype=bool)
+        touched[i[bad]] = touched[j[bad]] = True
         check = np.flatnonzero(touched[i] | touched[j])
     return v
+
+
+def _clusters(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
+    """(n,) connected-component label of each agent over the edges (i, j); -1: on no edge."""
+    graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    on_edge = np.zeros(n, dtype=bool)
+    on_edge[i] = on_edge[j] = True
+    return np.where(on_edge, labels, -1)
 
 
 def yield_shares(

@@ -45,7 +45,8 @@ from swarmhive.mission.interface import MocapFrame, Mode, SwarmCommand
 LINK_FAILSAFE_S = 1.0
 # Before that, a deaf drone holds: after `LINK_HOLD_S` without a setpoint (5 missed setpoints
 # at the 50 Hz control rate) its watchdog zeroes the last setpoint's velocity and acceleration
-# feed-forward and holds its last position setpoint. The stock firmware instead keeps the stale
+# feed-forward and holds its last position setpoint (not in a landing: a descending setpoint
+# carries the pad's velocity and goes on, sim.backend). The stock firmware instead keeps the stale
 # full-state setpoint for 0.5 s (the drone runs on along the feed-forward, up to v / kp_pos past
 # its setpoint, into its neighbours) and then levels out (coasting at its speed). The planner
 # counts a deaf drone as a standing obstacle (ApfPlanner's inactive agents): the hold is what it

@@ -10,9 +10,10 @@ after the command link's delay.
 Faults (`scenario.faults`, sim.faults) enter at each of these points. A drone whose radio link
 is down keeps its last setpoint; after `LINK_HOLD_S` without one its onboard watchdog holds the
 last position setpoint with the velocity and acceleration feed-forward zeroed (so it brakes
-instead of running on along a stale velocity), and after `LINK_FAILSAFE_S` its failsafe lands it
-where it is and stops its motors on the ground. Both are what the hardware's firmware must be
-configured with (mission.health says how); the ground station assumes them.
+instead of running on along a stale velocity; a landing in progress goes on), and after
+`LINK_FAILSAFE_S` its failsafe lands it straight down from that setpoint at BLIND_DESCENT_MPS
+and stops its motors on the ground. Neither is stock Crazyflie firmware (mission.health); the
+ground station assumes both.
 """
 
 from __future__ import annotations

@@ -292,6 +292,12 @@ class EstimatorSpec(StrictModel):
     # too high, and motors cut 30 cm in the air (fast, 4.2 m/s). False: constant velocity in z.
     level_platform: bool = True
     process_height_psd_m2_s: PositiveFloat = 0.0025
+    # A differential drive moves along its heading: above this speed (m/s) each accepted fix
+    # also updates the heading with the direction of the filtered velocity (error: sigma_v
+    # across it / speed, inflated threefold, at least 0.03 rad). The tag's own yaw from a
+    # near-frontal view can be 20-30 degrees off for a few frames (fast, 4.2 m/s); the velocity
+    # comes from the fixes' positions and does not share that error. None: off.
+    heading_from_velocity_min_speed_mps: PositiveFloat | None = 0.3
     # Innovation gates, NIS against chi-square at p = 0.999: 3 dof 16.27, 1 dof 10.83.
     gate_nis_position: PositiveFloat = 16.27
     gate_nis_yaw: PositiveFloat = 10.83

@@ -81,3 +81,24 @@ def test_level_platform_height_does_not_run_away_through_a_gap_in_the_fixes():
             assert estimate.velocity[2] == 0.0
     assert errors[True] < 0.02  # m: the last heights, not extrapolated
     assert errors[True] < errors[False]
+
+
+def test_the_velocity_direction_holds_the_heading_through_a_burst_of_bad_tag_yaws():
+    """A near-frontal tag can give yaws 25 degrees off for several frames running (fast, 4.2
+    m/s): the yaw gate passes a biased run, the heading swings, and the coordinated-turn model
+    then turns the velocity with it. A moving differential drive points along its velocity, so
+    that constraint holds the heading."""
+    from dataclasses import replace
+
+    truth = straight_line((4.2, 0.0))
+    arrivals = measurement_stream(truth, np.random.default_rng(5), 6.0, rate_hz=20.0)
+    bad = [replace(a, measurement=replace(a.measurement, yaw=a.measurement.yaw - 0.44))
+           if 3.0 <= a.measurement.t_capture < 3.6 else a for a in arrivals]
+    errors = {}
+    for constrained in (False, True):
+        spec = EstimatorSpec(heading_from_velocity_min_speed_mps=0.3 if constrained else None)
+        errors[constrained] = fly_stream(KalmanPlatformEstimator(spec), truth, bad, 6.0)
+    worst = {k: float(np.max(np.abs(e["yaw"]))) for k, e in errors.items()}
+    assert worst[False] > 0.15  # the burst drags the heading by ~10 degrees or more
+    assert worst[True] < 0.5 * worst[False]
+    assert rms(errors[True]["velocity"]) < rms(errors[False]["velocity"])

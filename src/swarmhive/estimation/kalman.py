@@ -248,7 +248,28 @@ class KalmanPlatformEstimator(PlatformEstimator):
         x = x + K @ innovation
         IKH = _I6 - K @ _H
         P = IKH @ P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive definite
+        h_new, Ph_new = self._heading_from_velocity(x, P, h_new, Ph_new)
         return _FilterState(m.t_capture, x, P, h_new, Ph_new, 0, m.t_capture), True
+
+    def _heading_from_velocity(self, x: np.ndarray, P: np.ndarray, h: np.ndarray,
+                               Ph: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The non-holonomic constraint as a heading measurement: a robot moving faster than
+        `heading_from_velocity_min_speed_mps` points along its velocity (or against it, when
+        that is nearer the filtered heading: driving backwards). Its noise is the velocity's
+        error across its direction over the speed (inflated, see below)."""
+        min_speed = self.spec.heading_from_velocity_min_speed_mps
+        vx, vy = float(x[3]), float(x[4])
+        speed = float(np.hypot(vx, vy))
+        if min_speed is None or speed < min_speed:
+            return h, Ph
+        across = np.array([-vy, vx]) / speed
+        # The same velocity error enters every fix's pseudo-measurement (it is not white):
+        # inflated threefold, at least 0.03 rad, it steadies the heading without overruling it.
+        std = max(3.0 * float(np.sqrt(across @ P[3:5, 3:5] @ across)) / speed, 0.03)
+        direction = float(np.arctan2(vy, vx))
+        if abs(wrap_angle(direction - h[0])) > np.pi / 2:
+            direction = float(wrap_angle(direction + np.pi))
+        return self._update_yaw(h, Ph, direction, std)
 
     def _restart_position(self, m: PlatformMeasurement, x: np.ndarray, P: np.ndarray,
                           h: np.ndarray, Ph: np.ndarray) -> _FilterState:

@@ -28,6 +28,7 @@ from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
 
 SEARCH_YAW_RATE = 0.4  # rad/s, the leader's slow scan while it looks for the tag
+SEARCH_SCAN_AFTER_S = 2.0  # a coasting search looks at the prediction this long, then scans
 MOCAP_STALE_S = 0.3  # a drone unseen this long is flown blind: hold it and land it
 HOLD_CLIMB_M = 0.3
 SEARCH_STANDOFF_M = 1.2  # behind the pad's last known centre, along its heading
@@ -343,6 +344,7 @@ class GroundStation:
             goals[:, 2] = self.home[:, 2] + mission.takeoff_height_m
             return goals, zero_v, self.home_yaws.copy()
         if phase == Phase.SEARCH:
+            search_velocity = zero_v
             leader_goal = positions[self.leader].copy()
             leader_goal[2] = max(self.home[self.leader, 2] + mission.takeoff_height_m,
                                  leader_goal[2])
@@ -355,11 +357,19 @@ class GroundStation:
                 behind = np.array([np.cos(heading), np.sin(heading)]) * SEARCH_STANDOFF_M
                 leader_goal[:2] = e.position[:2] - behind
                 leader_goal[2] = e.position[2] + SEARCH_HEIGHT_ABOVE_PAD_M
+                look = self._search_look(t, positions[self.leader], e)
+                if self.method.coast_when_lost_s > 0:
+                    # The stand-off point moves with the prediction: fly with it, or a fast
+                    # robot leaves the swarm v / (2 xi) behind (2 m at 4.2 m/s).
+                    search_velocity = np.tile(e.velocity, (n, 1))
+                    search_velocity[:, 2] = 0.0
             else:
                 scan_step = SEARCH_YAW_RATE / self.scenario.mission.control_rate_hz
-                heading = yaws[self.leader] + scan_step
+                heading = look = yaws[self.leader] + scan_step
             goals = self.formation.around_leader(leader_goal, heading)
-            return goals, zero_v, np.full(n, heading)
+            search_yaws = np.full(n, heading)
+            search_yaws[self.leader] = look
+            return goals, search_velocity, search_yaws
         if phase == Phase.HOLD:
             coasted = self._coasted(t)
             if coasted is None:
@@ -413,6 +423,19 @@ class GroundStation:
         distance = float(np.linalg.norm(leader_goal[:2] - leader_position[:2]))
         weight = float(np.clip((distance - 0.3) / 0.7, 0.0, 1.0))
         return float(estimate.yaw + weight * wrap_angle(bearing - estimate.yaw))
+
+    def _search_look(self, t: float, leader_position: np.ndarray, e: PlatformEstimate) -> float:
+        """The leader's yaw while searching with a last estimate. The paper's method looks
+        along the platform's last heading. A coasting method looks at where the pad should
+        be, and once that has not shown the tag for SEARCH_SCAN_AFTER_S, turns on the spot at
+        SEARCH_YAW_RATE: a prediction gone wrong (a robot that turned) is then still found
+        within one turn, instead of when the robot happens to cross the camera's view."""
+        if self.method.coast_when_lost_s <= 0:
+            return e.yaw
+        to_pad = e.position[:2] - leader_position[:2]
+        look = float(np.arctan2(to_pad[1], to_pad[0])) if np.hypot(*to_pad) > 0.3 else e.yaw
+        waited = t - self.phase_since - SEARCH_SCAN_AFTER_S
+        return float(wrap_angle(look + SEARCH_YAW_RATE * max(waited, 0.0)))
 
     def _coasted(self, t: float) -> PlatformEstimate | None:
         """The estimator's prediction of the platform while the tag is lost, carried at most

@@ -7,6 +7,7 @@ beside its RSS at the end and at its peak, and the growth per 100 trials of a le
 after the reference point. Also prints the campaign's fault table (faults.md).
 
     .venv/bin/python benchmarks/bench_memory.py --trials 1000 --workers 2 --out /tmp/mem1000
+    .venv/bin/python benchmarks/bench_memory.py --trials 1000 --methods paper,predictive ...
 """
 
 from __future__ import annotations
@@ -36,10 +37,13 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--reference", type=int, default=50, help="trials before the reference")
+    parser.add_argument("--methods", default="paper", help="comma-separated, as the campaign's")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
-    per_speed = max(1, args.trials // 4)
+    methods = [m for m in args.methods.split(",") if m]
+    per_speed = max(1, args.trials // (4 * len(methods)))
     command = [sys.executable, "-m", "swarmhive.cli", "campaign", "--faults", "mixed",
+               "--methods", ",".join(methods),
                "--speeds", "0,0.5,1.0,1.5", "--trials", str(per_speed), "--workers",
                str(args.workers), "--seed", str(args.seed), "--quiet", "--out", str(args.out)]
     started = time.perf_counter()

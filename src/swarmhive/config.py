@@ -296,8 +296,12 @@ class EstimatorSpec(StrictModel):
     # also updates the heading with the direction of the filtered velocity (error: sigma_v
     # across it / speed, inflated threefold, at least 0.03 rad). The tag's own yaw from a
     # near-frontal view can be 20-30 degrees off for a few frames (fast, 4.2 m/s); the velocity
-    # comes from the fixes' positions and does not share that error. None: off.
-    heading_from_velocity_min_speed_mps: PositiveFloat | None = 0.3
+    # comes from the fixes' positions and does not share that error. Not below 0.8 m/s (and
+    # only when the speed is 5 sigma clear of zero): the fixes' centres are re-derived with
+    # the filtered heading, so at low speed velocity noise would turn the heading, the heading
+    # the centres, and the centres the velocity (a static pad ran off 40 cm at 0.3 m/s).
+    # None: off.
+    heading_from_velocity_min_speed_mps: PositiveFloat | None = 0.8
     # Innovation gates, NIS against chi-square at p = 0.999: 3 dof 16.27, 1 dof 10.83.
     gate_nis_position: PositiveFloat = 16.27
     gate_nis_yaw: PositiveFloat = 10.83
@@ -347,10 +351,13 @@ class MethodSpec(StrictModel):
     look_at_tag: bool = False
     # Descend only once every drone also moves with its slot within this speed (m/s); None: off.
     settle_speed_mps: PositiveFloat | None = None
-    # The leader has right of way: the followers take all of each leader-follower avoidance
-    # (planner yield weight 0 for the leader), so a follower swinging round to its slot never
-    # pushes the one drone with the camera off its track. False: the paper's equal split.
-    leader_priority: bool = False
+    # The leader's share of each leader-follower avoidance, against a follower's 1 (the
+    # planner's yield weights): below 1 the leader has right of way, so a follower swinging
+    # round to its slot does not push the one drone with the camera off its track. 0 made a
+    # follower the leader was closing on take it all, more than it could accelerate (static
+    # seed 3: contact); 0.25 let followers push the leader off the tag on the circle (80 % over
+    # 20); 0.1: no contact in 20 static and 20 circle trials. 1 is the paper's equal split.
+    leader_yield_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
     # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
     # for up to this long after the last fix (s), instead of the last estimate: a moving robot
     # is searched for where it will be, not where it was. 0: off (the paper's behaviour).
@@ -371,7 +378,7 @@ def _default_methods() -> dict[str, MethodSpec]:
                                  predict_to_now=True,
                                  descend_when_confident=True, look_at_tag=True,
                                  # 0.15 m/s drifts 9 cm over the 0.6 s descent from 0.2 m
-                                 settle_speed_mps=0.15, leader_priority=True,
+                                 settle_speed_mps=0.15, leader_yield_weight=0.1,
                                  # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
                                  # coordinated-turn prediction still has it within ~0.3 m
                                  coast_when_lost_s=5.0, approach_spread=1.0),

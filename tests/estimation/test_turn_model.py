@@ -96,7 +96,7 @@ def test_the_velocity_direction_holds_the_heading_through_a_burst_of_bad_tag_yaw
            if 3.0 <= a.measurement.t_capture < 3.6 else a for a in arrivals]
     errors = {}
     for constrained in (False, True):
-        spec = EstimatorSpec(heading_from_velocity_min_speed_mps=0.3 if constrained else None)
+        spec = EstimatorSpec(heading_from_velocity_min_speed_mps=0.8 if constrained else None)
         errors[constrained] = fly_stream(KalmanPlatformEstimator(spec), truth, bad, 6.0)
     worst = {k: float(np.max(np.abs(e["yaw"]))) for k, e in errors.items()}
     assert worst[False] > 0.15  # the burst drags the heading by ~10 degrees or more

@@ -263,9 +263,12 @@ class KalmanPlatformEstimator(PlatformEstimator):
         if min_speed is None or speed < min_speed:
             return h, Ph
         across = np.array([-vy, vx]) / speed
+        across_std = float(np.sqrt(across @ P[3:5, 3:5] @ across))
+        if speed < 5.0 * across_std:
+            return h, Ph  # the direction is not known well enough to say anything
         # The same velocity error enters every fix's pseudo-measurement (it is not white):
         # inflated threefold, at least 0.03 rad, it steadies the heading without overruling it.
-        std = max(3.0 * float(np.sqrt(across @ P[3:5, 3:5] @ across)) / speed, 0.03)
+        std = max(3.0 * across_std / speed, 0.03)
         direction = float(np.arctan2(vy, vx))
         if abs(wrap_angle(direction - h[0])) > np.pi / 2:
             direction = float(wrap_angle(direction + np.pi))

@@ -69,9 +69,9 @@ class GroundStation:
                                for d in scenario.drones])
         self.formation = FormationPlan(scenario, self.radii)
         weights = None
-        if self.method.leader_priority:
+        if self.method.leader_yield_weight < 1.0:
             weights = np.ones(self.n)
-            weights[self.leader] = 0.0
+            weights[self.leader] = self.method.leader_yield_weight
         self.planner = ApfPlanner(scenario.planner, self.radii, yield_weights=weights)
         self.estimator = make_estimator(
             self.method.estimator, scenario.estimator,

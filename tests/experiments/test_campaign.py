@@ -100,3 +100,19 @@ def test_bad_campaign_arguments_exit_2_with_one_line(tmp_path, capsys, args, fie
 def test_resume_of_a_folder_that_is_no_campaign_is_refused(tmp_path, capsys):
     assert main(["campaign", "--resume", str(tmp_path)]) == 2
     assert "not a campaign folder" in capsys.readouterr().err
+
+
+def test_the_local_pool_recycles_its_workers_and_runs_every_trial_once():
+    """Workers are replaced every `tasks_per_worker` trials (rounds of fresh pools): here one
+    trial per worker, so 5 trials on 2 workers take 3 pools. CPython 3.11's own
+    max_tasks_per_child hung once all workers reached it together (at 200 trials)."""
+    from swarmhive.experiments.campaign import plan_jobs, run_local
+
+    scenario = load_scenario().with_overrides(**{"start.distance_behind_m": [1.0, 1.0]})
+    jobs = plan_jobs(["paper"], [0.0], 5, 0, None)
+    done = []
+    run_local(scenario.model_dump(mode="json"), jobs, done.append, workers=2,
+              trajectory_keys=set(), tasks_per_worker=1)
+    assert sorted(r["seed"] for r in done) == sorted(j.seed for j in jobs)
+    assert all(r["outcome"] == "landed" for r in done)
+    assert len({r["_worker_pid"] for r in done}) >= 3  # three rounds, fresh processes each

@@ -85,6 +85,7 @@ def run_job(scenario_doc: dict, job: TrialJob, record_trajectory: bool = False) 
             flown = apply_fault_profile(flown, job.faults, job.seed)
         record = run_trial(flown, job.method, job.seed, recording=recording)
         record["trial_index"] = job.index
+        record["_worker_pid"] = os.getpid()  # private (not written): which process flew it
         if job.faults is not None:
             record["faults"] = job.faults
             record["fault_kinds"] = kinds
@@ -162,30 +163,36 @@ Executor = Callable[[dict, list[TrialJob], Callable[[dict], None]], None]
 
 
 def run_local(scenario_doc: dict, jobs: list[TrialJob], on_done: Callable[[dict], None],
-              workers: int, trajectory_keys: set) -> None:
-    """A process pool over `workers` cores (1: in this process)."""
+              workers: int, trajectory_keys: set,
+              tasks_per_worker: int = WORKER_TASKS) -> None:
+    """A process pool over `workers` cores (1: in this process).
+
+    Workers are recycled: the jobs run in rounds of `workers x tasks_per_worker`, each on a
+    fresh pool, which keeps a long campaign's native memory flat (each trial leaves ~0.1 MiB
+    in a worker). Not with `max_tasks_per_child`: on CPython 3.11 a pool whose workers all
+    reach it together spawns no replacements and the campaign hangs (it did at 200 trials)."""
     if workers <= 1:
         for job in jobs:
             on_done(run_job(scenario_doc, job, job.key in trajectory_keys))
         return
     # forkserver, not fork: a process forked from one that runs threads (a Dask client, a
-    # progress bar, OpenCV's pool) can inherit a held lock and hang. Recycling workers keeps a
-    # long campaign's native memory flat (each trial leaves ~0.1 MiB in a worker).
+    # progress bar, OpenCV's pool) can inherit a held lock and hang.
     context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                             max_tasks_per_child=WORKER_TASKS) as pool:
-        pending = {pool.submit(run_job, scenario_doc, job, job.key in trajectory_keys)
-                   for job in jobs}
-        try:
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    on_done(future.result())
-        except BaseException:
-            for future in pending:
-                future.cancel()
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+    per_round = workers * max(1, int(tasks_per_worker))
+    for start in range(0, len(jobs), per_round):
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            pending = {pool.submit(run_job, scenario_doc, job, job.key in trajectory_keys)
+                       for job in jobs[start:start + per_round]}
+            try:
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        on_done(future.result())
+            except BaseException:
+                for future in pending:
+                    future.cancel()
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
 
 
 def run_dask(scenario_doc: dict, jobs: list[TrialJob], on_done: Callable[[dict], None],

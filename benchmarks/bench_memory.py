@@ -31,6 +31,18 @@ def _lines(path: Path) -> int:
         return 0
 
 
+def _role(process: psutil.Process) -> str:
+    try:
+        command = " ".join(process.cmdline())
+    except psutil.Error:
+        return "worker"
+    if "resource_tracker" in command:
+        return "tracker"
+    if "forkserver import main" in command and process.children():
+        return "forkserver"
+    return "worker"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=1000, help="total trials (4 speeds)")
@@ -57,7 +69,10 @@ def main() -> int:
         while campaign.poll() is None:
             done = _lines(args.out / "trials.jsonl")
             try:
-                processes = [(parent, "campaign")] + [(c, "worker") for c in parent.children()]
+                # Pool workers are children of the forkserver, which is the campaign's child:
+                # every descendant counts; the forkserver and resource tracker are labelled.
+                processes = [(parent, "campaign")] + [
+                    (c, _role(c)) for c in parent.children(recursive=True)]
                 for process, role in processes:
                     row = (round(time.perf_counter() - started, 1), done, process.pid, role,
                            round(process.memory_info().rss / 2**20, 2))

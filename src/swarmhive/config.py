@@ -229,10 +229,11 @@ class PlannerSpec(StrictModel):
     # Closing speed of a pair capped so both can stop, each braking at this share of max_accel.
     braking_accel_fraction: Annotated[float, Field(gt=0, le=1)] = 0.5
     # The drones' lag in following a velocity setpoint (s), which the braking cap allows for:
-    # the onboard velocity loop (kp_vel = 4.6 1/s) behind a 30 ms motor and attitude response
-    # follows a step with ~0.15-0.2 s delay (tests/sim: a closing pair kept closing ~0.15 s
-    # after its commanded velocity reversed). 0 = the instant-response cap.
-    response_time_s: NonNegativeFloat = 0.15
+    # the onboard velocity loop (1 / kp_vel = 0.22 s) behind the attitude loop (1 / kp_att =
+    # 0.125 s) and the 30 ms motors. Measured in flight: a Crazyflie told to reverse kept its
+    # old velocity 0.25-0.3 s (mixed-fault seed 100, static). 0.15 s left contacts on the
+    # circle and among ten drones (one trial in 20 each); 0.3 s none. 0 = instant response.
+    response_time_s: NonNegativeFloat = 0.3
     # The onboard position loop's gain (ControllerGains.kp_pos, 1/s): a position setpoint d
     # metres ahead of a drone adds kp_pos d to the velocity it flies, which the cap counts.
     tracking_gain_per_s: NonNegativeFloat = 2.0

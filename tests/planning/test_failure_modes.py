@@ -24,11 +24,13 @@ def _behind_blocker(goal_x: float):
 def test_stiff_equilibrium_oscillation_is_detected_and_damped() -> None:
     # 3 m of attraction (force 5.5) balanced against the stiff repulsion a few cm from the
     # leader: at 50 Hz the step overshoots, the velocity chatters. Escape off to isolate it.
+    # Ideal points follow at once: no response time for the braking cap to allow for.
     start, goals = _behind_blocker(3.0)
-    undamped = fly(start, goals, RADII, PlannerSpec(oscillation_damping=1.0, escape_gain=0.0),
+    undamped = fly(start, goals, RADII,
+                   PlannerSpec(oscillation_damping=1.0, escape_gain=0.0, response_time_s=0.0),
                    duration_s=10.0, active=ONLY_FIRST)
-    damped = fly(start, goals, RADII, PlannerSpec(escape_gain=0.0), duration_s=10.0,
-                 active=ONLY_FIRST)
+    damped = fly(start, goals, RADII, PlannerSpec(escape_gain=0.0, response_time_s=0.0),
+                 duration_s=10.0, active=ONLY_FIRST)
     assert any(out.oscillating[0] for out in undamped.outputs)  # detection works with it off
     assert any(out.oscillating[0] for out in damped.outputs)
     def settled_rms(flight):  # m/s, last 6 s along the line

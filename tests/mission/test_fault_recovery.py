@@ -61,3 +61,43 @@ def test_retired_drone_over_a_static_pad_lands_in_place_at_once():
     health.update(1.0, np.array([1.0, 1.0, 0.0]), positions, None, np.ones(3, bool),
                   np.zeros(2), np.zeros(2))
     assert health.retirements[2].move_s == 0.0
+
+
+def _frames(paths, t0=0.0, dt=0.01, hidden=()):
+    """MocapFrames of drones flying `paths` (list over time of (N,3)); `hidden` frame indices
+    carry no valid sample (a dropout)."""
+    from swarmhive.mission.interface import MocapFrame
+    frames = []
+    for k, p in enumerate(paths):
+        n = len(p)
+        valid = np.full(n, k not in hidden)
+        frames.append(MocapFrame(t0 + k * dt, np.array(p, float), np.tile([0, 0, 0, 1.0], (n, 1)),
+                                 valid))
+    return frames
+
+
+def test_a_swapped_pair_reappearing_after_a_dropout_is_rejected_but_real_flight_is_not():
+    """Two drones 0.28 m apart fly +x at 1.2 m/s; a 0.2 s dropout hides them, and they come
+    back with their rows exchanged. 0.28 m in 0.2 s is within the 4 m/s jump gate, but a
+    sideways step their velocities could not have made: the kinematic gate rejects it.
+    The same flight unswapped, and a hard 3.6 m/s^2 turn, pass."""
+    def path(k, swap=False):
+        x = 1.2 * 0.01 * k
+        rows = [[x, 0.0, 1.0], [x, 0.28, 1.0]]
+        return rows[::-1] if swap else rows
+
+    hidden = range(20, 40)
+    for swap, expect in ((False, 0), (True, 2)):
+        health = SwarmHealth(2, 0.3, keep_out_m=1.0, pad_safe_m=0.3, noisy_mocap=True)
+        for frame in _frames([path(k, swap and k >= 40) for k in range(60)], hidden=hidden):
+            health.screen(frame, np.ones(2, bool))
+        if expect:
+            assert health.mocap_rejected >= expect  # both rows, at their reappearance
+        else:
+            assert health.mocap_rejected == 0
+    turning = SwarmHealth(1, 0.3, keep_out_m=1.0, pad_safe_m=0.3, noisy_mocap=True)
+    t = np.arange(200) * 0.01  # a 1 m/s drone turning on a 0.28 m radius: 3.6 m/s^2
+    circle = [[[0.28 * np.sin(ti / 0.28), 0.28 * (1 - np.cos(ti / 0.28)), 1.0]] for ti in t]
+    for frame in _frames(circle, hidden=range(100, 120)):
+        turning.screen(frame, np.ones(1, bool))
+    assert turning.mocap_rejected == 0

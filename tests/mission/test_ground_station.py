@@ -103,14 +103,20 @@ def test_swarm_pushed_out_of_threshold_during_descent_climbs_back_to_track(scena
     world = KinematicWorld(scenario, start_line(scenario))
     gs = GroundStation(scenario, "paper")
     dt = 1.0 / scenario.mission.control_rate_hz
-    t, gust_from = 0.0, None
+    t, gust = 0.0, {"from": None}
+    step = world._step
+
+    def gusty_step():  # a gust drives the swarm back at 3 m/s for 0.4 s, inside the world's
+        step()         # own steps (a push between mocap frames would read as a jump)
+        if gust["from"] is not None and 0.0 <= world.t - gust["from"] < 0.4:
+            world.positions[:, 0] -= 3.0 * world.dt
+
+    world._step = gusty_step
     while not gs.finished and t < 90:
         t += dt
         command = gs.tick(world.advance(t))
-        if gs.phase == Phase.DESCEND and gust_from is None and t - gs.phase_since > 0.2:
-            gust_from = t
-        if gust_from is not None and t - gust_from < 0.4:
-            world.positions[:, 0] -= 3.0 * dt  # a gust drives the swarm back at 3 m/s
+        if gs.phase == Phase.DESCEND and gust["from"] is None and t - gs.phase_since > 0.2:
+            gust["from"] = t
         world.send(command)
     phases = [c.phase for c in gs.log.phases]
     descend = phases.index(Phase.DESCEND)

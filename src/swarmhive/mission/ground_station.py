@@ -107,7 +107,7 @@ class GroundStation:
 
     def _ingest(self, obs: Observations) -> None:
         for frame in obs.mocap:
-            self.mocap.add(self.health.screen(frame))
+            self.mocap.add(self.health.screen(frame, ~self.cut))
         for det in obs.detections:
             if det.tag_id != self.scenario.tag.tag_id:
                 self.log.rejected_detections += 1

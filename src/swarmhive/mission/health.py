@@ -56,6 +56,13 @@ LINK_HOLD_S = 0.1
 # profile); 4 m/s over the sample interval, plus noise margin, is beyond any real motion.
 MAX_PLAUSIBLE_SPEED_MPS = 4.0
 JUMP_MARGIN_M = 0.03
+# ... and a sample must lie (horizontally) where the drone's last accepted velocity could have
+# taken it: no drone here accelerates by more than 8 m/s^2 (a Crazyflie's thrust margin,
+# (T/W - 1) g; its tilt limit allows 3.6 m/s^2 sideways). A swapped pair that reappears after
+# a dropout is only its spacing away, under MAX_PLAUSIBLE_SPEED_MPS, but nowhere its velocity
+# was heading (mixed-fault seed 1049: the leader flown on a follower's pose, a contact).
+MAX_PLAUSIBLE_ACCEL_MPS2 = 8.0
+VELOCITY_SMOOTHING = 0.5  # weight of each new sample's velocity in the running estimate
 FROZEN_FRAMES = 10  # identical poses in a row (0.1 s at 100 Hz) from a noisy system: frozen
 FROZEN_SETPOINT_GAP_M = 0.05  # ... while the drone's setpoint is at least this far from it
 BLIND_DESCENT_MPS = 0.3  # a blind landing's descent rate: slow enough to touch down softly
@@ -99,6 +106,7 @@ class SwarmHealth:
         self.retired = np.zeros(self.n, dtype=bool)
         self._accepted_p = np.full((self.n, 3), np.nan)
         self._accepted_t = np.full(self.n, -np.inf)
+        self._accepted_v = np.zeros((self.n, 3))
         self._repeats = np.zeros(self.n, dtype=int)
         self._link_lost_since = np.full(self.n, np.nan)
         self._setpoints: np.ndarray | None = None
@@ -108,14 +116,24 @@ class SwarmHealth:
 
     # --- gates ------------------------------------------------------------------------------
 
-    def screen(self, frame: MocapFrame) -> MocapFrame:
-        """The frame with implausible samples (jumps, frozen poses) marked invalid."""
+    def screen(self, frame: MocapFrame, flown: np.ndarray | None = None) -> MocapFrame:
+        """The frame with implausible samples (jumps, frozen poses) marked invalid. `flown`
+        (N,) bool: the drones still flown (motors on); only their samples must follow their
+        velocity (a touchdown's slide on the pad moves a cut drone a few cm at once)."""
         valid = frame.valid.copy()
         p = frame.positions
         dt = frame.t_capture - self._accepted_t
         seen = np.isfinite(self._accepted_p[:, 0])
-        jump = np.linalg.norm(p - np.where(seen[:, None], self._accepted_p, p), axis=1)
+        last = np.where(seen[:, None], self._accepted_p, p)
+        jump = np.linalg.norm(p - last, axis=1)
         jumped = seen & (jump > MAX_PLAUSIBLE_SPEED_MPS * dt + JUMP_MARGIN_M)
+        span = np.where(np.isfinite(dt), dt, 0.0)
+        # Horizontal only: touching down stops a drone's fall within a sample, legitimately.
+        course = (p - (last + self._accepted_v * span[:, None]))[:, :2]
+        off_course = np.sqrt(np.einsum("nk,nk->n", course, course))
+        steered = np.ones(self.n, bool) if flown is None else np.asarray(flown, bool)
+        jumped |= seen & steered & (
+            off_course > 0.5 * MAX_PLAUSIBLE_ACCEL_MPS2 * span**2 + JUMP_MARGIN_M)
         same = seen & np.all(p == self._accepted_p, axis=1)
         self._repeats = np.where(valid & same, self._repeats + 1, 0)
         frozen = self._repeats >= FROZEN_FRAMES
@@ -131,6 +149,10 @@ class SwarmHealth:
         self._frozen |= valid & frozen
         self.mocap_rejected += int(bad.sum())
         valid &= ~bad
+        moved = valid & seen & (span > 0)
+        if moved.any():
+            sample_v = (p[moved] - self._accepted_p[moved]) / span[moved, None]
+            self._accepted_v[moved] += VELOCITY_SMOOTHING * (sample_v - self._accepted_v[moved])
         self._accepted_p[valid] = p[valid]
         self._accepted_t[valid] = frame.t_capture
         if not bad.any():

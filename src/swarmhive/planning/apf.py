@@ -277,19 +277,14 @@ class ApfPlanner:
 
         scale = fm.metric_scale(spec.vertical_stretch)
         cutoff = max(spec.d0_m, spec.safety_clearance_m) + 2.0 * radii.max()
-        # The braking cap must see every pair that could close faster than it can brake:
-        # beyond a gap of v_max^2 / a_brake even a head-on pair at 2 v_max is within its limit.
         brake = spec.braking_accel_fraction * spec.max_accel_mps2
-        reaction = 2.0 * spec.max_velocity_mps * spec.response_time_s
-        cap_cutoff = max(cutoff, spec.safety_clearance_m + spec.max_velocity_mps**2 / brake
-                         + reaction + 2.0 * radii.max())
         anchors = np.where(active[:, None], goals, positions)
         # Goals conflict only within the safety clearance of another body.
         anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + 2.0 * radii.max(), scale)
         anchors, unreachable = fm.resolve_unreachable(
             anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
         )
-        pairs = candidate_pairs(positions, cap_cutoff, scale)
+        pairs = candidate_pairs(positions, cutoff, scale)
         _, attraction, repulsion, geometry = _field(
             positions, anchors, radii, spec, anchors, pairs, self.yield_weights
         )
@@ -323,8 +318,10 @@ class ApfPlanner:
         # together closes faster than the cap allowed; its correction is then taken off v.
         pull = np.where(active[:, None],
                         spec.tracking_gain_per_s * (self._model + velocity * dt - positions), 0.0)
-        gap = geometry.clearance - spec.safety_clearance_m
         response = spec.response_time_s
+        geometry = self._cap_pairs(positions, velocity + pull, measured_velocities, geometry,
+                                   cutoff, brake, scale)
+        gap = geometry.clearance - spec.safety_clearance_m
         if measured_velocities is not None:
             measured = np.asarray(measured_velocities, dtype=float).reshape(n, 3)
             closing = -np.einsum("pk,pk->p", geometry.grad,
@@ -351,6 +348,25 @@ class ApfPlanner:
             oscillating=self._oscillating.copy(), local_minimum=local_minimum,
             unreachable=unreachable & active, goals=anchors,
         )
+
+    def _cap_pairs(self, positions, aimed, measured, field_geometry: PairGeometry,
+                   field_cutoff: float, brake: float, scale) -> PairGeometry:
+        """Every pair the braking cap must see this tick. A pair closes at most at twice the
+        fastest aimed speed v; beyond a gap of 2 v tau + v^2 / a_brake (the cap's limit there
+        is 2 v), and the measured closing's 2 v_measured tau on top, no pair can exceed its
+        limit. The cut-off follows this tick's speeds, not the planner's maximum: a settled
+        swarm pays for its neighbours, not for 1.5 m of worst case."""
+        spec = self.spec
+        v = float(fm.row_norm(aimed).max(initial=0.0))
+        v_measured = 0.0 if measured is None else float(
+            fm.row_norm(np.asarray(measured, float).reshape(-1, 3)).max(initial=0.0))
+        tau = spec.response_time_s
+        cutoff = (spec.safety_clearance_m + 2.0 * self.radii.max() + 2.0 * v * tau + v * v / brake
+                  + 2.0 * v_measured * tau)
+        if cutoff <= field_cutoff:
+            return field_geometry
+        pairs = candidate_pairs(positions, cutoff, scale)
+        return pair_geometry(positions, self.radii, pairs, scale)
 
     def _update_escape(self, positions, goals, feed_forward, active, dt) -> np.ndarray:
         """Local minimum: the last setpoint barely moved the agent relative to its goal's own

@@ -268,6 +268,10 @@ class EstimatorSpec(StrictModel):
     # Tag position error, 1 sigma per axis: 0.4 cm at 2 m to 3-4 cm at 4 m (DESIGN.md section 6).
     measurement_std_m: PositiveFloat = 0.02
     predicted_measurement_std_m: PositiveFloat = 0.06  # optical-flow carried poses drift
+    # The flow carries the tag's outline as an image-plane rigid motion: the heading it reports
+    # is the last detection's, turned only in the image plane. Trusted like a detection's, a
+    # run of them at close range turned a static pad's heading 36 degrees (line seed 4).
+    predicted_measurement_yaw_std_rad: PositiveFloat = 0.3
     measurement_yaw_std_rad: PositiveFloat = 0.05  # about 3 degrees from the tag's rotation
     # When the mission gives a measurement's range r (camera to tag, m), its noise grows with it:
     # std = max(floor, slope (r - offset)) per axis, and the same for yaw. Fitted to the

@@ -95,11 +95,13 @@ def measurement_std(measurement: PlatformMeasurement, spec: EstimatorSpec) -> fl
 
 def measurement_yaw_std(measurement: PlatformMeasurement, spec: EstimatorSpec) -> float:
     """Heading noise of a measurement, 1 sigma (rad): from its range when known, else the
-    configured constant."""
+    configured constant, and never below the optical-flow bound for a predicted pose."""
     if measurement.range_m is None:
-        return spec.measurement_yaw_std_rad
-    return max(spec.range_yaw_std_floor_rad,
-               spec.range_yaw_std_slope * (measurement.range_m - spec.range_std_offset_m))
+        std = spec.measurement_yaw_std_rad
+    else:
+        std = max(spec.range_yaw_std_floor_rad,
+                  spec.range_yaw_std_slope * (measurement.range_m - spec.range_std_offset_m))
+    return max(std, spec.predicted_measurement_yaw_std_rad) if measurement.predicted else std
 
 
 def invalid_estimate(t: float) -> PlatformEstimate:

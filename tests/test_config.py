@@ -69,3 +69,82 @@ def test_overrides_are_validated():
     assert scenario.with_overrides(**{"robot.path.speed_mps": 1.5}).robot.path.speed_mps == 1.5
     with pytest.raises(ScenarioError, match="robot.path.speed_mps"):
         scenario.with_overrides(**{"robot.path.speed_mps": -1.0})
+
+
+def test_a_scenario_with_a_base_gives_only_its_changes(tmp_path):
+    """`base: paper` and one changed key: the rest is the paper's, mappings merge key by key
+    and a list replaces the base's list."""
+    (tmp_path / "mine.yaml").write_text(
+        "base: paper\nname: mine\nrobot: {path: {kind: circle}}\n"
+        "drones:\n  - {name: solo, role: leader, vehicle: leader262}\n"
+        "pad: {layout: line}\n")
+    mine = load_scenario(tmp_path / "mine.yaml")
+    paper = load_scenario()
+    assert mine.name == "mine" and mine.robot.path.kind == "circle"
+    assert mine.robot.path.accel_mps2 == paper.robot.path.accel_mps2  # merged, not replaced
+    assert [d.name for d in mine.drones] == ["solo"]  # a list replaces
+    assert mine.vehicles == paper.vehicles and mine.planner == paper.planner
+
+
+def test_a_base_file_is_found_beside_the_file_that_names_it(tmp_path):
+    folder = tmp_path / "lab"
+    folder.mkdir()
+    (folder / "ours.yaml").write_text("base: paper\nname: ours\nmission: {time_limit_s: 30}\n")
+    (folder / "windy.yaml").write_text("base: ours.yaml\nname: windy\n"
+                                       "wind: {mean_mps: [1.0, 0.0, 0.0]}\n")
+    windy = load_scenario(folder / "windy.yaml")
+    assert windy.mission.time_limit_s == 30 and windy.wind.mean_mps == (1.0, 0.0, 0.0)
+
+
+def test_a_loop_of_bases_is_a_one_line_error(tmp_path):
+    (tmp_path / "a.yaml").write_text("base: b.yaml\nname: a\n")
+    (tmp_path / "b.yaml").write_text("base: a.yaml\nname: b\n")
+    with pytest.raises(ScenarioError, match=r"^base: scenarios form a loop") as caught:
+        load_scenario(tmp_path / "a.yaml")
+    assert "\n" not in str(caught.value)
+
+
+def test_a_missing_base_names_the_file(tmp_path):
+    (tmp_path / "a.yaml").write_text("base: nowhere.yaml\nname: a\n")
+    with pytest.raises(ScenarioError, match=r"nowhere\.yaml: cannot read the file"):
+        load_scenario(tmp_path / "a.yaml")
+
+
+def test_shipped_scenarios_are_their_differences_from_the_paper():
+    """Each shipped scenario other than the paper's says `base: paper` and is much shorter."""
+    import yaml
+
+    from swarmhive.config import shipped_scenarios, shipped_text
+
+    paper_lines = len(default_scenario_text().splitlines())
+    for name in shipped_scenarios():
+        if name == "paper":
+            continue
+        text = shipped_text(name)
+        assert yaml.safe_load(text)["base"] == "paper", name
+        assert len(text.splitlines()) < paper_lines / 2, name
+        load_scenario(name)
+
+
+def test_ground_station_config_holds_no_world():
+    """The ground station's half of a scenario has none of the world's sections, and the
+    world's half none of the ground station's."""
+    from swarmhive.config import GroundStationConfig, WorldSpec
+
+    scenario = load_scenario("wind")
+    config = scenario.ground_station
+    world_only = {"robot", "wind", "faults", "sim", "start", "mocap", "link", "firmware"}
+    assert not world_only & set(GroundStationConfig.model_fields)
+    assert not set(GroundStationConfig.model_fields) & set(WorldSpec.model_fields)
+    assert config.platform.max_speed_mps == 1.5  # the declared prior, not the robot's speed
+    assert scenario.world.wind.mean_mps == (-2.6, -1.5, 0.0)
+    # Every scenario field belongs to one half (name and description aside).
+    halves = set(GroundStationConfig.model_fields) | set(WorldSpec.model_fields)
+    assert set(type(scenario).model_fields) - halves == {"description"}
+
+
+def test_overlapping_explicit_slots_are_rejected():
+    document = _paper_document()
+    document["pad"] = {"slots_xy": [[0.0, 0.0], [0.0, 0.1], [0.0, -0.28]]}
+    with pytest.raises(ScenarioError, match=r"^pad: slots .* apart are closer"):
+        parse_scenario(document)

@@ -32,7 +32,7 @@ class BadInput(Exception):
     """Bad input at the edge: printed as one line, exit code 2."""
 
 
-def _load(path: Path | None) -> Scenario:
+def _load(path: Path | str | None) -> Scenario:
     try:
         return load_scenario(path)
     except ScenarioError as err:
@@ -92,17 +92,34 @@ def _speed_override(scenario: Scenario, speed: float | None) -> Scenario:
 
 @scenario_app.command("show")
 def scenario_show(
-    scenario: Annotated[Path | None, typer.Option(help="A scenario file; default: the paper's.")]
-    = None,
+    name: Annotated[str | None, typer.Argument(
+        help="A shipped scenario (e.g. circle) or a file; default: the paper's.")] = None,
+    scenario: Annotated[Path | None, typer.Option(help="Same as NAME, as an option.")] = None,
+    resolved: Annotated[bool, typer.Option(
+        "--resolved", help="Print every field, its bases applied, instead of the file.")] = False,
 ) -> None:
-    """Print a scenario as YAML (the embedded paper scenario by default): edit a copy."""
-    if scenario is None:
-        sys.stdout.write(default_scenario_text())
+    """Print a scenario as YAML: the file as written (edit a copy), or with --resolved the full
+    scenario it loads to."""
+    if name is not None and scenario is not None:
+        raise BadInput("scenario show: give NAME or --scenario, not both")
+    source = name if name is not None else (str(scenario) if scenario is not None else None)
+    loaded = _load(source)  # checked either way: never print a file that does not load
+    if not resolved:
+        sys.stdout.write(_scenario_text(source))
         return
     import yaml
 
-    loaded = _load(scenario)
     sys.stdout.write(yaml.safe_dump(loaded.model_dump(mode="json"), sort_keys=False))
+
+
+def _scenario_text(source: str | None) -> str:
+    from swarmhive.config import shipped_scenarios, shipped_text
+
+    if source is None:
+        return default_scenario_text()
+    if not Path(source).exists() and source in shipped_scenarios():
+        return shipped_text(source)
+    return Path(source).read_text()
 
 
 @scenario_app.command("check")
@@ -140,7 +157,7 @@ def fly(
         from swarmhive.logs.recorder import FlightLogFile
 
         # The flight log of a real flight: what `swarmhive replay` reruns.
-        log_file = FlightLogFile(out, [d.name for d in loaded.drones])
+        log_file = FlightLogFile(out, loaded, method)
         try:
             fly_hardware(loaded, method, out, crazyflies, mocap, camera, dry_run, quiet,
                          tick_sink=log_file)

@@ -163,18 +163,18 @@ def test_flow_predicted_measurement_moves_estimate_less() -> None:
 def test_confident_only_after_convergence_and_while_fresh() -> None:
     spec = EstimatorSpec()
     estimator = KalmanPlatformEstimator(spec)
-    assert not estimator.confident(spec.confidence_std_m)  # nothing seen yet
+    assert not estimator.confident(0.05)  # nothing seen yet
     estimator.update(PlatformMeasurement(0.0, [0.0, 0.0, 0.7], 0.0))
     # Unknown velocity (3 m/s prior): 0.3 s ahead the std is far beyond 5 cm.
-    assert not estimator.confident(spec.confidence_std_m, t_now=0.3)
+    assert not estimator.confident(0.05, t_now=0.3)
     truth = straight_line((1.0, 0.0))
     for arrival in measurement_stream(truth, np.random.default_rng(6), 3.0):
         estimator.update(arrival.measurement)
-    assert estimator.confident(spec.confidence_std_m)
-    assert estimator.confident(spec.confidence_std_m, t_now=3.0)
+    assert estimator.confident(0.05)
+    assert estimator.confident(0.05, t_now=3.0)
     assert estimator.estimate(3.0).horizontal_std_m < 0.04
     stale = estimator.estimate(3.0 + spec.max_prediction_s + 0.1)
-    assert not stale.valid and not stale.confident(spec.confidence_std_m)
+    assert not stale.valid and not stale.confident(0.05)
 
 
 def test_estimates_are_reproducible_and_reset_forgets() -> None:

@@ -122,10 +122,13 @@ def test_fault_table_counts_each_fault_of_a_mixed_trial():
 
 
 def test_blind_landing_moves_out_of_the_robot_disc_then_descends_and_cuts():
-    from swarmhive.mission.health import BLIND_DESCENT_MPS, BLIND_MOVE_MPS, SwarmHealth
+    from swarmhive.config import HealthSpec
+    from swarmhive.mission.health import SwarmHealth
     from swarmhive.mission.interface import Mode, SwarmCommand
 
-    health = SwarmHealth(3, 0.3, keep_out_m=0.9)
+    spec = HealthSpec()
+    blind_descent_mps, blind_move_mps = spec.blind_descent_mps, spec.blind_move_mps
+    health = SwarmHealth(3, spec, keep_out_m=0.9)
     positions = np.array([[-0.3, 0.0, 1.0], [-0.3, 0.28, 1.0], [-3.0, -0.28, 1.0]])
     last_seen = np.array([1.0, 0.5, 0.5])  # drones 1 and 2 unseen for 0.5 s
     newly = health.update(1.0, last_seen, positions, None, np.ones(3, bool),
@@ -135,8 +138,8 @@ def test_blind_landing_moves_out_of_the_robot_disc_then_descends_and_cuts():
     assert np.hypot(*spot) == pytest.approx(0.9)  # pushed radially to the keep-out circle
     assert np.allclose(health.retirements[2].spot, positions[2, :2])  # already clear: in place
     hover = SwarmCommand.hold(0.0, np.full(3, Mode.FULL_STATE), positions, np.zeros(3))
-    move_s = float(np.hypot(*(spot - positions[1, :2]))) / BLIND_MOVE_MPS
-    for t, z_drop in ((1.0 + move_s, 0.0), (1.0 + move_s + 1.0, BLIND_DESCENT_MPS)):
+    move_s = float(np.hypot(*(spot - positions[1, :2]))) / blind_move_mps
+    for t, z_drop in ((1.0 + move_s, 0.0), (1.0 + move_s + 1.0, blind_descent_mps)):
         command = health.override(SwarmCommand(t, hover.modes, hover.positions, hover.velocities,
                                                hover.accelerations, hover.yaws), np.zeros(3))
         assert np.allclose(command.positions[1, :2], spot, atol=1e-9)

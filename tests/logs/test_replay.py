@@ -64,9 +64,9 @@ def test_recorder_log_of_any_backend_loop_replays_identically(tmp_path: Path) ->
     tick sink), here on the simulator for 3 s: take-off, search, tag found."""
     positions, yaws = start_positions(PAPER, np.random.default_rng(1))
     backend = SimBackend(PAPER, 1, positions, yaws)
-    gs = GroundStation(PAPER, "paper")
+    gs = GroundStation(PAPER.ground_station, "paper")
     with FlightLog(tmp_path / "loop.mcap", NAMES) as log:
-        recorder = GroundStationRecorder(log)
+        recorder = GroundStationRecorder(log, PAPER, "paper")
         for k in range(1, 151):  # 50 Hz
             obs = backend.advance(k * 0.02)
             command = gs.tick(obs)
@@ -177,12 +177,12 @@ def test_flight_log_file_writes_nothing_until_a_tick_and_keeps_the_log_of_a_fail
     replayable flight.mcap, put in place, for one that raised after some ticks."""
     from swarmhive.logs.recorder import FlightLogFile
 
-    never = FlightLogFile(tmp_path / "never", NAMES)
+    never = FlightLogFile(tmp_path / "never", PAPER, "paper")
     assert never.finish() is None and not (tmp_path / "never").exists()
     positions, yaws = start_positions(PAPER, np.random.default_rng(2))
     backend = SimBackend(PAPER, 2, positions, yaws)
-    gs = GroundStation(PAPER, "paper")
-    sink = FlightLogFile(tmp_path / "run", NAMES)
+    gs = GroundStation(PAPER.ground_station, "paper")
+    sink = FlightLogFile(tmp_path / "run", PAPER, "paper")
     with pytest.raises(RuntimeError):
         try:
             for k in range(1, 51):

@@ -14,7 +14,7 @@ from tests.mission.kinematic_world import KinematicWorld, start_line
 
 def fly_recording(world, gs, max_t=60.0):
     """Fly; per tick (t, phase, leader distance to its goal, goals (N,3))."""
-    dt = 1.0 / gs.scenario.mission.control_rate_hz
+    dt = 1.0 / gs.config.mission.control_rate_hz
     t, trace = 0.0, []
     while not gs.finished and t < max_t:
         t += dt
@@ -36,7 +36,7 @@ def follower_spread(goals, gs):
 def test_the_formation_opens_on_the_approach_and_closes_to_the_pad_slots_on_arrival():
     scenario = load_scenario()
     world = KinematicWorld(scenario, start_line(scenario, distance_m=4.0), robot_speed_mps=1.0)
-    gs = GroundStation(scenario, "predictive")
+    gs = GroundStation(scenario.ground_station, "predictive")
     trace = fly_recording(world, gs)
     spread = scenario.methods["predictive"].approach_spread
     far = [follower_spread(g, gs) for _, phase, d, g in trace if phase == Phase.TRACK and d > 1.5]
@@ -44,7 +44,7 @@ def test_the_formation_opens_on_the_approach_and_closes_to_the_pad_slots_on_arri
     assert far and np.allclose(far, 1.0 + spread, rtol=1e-6)
     assert descent and np.allclose(descent, 1.0, rtol=1e-6)
     assert gs.phase == Phase.LANDED
-    paper = GroundStation(scenario, "paper")  # the paper's fixed slots throughout
+    paper = GroundStation(scenario.ground_station, "paper")  # the paper's fixed slots throughout
     paper_trace = fly_recording(KinematicWorld(scenario, start_line(scenario, distance_m=4.0),
                                                robot_speed_mps=1.0), paper)
     assert all(follower_spread(g, paper) == pytest.approx(1.0)
@@ -60,7 +60,7 @@ def test_while_the_tag_is_lost_only_the_predictive_method_follows_the_predicted_
 
     world = KinematicWorld(scenario, start_line(scenario, distance_m=3.0), occluded=occluded,
                            robot_speed_mps=1.0)
-    gs = GroundStation(scenario, method)
+    gs = GroundStation(scenario.ground_station, method)
     trace = fly_recording(world, gs)
     hold = [(t, g[gs.leader]) for t, phase, _, g in trace if phase == Phase.HOLD]
     assert len(hold) > 10
@@ -77,14 +77,14 @@ def test_a_stale_track_neither_starts_nor_continues_a_descent():
     """Confidence is judged on the estimate predicted to now: once the fixes stop, its
     covariance grows, and the predictive method neither descends on it nor keeps descending."""
     scenario = load_scenario()
-    first = GroundStation(scenario, "predictive")
+    first = GroundStation(scenario.ground_station, "predictive")
     fly_recording(KinematicWorld(scenario, start_line(scenario), robot_speed_mps=1.0), first)
     t_descend = next(c.t for c in first.log.phases if c.phase == Phase.DESCEND)
 
     def occluded(t):  # the tag vanishes just before the descent would have begun
         return t_descend - 0.3 < t < t_descend + 0.7
 
-    gs = GroundStation(scenario, "predictive")
+    gs = GroundStation(scenario.ground_station, "predictive")
     world = KinematicWorld(scenario, start_line(scenario), occluded=occluded,
                            robot_speed_mps=1.0)
     trace = fly_recording(world, gs)

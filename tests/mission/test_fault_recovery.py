@@ -5,19 +5,20 @@ retired over a moving pad only once the robot has passed."""
 import numpy as np
 import pytest
 
-from swarmhive.mission.health import (
-    BLIND_DESCENT_MPS,
-    BLIND_PASS_MARGIN_S,
-    LINK_FAILSAFE_S,
-    SwarmHealth,
-)
+from swarmhive.config import HealthSpec
+from swarmhive.mission.health import SwarmHealth
 from swarmhive.mission.interface import Mode, SwarmCommand
+
+SPEC = HealthSpec()
+BLIND_DESCENT_MPS = SPEC.blind_descent_mps
+BLIND_PASS_MARGIN_S = SPEC.blind_pass_margin_s
+LINK_FAILSAFE_S = SPEC.link_failsafe_s
 
 
 def test_link_lost_drone_is_avoided_straight_below_its_last_setpoint():
     """Its own failsafe lands it from the setpoint it holds, even over the robot's rim: the
     ground station must not plan it (and have the others avoid it) moving out of the disc."""
-    health = SwarmHealth(3, stale_s=0.3, keep_out_m=0.8, pad_safe_m=0.2)
+    health = SwarmHealth(3, SPEC, keep_out_m=0.8, pad_safe_m=0.2)
     positions = np.array([[0.0, 0.0, 1.0], [0.0, 0.3, 1.0], [0.45, -0.2, 1.0]])  # 2: rim
     health.override(SwarmCommand(0.0, np.full(3, Mode.FULL_STATE), positions, np.zeros((3, 3)),
                                  np.zeros((3, 3)), np.zeros(3)), np.zeros(3))
@@ -37,7 +38,7 @@ def test_retired_drone_over_a_moving_pad_hovers_until_the_robot_has_passed():
     """Landing blind in place over a pad moving at 0.5 m/s put the drone on the rim (it tipped
     over): it holds its height until the robot's disc has left its spot, then descends."""
     keep_out = 0.8
-    health = SwarmHealth(3, stale_s=0.3, keep_out_m=keep_out, pad_safe_m=0.2)
+    health = SwarmHealth(3, SPEC, keep_out_m=keep_out, pad_safe_m=0.2)
     seen = np.array([1.0, 1.0, 0.0])  # drone 2's mocap went stale
     positions = np.array([[0.0, 0.0, 1.0], [0.0, 0.3, 1.0], [0.1, -0.3, 1.0]])
     pad, velocity = np.array([0.0, 0.0]), np.array([0.5, 0.0])
@@ -56,7 +57,7 @@ def test_retired_drone_over_a_moving_pad_hovers_until_the_robot_has_passed():
 
 
 def test_retired_drone_over_a_static_pad_lands_in_place_at_once():
-    health = SwarmHealth(3, stale_s=0.3, keep_out_m=0.8, pad_safe_m=0.2)
+    health = SwarmHealth(3, SPEC, keep_out_m=0.8, pad_safe_m=0.2)
     positions = np.array([[0.0, 0.0, 1.0], [0.0, 0.3, 1.0], [0.1, -0.1, 1.0]])
     health.update(1.0, np.array([1.0, 1.0, 0.0]), positions, None, np.ones(3, bool),
                   np.zeros(2), np.zeros(2))
@@ -88,14 +89,14 @@ def test_a_swapped_pair_reappearing_after_a_dropout_is_rejected_but_real_flight_
 
     hidden = range(20, 40)
     for swap, expect in ((False, 0), (True, 2)):
-        health = SwarmHealth(2, 0.3, keep_out_m=1.0, pad_safe_m=0.3, noisy_mocap=True)
+        health = SwarmHealth(2, SPEC, keep_out_m=1.0, pad_safe_m=0.3)
         for frame in _frames([path(k, swap and k >= 40) for k in range(60)], hidden=hidden):
             health.screen(frame, np.ones(2, bool))
         if expect:
             assert health.mocap_rejected >= expect  # both rows, at their reappearance
         else:
             assert health.mocap_rejected == 0
-    turning = SwarmHealth(1, 0.3, keep_out_m=1.0, pad_safe_m=0.3, noisy_mocap=True)
+    turning = SwarmHealth(1, SPEC, keep_out_m=1.0, pad_safe_m=0.3)
     t = np.arange(200) * 0.01  # a 1 m/s drone turning on a 0.28 m radius: 3.6 m/s^2
     circle = [[[0.28 * np.sin(ti / 0.28), 0.28 * (1 - np.cos(ti / 0.28)), 1.0]] for ti in t]
     for frame in _frames(circle, hidden=range(100, 120)):

@@ -12,7 +12,7 @@ from tests.mission.kinematic_world import KinematicWorld, start_line
 
 
 def fly(world: KinematicWorld, gs: GroundStation, max_t: float = 90.0) -> list[Phase]:
-    dt = 1.0 / gs.scenario.mission.control_rate_hz
+    dt = 1.0 / gs.config.mission.control_rate_hz
     t = 0.0
     while not gs.finished and t < max_t:
         t += dt
@@ -35,7 +35,7 @@ def test_kinematic_world_passes_the_backend_conformance_check(scenario):
 
 def test_static_platform_goes_through_every_phase_and_lands_on_the_slots(scenario):
     world = KinematicWorld(scenario, start_line(scenario))
-    gs = GroundStation(scenario, "paper")
+    gs = GroundStation(scenario.ground_station, "paper")
     phases = fly(world, gs)
     assert phases[:4] == [Phase.SEARCH, Phase.TRACK, Phase.DESCEND, Phase.LANDED]
     assert world.landed.all()
@@ -44,7 +44,7 @@ def test_static_platform_goes_through_every_phase_and_lands_on_the_slots(scenari
 
 def test_followers_take_the_left_and_right_slots(scenario):
     world = KinematicWorld(scenario, start_line(scenario))
-    gs = GroundStation(scenario, "paper")
+    gs = GroundStation(scenario.ground_station, "paper")
     fly(world, gs)
     names = [d.name for d in scenario.drones]
     slots = dict(zip(names, gs.formation.slots, strict=True))
@@ -55,7 +55,7 @@ def test_followers_take_the_left_and_right_slots(scenario):
 @pytest.mark.parametrize("method", ["paper", "predictive"])
 def test_moving_platform_lands_within_the_paper_threshold(scenario, method):
     world = KinematicWorld(scenario, start_line(scenario), robot_speed_mps=1.0)
-    gs = GroundStation(scenario, method)
+    gs = GroundStation(scenario.ground_station, method)
     fly(world, gs)
     assert gs.phase == Phase.LANDED
     assert landing_errors(world, gs).max() < 0.15
@@ -66,7 +66,7 @@ def test_predictive_removes_the_latency_lag_of_the_paper_method(scenario):
     for method in ("paper", "predictive"):
         world = KinematicWorld(scenario, start_line(scenario), latency_s=0.1,
                                robot_speed_mps=1.0)
-        gs = GroundStation(scenario, method)
+        gs = GroundStation(scenario.ground_station, method)
         fly(world, gs)
         errors[method] = landing_errors(world, gs).mean()
     # Hold-last lands about speed x latency = 10 cm behind; prediction removes most of it.
@@ -79,7 +79,7 @@ def test_lost_tag_holds_searches_again_and_aborts_to_a_safe_landing(scenario):
         return t > 2.5
 
     world = KinematicWorld(scenario, start_line(scenario, distance_m=4.0), occluded=occluded)
-    gs = GroundStation(scenario, "paper")
+    gs = GroundStation(scenario.ground_station, "paper")
     phases = fly(world, gs)
     assert Phase.HOLD in phases and Phase.SEARCH in phases[1:]
     assert gs.log.retries == scenario.mission.max_search_retries
@@ -93,7 +93,7 @@ def test_lost_tag_holds_searches_again_and_aborts_to_a_safe_landing(scenario):
 def test_time_out_aborts_to_a_safe_landing(scenario):
     scenario = scenario.with_overrides(**{"mission.time_limit_s": 4.0})
     world = KinematicWorld(scenario, start_line(scenario, distance_m=4.0))
-    gs = GroundStation(scenario, "paper")
+    gs = GroundStation(scenario.ground_station, "paper")
     phases = fly(world, gs)
     assert Phase.ABORT in phases and phases[-1] == Phase.DONE
     assert any(c.reason == "time-out" for c in gs.log.phases)
@@ -101,7 +101,7 @@ def test_time_out_aborts_to_a_safe_landing(scenario):
 
 def test_swarm_pushed_out_of_threshold_during_descent_climbs_back_to_track(scenario):
     world = KinematicWorld(scenario, start_line(scenario))
-    gs = GroundStation(scenario, "paper")
+    gs = GroundStation(scenario.ground_station, "paper")
     dt = 1.0 / scenario.mission.control_rate_hz
     t, gust = 0.0, {"from": None}
     step = world._step
@@ -141,7 +141,7 @@ def test_a_late_burst_of_detections_is_absorbed(scenario):
         return obs
 
     world.advance = bursty_advance
-    gs = GroundStation(scenario, "predictive")
+    gs = GroundStation(scenario.ground_station, "predictive")
     fly(world, gs)
     assert gs.phase == Phase.LANDED
     assert landing_errors(world, gs).max() < 0.15
@@ -149,4 +149,4 @@ def test_a_late_burst_of_detections_is_absorbed(scenario):
 
 def test_unknown_method_is_refused(scenario):
     with pytest.raises(ValueError, match="unknown method"):
-        GroundStation(scenario, "magic")
+        GroundStation(scenario.ground_station, "magic")

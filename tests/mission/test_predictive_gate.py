@@ -37,7 +37,7 @@ class PlantingWorld(KinematicWorld):
 def fly_with_plant(method: str):
     scenario = load_scenario()
     world = PlantingWorld(scenario, start_line(scenario), robot_speed_mps=1.0)
-    gs = GroundStation(scenario, method)
+    gs = GroundStation(scenario.ground_station, method)
     dt = 1.0 / scenario.mission.control_rate_hz
     t, rejected_at_plant, jump = 0.0, None, None
     while not gs.finished and t < 60.0:

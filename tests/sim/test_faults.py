@@ -152,9 +152,8 @@ def test_weak_motor_needs_faster_rotors_to_hover():
 
 def test_deaf_drone_brakes_to_its_last_setpoint_and_lands_there():
     """A follower losing its radio at 1.5 m/s: its watchdog zeroes the stale velocity feed-
-    forward (LINK_HOLD_S), so it brakes, tilt-limited, instead of running on to v / kp_pos past
-    its last setpoint; its failsafe then lands it straight down from that setpoint."""
-    from swarmhive.mission.health import BLIND_DESCENT_MPS, LINK_FAILSAFE_S, LINK_HOLD_S
+    forward (firmware.link_hold_s), so it brakes, tilt-limited, instead of running on to
+    v / kp_pos past its last setpoint; its failsafe then lands it straight down from there."""
     from swarmhive.mission.interface import Mode, SwarmCommand
     from swarmhive.sim.backend import SimBackend
 
@@ -164,6 +163,7 @@ def test_deaf_drone_brakes_to_its_last_setpoint_and_lands_there():
                                                  "faults.follower_link_loss_duration_s": 10.0})
     start = np.array([[-4.0, 0.0, 0.0], [-4.0, 1.0, 0.0], [-4.0, -1.0, 0.0]])
     backend = SimBackend(scenario, 0, start, np.zeros(3))
+    firmware = scenario.firmware
     t, dt, track = 0.0, 0.02, []
     while t < 6.5:
         t = round(t + dt, 6)
@@ -180,11 +180,11 @@ def test_deaf_drone_brakes_to_its_last_setpoint_and_lands_there():
     # Braking bound: the watchdog's delay, then the tilt-limited stop (firmware 20 deg), plus
     # about 0.1 s of attitude response. The stale setpoint ran it on 0.78 m here.
     tilt = scenario.controller_for(scenario.drones[1].vehicle).max_tilt_rad
-    bound = v * LINK_HOLD_S + v**2 / (2 * 9.81 * np.tan(tilt)) + v * 0.1
+    bound = v * firmware.link_hold_s + v**2 / (2 * 9.81 * np.tan(tilt)) + v * 0.1
     assert overrun < bound
     # The failsafe lands it from the setpoint it holds: 5 cm, at the blind-landing rate.
-    landing = track[track[:, 0] > loss_t + LINK_FAILSAFE_S + 0.5]
+    landing = track[track[:, 0] > loss_t + firmware.link_failsafe_s + 0.5]
     assert np.all(np.abs(landing[:, 1] - last_x) < 0.05)
     assert np.all(np.abs(landing[:, 2] - 1.0) < 0.05)
     rate = -np.polyfit(landing[:, 0], landing[:, 3], 1)[0]
-    assert rate == pytest.approx(BLIND_DESCENT_MPS, abs=0.05)
+    assert rate == pytest.approx(firmware.failsafe_descent_mps, abs=0.05)

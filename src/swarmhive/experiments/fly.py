@@ -6,12 +6,12 @@ never holds half a report.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+from swarmhive.atomic_files import write_json_atomic
 from swarmhive.config import Scenario
 from swarmhive.experiments.plots import plot_trial
 from swarmhive.experiments.trial import TrialRecording, run_trial
@@ -42,7 +42,5 @@ def fly_sim(scenario: Scenario, method: str, seed: int, out: Path, quiet: bool =
     tmp_png = out / ".trajectory.partial.png"
     plot_trial(recording, record, scenario, tmp_png)
     os.replace(tmp_png, out / "trajectory.png")
-    tmp_json = out / ".trial.json.partial"
-    tmp_json.write_text(json.dumps(record, indent=1, allow_nan=False))
-    os.replace(tmp_json, out / "trial.json")
+    write_json_atomic(out / "trial.json", record)
     return record

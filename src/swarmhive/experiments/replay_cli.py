@@ -18,11 +18,10 @@ stdout and `DIR/replay.json`, written under a temporary name and renamed into pl
 
 from __future__ import annotations
 
-import json
-import os
 import time
 from pathlib import Path
 
+from swarmhive.atomic_files import write_json_atomic
 from swarmhive.config import Scenario
 from swarmhive.logs.log_reader import LoggedFlight
 from swarmhive.logs.replay import ReplayResult, replay_flight
@@ -38,9 +37,7 @@ def run_replay(flight: LoggedFlight, scenario: Scenario, overrides: list[str], o
                 "method": flight.method, "overrides": list(overrides), **result.as_dict(),
                 "wall_time_s": time.perf_counter() - wall_start}
     out.mkdir(parents=True, exist_ok=True)
-    partial = out / ".replay.json.partial"
-    partial.write_text(json.dumps(document, indent=1, allow_nan=False))
-    os.replace(partial, out / "replay.json")
+    write_json_atomic(out / "replay.json", document)
     if not quiet:
         print(verdict(flight, result, overrides))
     return document

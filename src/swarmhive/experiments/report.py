@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
+from swarmhive.atomic_files import write_json_atomic
 from swarmhive.experiments.metrics import PAPER_TABLE_I, SAFE_LANDING_M
 
 
@@ -50,13 +49,6 @@ def table_markdown(summary: list[dict], methods: list[str]) -> str:
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
-
-
-def write_json_atomic(path: Path, document: dict) -> None:
-    """Write via a temporary file and rename, so a reader never sees half a file."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(document, indent=1, allow_nan=False))
-    os.replace(tmp, path)
 
 
 def write_report(document: dict, scenario, out_dir: Path) -> list[Path]:

@@ -14,6 +14,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from swarmhive.atomic_files import write_json_atomic
 from swarmhive.config import Scenario, ScenarioError, parse_scenario
 from swarmhive.experiments.campaign import run_campaign
 from swarmhive.experiments.report import write_report
@@ -56,9 +57,7 @@ class CampaignRequest:
         document = {"scenario": self.scenario.model_dump(mode="json"), "methods": self.methods,
                     "speeds": self.speeds, "trials": self.trials, "seed": self.seed,
                     "workers": self.workers, "dask": self.dask, "faults": self.faults}
-        tmp = self.out / (REQUEST_FILE + ".tmp")
-        tmp.write_text(json.dumps(document, indent=1))
-        os.replace(tmp, self.out / REQUEST_FILE)
+        write_json_atomic(self.out / REQUEST_FILE, document, allow_nan=True)
 
 
 def _workers(requested: int) -> int:

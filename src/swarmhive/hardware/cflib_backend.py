@@ -31,17 +31,19 @@ from swarmhive.hardware.link import CrazyflieLink, LinkError
 from swarmhive.hardware.mocap import PoseSource
 from swarmhive.hardware.safety import SafetyLimits, SafetyMonitor, SafetyState
 from swarmhive.hardware.swarm_file import SwarmFile
-from swarmhive.mission.interface import MocapFrame, Mode, Observations, SwarmCommand
+from swarmhive.mission.interface import (
+    BackendStop,
+    MocapFrame,
+    Mode,
+    Observations,
+    SwarmCommand,
+)
 
 logger = logging.getLogger(__name__)
 
 
-class SafetyStop(RuntimeError):
+class SafetyStop(BackendStop):
     """Every drone is down after a safety landing or cut; `reason` says what triggered it."""
-
-    def __init__(self, reason: str):
-        super().__init__(reason)
-        self.reason = reason
 
 
 class CflibBackend:

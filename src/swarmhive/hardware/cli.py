@@ -2,7 +2,7 @@
 
 `fly_hardware(...)` is what the CLI calls; it builds the backend from the swarm file, the
 motion-capture spec and the camera address, then `run_hardware_trial` runs the same
-`GroundStation` loop as the simulator's trial and writes `trial.json` (DESIGN.md section 5).
+flight loop as the simulator's trial (mission.runner) and writes `trial.json`.
 On hardware the platform is not tracked, so `touchdown_xy` and `landing_error_m` are null;
 `landed` is "on the floor or pad with motors off", from motion capture.
 
@@ -12,29 +12,20 @@ Bad input (swarm file, mocap spec, unreachable drones or camera) raises
 
 from __future__ import annotations
 
-import json
 import logging
-import os
-import time
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
+from swarmhive.atomic_files import write_json_atomic
 from swarmhive.config import Scenario, ScenarioError
 from swarmhive.hardware.camera_node import CameraError, DetectionReceiver
-from swarmhive.hardware.cflib_backend import CflibBackend, SafetyStop
+from swarmhive.hardware.cflib_backend import CflibBackend
 from swarmhive.hardware.dry_run import dry_run
 from swarmhive.hardware.link import LinkError
 from swarmhive.hardware.mocap import MocapError, MotionCaptureSource
 from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
 from swarmhive.mission.ground_station import GroundStation
-from swarmhive.mission.interface import Observations, SwarmCommand
-from swarmhive.mission.phases import Phase
-
-# Called after every tick with what the ground station received and sent (the flight log).
-TickSink = Callable[[GroundStation, Observations, SwarmCommand], None]
+from swarmhive.mission.runner import FlightSink, fly
 
 
 class HardwareInputError(ScenarioError):
@@ -43,7 +34,7 @@ class HardwareInputError(ScenarioError):
 
 def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | None,
                  mocap: str | None, camera: str | None, dry_run_only: bool,
-                 quiet: bool = False, tick_sink: TickSink | None = None) -> dict:
+                 quiet: bool = False, tick_sink: FlightSink | None = None) -> dict:
     """Connect, prepare and fly one mission on the swarm in `crazyflies` (or only check it).
     `tick_sink`: see run_hardware_trial."""
     if crazyflies is None:
@@ -101,94 +92,18 @@ def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:
 
 def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
                        out: Path | None = None, seed: int = 0,
-                       tick_sink: TickSink | None = None) -> dict:
-    """The ground-station loop on a prepared backend; writes `out/trial.json` when given.
-    `tick_sink(gs, obs, command)` is called after every tick: the flight log
-    (logs.recorder.GroundStationRecorder; hardware may not import logs, so it is passed in).
+                       tick_sink: FlightSink | None = None) -> dict:
+    """The one flight loop (mission.runner.fly) on a prepared backend; writes `out/trial.json`
+    when given. `tick_sink(gs, obs, command)` is called after every tick: the flight log
+    (logs.recorder.FlightLogFile; hardware may not import logs, so it is passed in).
 
-    Always closes the backend (landing whoever is still airborne)."""
-    wall_start = time.perf_counter()
-    gs = GroundStation(scenario, method)
-    mission = scenario.mission
-    dt = 1.0 / mission.control_rate_hz
-    t_start = backend.now()
-    t = t_start
-    deadline = t_start + mission.time_limit_s + 40.0  # room for an abort's landing
-    radii = gs.radii
-    initial = np.array([link.entry.initial_position for link in backend.links])
-    min_clearance, touching = _clearances(initial, radii)
-    collisions = 0
-    safety_reason = None
-    last_positions = None
-    try:
-        while not gs.finished and t < deadline:
-            t += dt
-            try:
-                obs = backend.advance(t)
-            except SafetyStop as stop:
-                safety_reason = stop.reason
-                break
-            command = gs.tick(obs)
-            backend.send(command)
-            if tick_sink is not None:
-                tick_sink(gs, obs, command)
-            for frame in obs.mocap:
-                last_positions = frame.positions
-                clearance, now_touching = _clearances(frame.positions, radii)
-                min_clearance = min(min_clearance, clearance)
-                collisions += int(np.count_nonzero(now_touching & ~touching))  # new contacts
-                touching = now_touching
-    finally:
-        backend.close()
-    modes_off = np.array([link.motors_off for link in backend.links])
-    on_surface = (np.zeros(len(backend.links), bool) if last_positions is None else
-                  last_positions[:, 2] < scenario.pad.height_m + 0.1)
-    record = _record(scenario, method, seed, gs, safety_reason, on_surface & modes_off)
-    record.update(min_separation_m=float(min_clearance), collisions=collisions,
-                  sim_time_s=float(t - t_start), wall_time_s=time.perf_counter() - wall_start,
-                  safety_events=[{"t": round(ts, 3), "reason": r}
-                                 for ts, r in backend.safety.events])
+    Always closes the backend (landing whoever is still airborne). The platform is not
+    tracked: landing errors are null, and separations come from motion capture."""
+    gs = GroundStation(scenario.ground_station, method)
+    result = fly(backend, gs, sinks=[] if tick_sink is None else [tick_sink])
+    result.extra.update(backend="cflib", safety_events=[
+        {"t": round(ts, 3), "reason": r} for ts, r in backend.safety.events])
+    record = result.record(scenario.name, method, seed, scenario.robot.path.speed_mps)
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        partial = out / ".trial.json.partial"
-        partial.write_text(json.dumps(record, indent=1, allow_nan=False))
-        os.replace(partial, out / "trial.json")
+        write_json_atomic(out / "trial.json", record)
     return record
-
-
-def _clearances(positions: np.ndarray, radii: np.ndarray) -> tuple[float, np.ndarray]:
-    """Smallest surface-to-surface distance between drones (m, bodies as spheres of `radii`)
-    and which pairs (upper triangle, flattened) touch."""
-    n = len(positions)
-    if n < 2:
-        return 1e9, np.zeros(0, dtype=bool)
-    i, j = np.triu_indices(n, 1)
-    clearance = np.linalg.norm(positions[i] - positions[j], axis=1) - radii[i] - radii[j]
-    return float(clearance.min()), clearance < 0.0
-
-
-def _record(scenario, method, seed, gs: GroundStation, safety_reason, landed) -> dict:
-    if safety_reason is not None:
-        outcome = "aborted"
-    elif gs.phase == Phase.LANDED and np.all(landed):
-        outcome = "landed"
-    elif gs.phase in (Phase.DONE, Phase.ABORT):
-        outcome = "aborted"
-    else:
-        outcome = "timeout"
-    drones = [{"name": spec.name, "role": spec.role, "landed": bool(landed[i]),
-               "slot_xy": [float(v) for v in gs.formation.slots[i][:2]],
-               "touchdown_xy": None, "landing_error_m": None}  # the pad is not tracked
-              for i, spec in enumerate(scenario.drones)]
-    record = {"scenario": scenario.name, "method": method, "seed": int(seed),
-              "platform_speed_mps": float(scenario.robot.path.speed_mps), "outcome": outcome,
-              "drones": drones, "time_to_land_s": None,
-              "backend": "cflib",
-              "phases": [{"t": round(p.t, 3), "phase": p.phase.value, "reason": p.reason}
-                         for p in gs.log.phases]}
-    if safety_reason is not None:
-        record["safety_stop"] = safety_reason
-    if np.all(gs.cut) and outcome == "landed":
-        record["time_to_land_s"] = float(max(gs.log.cut_times.values()) - gs.t_start)
-    return record
-

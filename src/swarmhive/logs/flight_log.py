@@ -80,9 +80,12 @@ DETECTION_SCHEMA = {
     "properties": {
         "t_capture": _NUMBER, "t_arrival": _NUMBER, "latency_s": _NUMBER,
         "tag_id": {"type": "integer"}, "predicted": {"type": "boolean"},
+        "accepted": {"type": "boolean"},  # the ground station made a measurement of it
         "position_m": _VEC3,  # tag centre in the OpenCV camera frame
         "rotation": {"type": "array", "items": _VEC3},  # tag -> camera, rows of the 3x3 matrix
-        "platform_position": _VEC3, "platform_yaw": _NUMBER,  # derived, world frame
+        # derived, world frame; null where the detection was rejected
+        "platform_position": {"anyOf": [_VEC3, {"type": "null"}]},
+        "platform_yaw": {"type": ["number", "null"]},
     },
 }
 SETPOINTS_SCHEMA = {
@@ -263,17 +266,20 @@ class FlightLog:
 
     def log_detection(self, t_arrival: float, t_capture: float, tag_id: int,
                       position_m: np.ndarray, rotation: np.ndarray, predicted: bool,
-                      platform_position: np.ndarray, platform_yaw: float) -> None:
+                      platform_position: np.ndarray | None, platform_yaw: float | None) -> None:
         """One tag detection, logged at its arrival time: camera-frame pose (m; rotation 3x3
-        tag -> camera), the platform pose derived from it (world) and latency_s."""
+        tag -> camera), the platform pose the ground station derived from it (world; None
+        when it rejected the detection: `accepted` false) and latency_s."""
+        accepted = platform_position is not None
         self._detections.log({
             "t_capture": float(t_capture), "t_arrival": float(t_arrival),
             "latency_s": float(t_arrival - t_capture), "tag_id": int(tag_id),
-            "predicted": bool(predicted),
+            "predicted": bool(predicted), "accepted": accepted,
             "position_m": np.asarray(position_m, float).tolist(),
             "rotation": np.asarray(rotation, float).tolist(),
-            "platform_position": np.asarray(platform_position, float).tolist(),
-            "platform_yaw": float(platform_yaw),
+            "platform_position": (np.asarray(platform_position, float).tolist()
+                                  if accepted else None),
+            "platform_yaw": float(platform_yaw) if accepted else None,
         }, log_time=_nanoseconds(t_arrival))
 
     def log_setpoints(self, t: float, modes: np.ndarray, positions: np.ndarray,

@@ -89,7 +89,8 @@ def _phase_dict(phase: LoggedPhase) -> dict:
 def replay_flight(flight: LoggedFlight, scenario: Scenario | None = None) -> ReplayResult:
     """Feed the logged observations to a fresh GroundStation built from `scenario` (default:
     the logged one) and the logged method; compare its commands and phases with the log's."""
-    gs = GroundStation(flight.scenario if scenario is None else scenario, flight.method)
+    gs = GroundStation((flight.scenario if scenario is None else scenario).ground_station,
+                       flight.method)
     logged = flight.commands
     ticks = len(flight.observations)
     n = len(flight.drone_names)

@@ -1,6 +1,6 @@
 """Which drone takes which pad slot, and the formation's goals in the world.
 
-The pad's slots come from the planner's layouts (`planning.pad_slots`); the assignment is made
+The pad's slots come from its declared layout (`config.pad_layout`); the assignment is made
 once, from where the drones take off, with the leader pinned to the centre slot. A follower's
 goal is the leader's goal plus its slot offset rotated by the platform heading: the followers
 carry no sensing, so nothing else enters their goals.
@@ -10,21 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarmhive.config import Scenario
-from swarmhive.planning import assign_slots, formation_goals, pad_slots
+from swarmhive.config import GroundStationConfig
+from swarmhive.planning import assign_slots, formation_goals, slots_for
 
 
 class FormationPlan:
-    def __init__(self, scenario: Scenario, radii: np.ndarray):
-        pad = scenario.pad
-        self.leader = scenario.leader_index
-        n = len(scenario.drones)
-        if pad.slots_xy is not None:
-            if len(pad.slots_xy) != n:
-                raise ValueError(f"pad.slots_xy: {len(pad.slots_xy)} slots for {n} drones")
-            self.pad_slots = np.asarray(pad.slots_xy, dtype=float)
-        else:
-            self.pad_slots = pad_slots(n, pad.layout, pad.slot_spacing_m, pad.radius_m, radii)
+    def __init__(self, config: GroundStationConfig, radii: np.ndarray):
+        self.leader = config.leader_index
+        self.pad_slots = slots_for(config.pad, radii)
         # Before assignment, drone i takes slot i (the scenario's order).
         self.slots = self.pad_slots.copy()
 

@@ -16,28 +16,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarmhive.config import MethodSpec, Scenario
+from swarmhive.config import GroundStationConfig, MethodSpec
 from swarmhive.estimation import PlatformEstimate, PlatformMeasurement, make_estimator
 from swarmhive.geometry import camera_in_body, rot_z, wrap_angle, yaw_of
 from swarmhive.mission.formation_plan import FormationPlan
 from swarmhive.mission.health import PlatformGate, SwarmHealth
-from swarmhive.mission.interface import Mode, Observations, SwarmCommand
+from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
 from swarmhive.mission.mocap_history import MocapHistory
 from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
 from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
-
-SEARCH_YAW_RATE = 0.4  # rad/s, the leader's slow scan while it looks for the tag
-SEARCH_SCAN_AFTER_S = 2.0  # a coasting search looks at the prediction this long, then scans
-MOCAP_STALE_S = 0.3  # a drone unseen this long is flown blind: hold it and land it
-HOLD_CLIMB_M = 0.3
-SEARCH_STANDOFF_M = 1.2  # behind the pad's last known centre, along its heading
-SEARCH_HEIGHT_ABOVE_PAD_M = 0.4  # extra height while the tag is lost, to widen the camera's view
-BLIND_KEEP_OUT_MARGIN_M = 0.25  # a drone landed blind touches down this far clear of the robot
-COMMIT_HEIGHT_M = 0.12  # below this over the pad, a lost tag no longer aborts the descent
-# A descent (not yet committed) climbs back to TRACK once the estimate's 1-sigma exceeds this
-# times the method's confidence bound; between 1 and this factor it goes on (hysteresis).
-UNSURE_FACTOR = 2.0
 
 
 @dataclass
@@ -52,40 +40,45 @@ class MissionLog:
 
 
 class GroundStation:
-    """One landing mission. Call `tick(observations)` at the control rate."""
+    """One landing mission. Call `tick(observations)` at the control rate.
 
-    def __init__(self, scenario: Scenario, method: str):
-        if method not in scenario.methods:
-            raise ValueError(f"unknown method {method!r}; known: {sorted(scenario.methods)}")
-        self.scenario = scenario
+    Built from a `GroundStationConfig` only (`Scenario.ground_station`): what a real ground
+    station is configured with, never the world it is tested in."""
+
+    def __init__(self, config: GroundStationConfig, method: str):
+        if not isinstance(config, GroundStationConfig):
+            raise TypeError(f"GroundStation takes a GroundStationConfig (Scenario.ground_station)"
+                            f", not a {type(config).__name__}")
+        if method not in config.methods:
+            raise ValueError(f"unknown method {method!r}; known: {sorted(config.methods)}")
+        self.config = config
         self.method_name = method
-        self.method: MethodSpec = scenario.methods[method]
-        self.n = len(scenario.drones)
-        self.leader = scenario.leader_index
-        leader_vehicle = scenario.vehicles[scenario.drones[self.leader].vehicle]
-        self.camera_pose = camera_in_body(np.deg2rad(scenario.camera.pitch_down_deg),
+        self.method: MethodSpec = config.methods[method]
+        self.n = len(config.drones)
+        self.leader = config.leader_index
+        leader_vehicle = config.vehicles[config.drones[self.leader].vehicle]
+        self.camera_pose = camera_in_body(np.deg2rad(config.camera.pitch_down_deg),
                                           np.asarray(leader_vehicle.camera_mount_m))
-        self.radii = np.array([scenario.vehicles[d.vehicle].body_radius_m
-                               for d in scenario.drones])
-        self.formation = FormationPlan(scenario, self.radii)
+        self.radii = np.array(config.body_radii_m)
+        self.formation = FormationPlan(config, self.radii)
         weights = None
         if self.method.leader_yield_weight < 1.0:
             weights = np.ones(self.n)
             weights[self.leader] = self.method.leader_yield_weight
-        self.planner = ApfPlanner(scenario.planner, self.radii, yield_weights=weights)
+        self.planner = ApfPlanner(config.planner, self.radii, yield_weights=weights)
         self.estimator = make_estimator(
-            self.method.estimator, scenario.estimator,
+            self.method.estimator, config.estimator,
             finite_difference_velocity=self.method.goal_velocity == "finite_difference")
         self.mocap = MocapHistory(self.n)
         self.log = MissionLog()
         # Drones that cannot be flown any more, and the tag's plausibility (mission.health).
-        self.health = SwarmHealth(self.n, MOCAP_STALE_S, keep_out_m=BLIND_KEEP_OUT_MARGIN_M
-                                  + max(scenario.robot.body_radius_m, scenario.pad.radius_m)
+        health = config.health
+        self.health = SwarmHealth(self.n, health, keep_out_m=health.blind_keep_out_margin_m
+                                  + max(config.platform.body_radius_m, config.pad.radius_m)
                                   + float(self.radii.max()),
-                                  pad_safe_m=scenario.pad.radius_m - scenario.pad.edge_margin_m
-                                  - float(self.radii.max()),
-                                  noisy_mocap=scenario.mocap.position_noise_m > 0)
-        self.platform_gate = PlatformGate(1.5 * scenario.robot.path.speed_mps + 0.5)
+                                  pad_safe_m=config.pad.radius_m - config.pad.edge_margin_m
+                                  - float(self.radii.max()))
+        self.platform_gate = PlatformGate(health, config.platform)
         self.phase = Phase.TAKEOFF
         self.phase_since = 0.0
         self.t_start: float | None = None
@@ -102,33 +95,42 @@ class GroundStation:
         self._slot_velocities = None  # (N, 3) the slots' velocities at the last TRACK goals
         self._last_t = None
         self._command = None
+        # This tick's detections, each with the measurement it gave (None: rejected).
+        self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
     # --- observations ----------------------------------------------------------------------
 
     def _ingest(self, obs: Observations) -> None:
         for frame in obs.mocap:
             self.mocap.add(self.health.screen(frame, ~self.cut))
+        self.ingested = []
         for det in obs.detections:
-            if det.tag_id != self.scenario.tag.tag_id:
-                self.log.rejected_detections += 1
-                continue
-            leader_pose = self.mocap.pose_at(self.leader, det.t_capture)
-            if leader_pose is None:
-                self.log.rejected_detections += 1
-                continue
-            position, yaw = platform_from_detection(
-                det.position_m, det.rotation, leader_pose[0], leader_pose[1],
-                self.camera_pose, self.scenario.tag)
-            # The range sets the fix's noise in the Kalman filter (pose error grows with it).
-            measurement = PlatformMeasurement(
-                det.t_capture, position, yaw, det.predicted,
-                range_m=float(np.linalg.norm(det.position_m)),
-                tag_offset_xy=tuple(self.scenario.tag.position_m[:2]))
-            if (self.platform_gate.accept(det.t_capture, position, yaw)
-                    and self.estimator.update(measurement)):
-                self.log.measurements.append(measurement)
-            else:
-                self.log.rejected_detections += 1
+            self.ingested.append((det, self._measure(det)))
+
+    def _measure(self, det: TagDetection) -> PlatformMeasurement | None:
+        """The platform measurement a detection gives, or None when it is rejected (another
+        tag, no leader pose at its capture time, implausible, or refused by the estimator)."""
+        if det.tag_id != self.config.tag.tag_id:
+            self.log.rejected_detections += 1
+            return None
+        leader_pose = self.mocap.pose_at(self.leader, det.t_capture)
+        if leader_pose is None:
+            self.log.rejected_detections += 1
+            return None
+        position, yaw = platform_from_detection(
+            det.position_m, det.rotation, leader_pose[0], leader_pose[1],
+            self.camera_pose, self.config.tag)
+        # The range sets the fix's noise in the Kalman filter (pose error grows with it).
+        measurement = PlatformMeasurement(
+            det.t_capture, position, yaw, det.predicted,
+            range_m=float(np.linalg.norm(det.position_m)),
+            tag_offset_xy=tuple(self.config.tag.position_m[:2]))
+        if (self.platform_gate.accept(det.t_capture, position, yaw)
+                and self.estimator.update(measurement)):
+            self.log.measurements.append(measurement)
+            return measurement
+        self.log.rejected_detections += 1
+        return None
 
     # --- phase machine ---------------------------------------------------------------------
 
@@ -140,11 +142,11 @@ class GroundStation:
         self.log.phases.append(PhaseChange(t, phase, reason))
 
     def _tag_fresh(self, estimate: PlatformEstimate | None, t: float) -> bool:
-        timeout = self.scenario.mission.tag_lost_timeout_s
+        timeout = self.config.mission.tag_lost_timeout_s
         return estimate is not None and estimate.valid and estimate.age_s <= timeout
 
     def _update_phase(self, t: float, positions: np.ndarray, estimate) -> None:
-        mission = self.scenario.mission
+        mission = self.config.mission
         if self.phase in TERMINAL:
             return
         if self.phase != Phase.ABORT and t - self.t_start > mission.time_limit_s:
@@ -167,12 +169,13 @@ class GroundStation:
         elif self.phase == Phase.DESCEND:
             above_pad = positions[:, 2] - self._pad_z(estimate)
             live = ~self.cut
-            committed = bool(np.all(above_pad[live] < COMMIT_HEIGHT_M)) if live.any() else True
+            committed = (bool(np.all(above_pad[live] < mission.commit_height_m))
+                         if live.any() else True)
             if not committed and not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
             elif not committed and not self._within(positions, mission.abort_threshold_m):
                 self._enter(t, Phase.TRACK, "swarm out of threshold: climbing back")
-            elif not committed and not self._confident(estimate, UNSURE_FACTOR):
+            elif not committed and not self._confident(estimate, mission.unsure_factor):
                 self._enter(t, Phase.TRACK, "platform estimate too uncertain: climbing back")
             elif self.cut.all():
                 self._enter(t, Phase.LANDED, "all motors off on the pad")
@@ -186,11 +189,12 @@ class GroundStation:
 
     def _lose_tag(self, t: float, positions: np.ndarray) -> None:
         self.hold_point = positions.copy()
-        self.hold_point[:, 2] = np.maximum(positions[:, 2], self._track_z()) + HOLD_CLIMB_M
+        self.hold_point[:, 2] = (np.maximum(positions[:, 2], self._track_z())
+                                 + self.config.mission.hold_climb_m)
         self._retry_or_abort(t, "tag lost", next_phase=Phase.HOLD)
 
     def _retry_or_abort(self, t: float, reason: str, next_phase: Phase = Phase.SEARCH) -> None:
-        if self.log.retries >= self.scenario.mission.max_search_retries:
+        if self.log.retries >= self.config.mission.max_search_retries:
             self._enter(t, Phase.ABORT, f"{reason}; retries exhausted")
             return
         self.log.retries += 1
@@ -224,11 +228,14 @@ class GroundStation:
     def _measured_velocities(self, t: float) -> np.ndarray | None:
         """(N,3) m/s: differences of mocap poses 40 ms apart, both ends interpolated in the
         history (the newest frame is a few ms older than t); None until the history has them."""
-        ends = [(self.mocap.pose_at(i, t - 0.05), self.mocap.pose_at(i, t - 0.01))
+        mission = self.config.mission
+        end = t - mission.velocity_end_lag_s
+        start = t - (mission.velocity_end_lag_s + mission.velocity_baseline_s)
+        ends = [(self.mocap.pose_at(i, start), self.mocap.pose_at(i, end))
                 for i in range(self.n)]
         if any(a is None or b is None for a, b in ends):
             return None
-        return np.array([(b[0] - a[0]) / 0.04 for a, b in ends])
+        return np.array([(b[0] - a[0]) / mission.velocity_baseline_s for a, b in ends])
 
     def _confident(self, estimate: PlatformEstimate, factor: float = 1.0) -> bool:
         """The estimate the swarm aims at now (predicted from the newest fix, its covariance
@@ -243,17 +250,19 @@ class GroundStation:
     def _pad_z(self, estimate: PlatformEstimate | None) -> float:
         if estimate is not None and estimate.valid:
             return float(estimate.position[2])
-        return self.scenario.pad.height_m
+        return self.config.pad.height_m
 
     def _floor_z(self, estimate) -> float | None:
         """Lowest setpoint (m) while the swarm flies over the robot but is not landing: half the
         tracking height above the pad, so the APF cannot press a drone into the pad."""
         if self.phase not in (Phase.TRACK, Phase.HOLD, Phase.SEARCH):
             return None
-        return self._pad_z(estimate) + 0.5 * self.scenario.mission.track_height_above_pad_m
+        mission = self.config.mission
+        return self._pad_z(estimate) + (mission.floor_share_of_track_height
+                                        * mission.track_height_above_pad_m)
 
     def _track_z(self) -> float:
-        return self._pad_z(self.last_estimate) + self.scenario.mission.track_height_above_pad_m
+        return self._pad_z(self.last_estimate) + self.config.mission.track_height_above_pad_m
 
     def _platform_goal(self, t: float) -> PlatformEstimate | None:
         """The platform pose and velocity the swarm aims at, as the method sees it."""
@@ -268,7 +277,7 @@ class GroundStation:
         if self.t_start is None:
             self.t_start = t
         self._ingest(obs)
-        dt = 1.0 / self.scenario.mission.control_rate_hz if self._last_t is None else max(
+        dt = 1.0 / self.config.mission.control_rate_hz if self._last_t is None else max(
             t - self._last_t, 1e-3)
         self._last_t = t
         if not self.mocap.ready:  # nothing flies before every drone has been seen once
@@ -327,7 +336,7 @@ class GroundStation:
         if spread > 0 and self.phase != Phase.DESCEND:
             leader_goal = goals[self.leader]
             far = np.linalg.norm(positions[self.leader, :2] - leader_goal)
-            reach = (far - self.scenario.mission.landing_threshold_m) / \
+            reach = (far - self.config.mission.landing_threshold_m) / \
                 self.method.approach_spread_range_m
             scale = 1.0 + spread * float(np.clip(reach, 0.0, 1.0))
             goals = leader_goal + scale * (goals - leader_goal)
@@ -335,7 +344,7 @@ class GroundStation:
 
     def _goals(self, t, positions, yaws, estimate):
         """Goals (N,3), goal velocities (N,3) and yaws (N,) for the current phase."""
-        mission = self.scenario.mission
+        mission = self.config.mission
         n = self.n
         zero_v = np.zeros((n, 3))
         phase = self.phase
@@ -354,9 +363,9 @@ class GroundStation:
                 # not from over the pad.
                 e = self._coasted(t) or self.last_estimate
                 heading = e.yaw
-                behind = np.array([np.cos(heading), np.sin(heading)]) * SEARCH_STANDOFF_M
+                behind = np.array([np.cos(heading), np.sin(heading)]) * mission.search_standoff_m
                 leader_goal[:2] = e.position[:2] - behind
-                leader_goal[2] = e.position[2] + SEARCH_HEIGHT_ABOVE_PAD_M
+                leader_goal[2] = e.position[2] + mission.search_height_above_pad_m
                 look = self._search_look(t, positions[self.leader], e)
                 if self.method.coast_when_lost_s > 0:
                     # The stand-off point moves with the prediction: fly with it, or a fast
@@ -364,7 +373,7 @@ class GroundStation:
                     search_velocity = np.tile(e.velocity, (n, 1))
                     search_velocity[:, 2] = 0.0
             else:
-                scan_step = SEARCH_YAW_RATE / self.scenario.mission.control_rate_hz
+                scan_step = mission.search_yaw_rate_rad_s / mission.control_rate_hz
                 heading = look = yaws[self.leader] + scan_step
             goals = self.formation.around_leader(leader_goal, heading)
             search_yaws = np.full(n, heading)
@@ -383,7 +392,7 @@ class GroundStation:
             return goals, velocity, np.full(n, coasted.yaw)
         if phase == Phase.ABORT:
             return self._abort_goals(positions, estimate), zero_v, yaws.copy()
-        if phase == Phase.LANDED:
+        if phase in (Phase.LANDED, Phase.DONE):
             return positions.copy(), zero_v, yaws.copy()
         # TRACK and DESCEND: the slots on the moving pad.
         goals = np.column_stack([self._goals_xy, np.full(n, self._track_z())])
@@ -398,10 +407,11 @@ class GroundStation:
         if phase == Phase.DESCEND:
             elapsed = t - self.phase_since
             pad_z = self._pad_z(estimate)
-            z = np.maximum(self.descent_start_z - mission.descent_rate_mps * elapsed, pad_z - 0.05)
+            bottom = pad_z - mission.descent_below_pad_m
+            z = np.maximum(self.descent_start_z - mission.descent_rate_mps * elapsed, bottom)
             goals[:, 2] = z
             velocity = velocity.copy()
-            velocity[:, 2] = np.where(z > pad_z - 0.05, -mission.descent_rate_mps, 0.0)
+            velocity[:, 2] = np.where(z > bottom, -mission.descent_rate_mps, 0.0)
         self._slot_velocities = velocity
         yaws = np.full(n, estimate.yaw)
         if self.method.look_at_tag:
@@ -414,28 +424,33 @@ class GroundStation:
         once near it (rad). On a curve the platform's heading does not point from a drone metres
         behind to the pad, and the forward camera would lose the tag; near the slot the bearing
         to the tag is the heading anyway, and the heading does not jitter with the drone's
-        position error. Blend from 0.3 m (heading) to 1 m (bearing) from the slot."""
+        position error. Blend from mission.look_at_tag_near_m (heading) to look_at_tag_far_m
+        (bearing) from the slot."""
         c, s = np.cos(estimate.yaw), np.sin(estimate.yaw)
-        tx, ty, _ = self.scenario.tag.position_m
+        tx, ty, _ = self.config.tag.position_m
         tag_xy = estimate.position[:2] + np.array([c * tx - s * ty, s * tx + c * ty])
         to_tag = tag_xy - leader_position[:2]
         bearing = float(np.arctan2(to_tag[1], to_tag[0]))
         distance = float(np.linalg.norm(leader_goal[:2] - leader_position[:2]))
-        weight = float(np.clip((distance - 0.3) / 0.7, 0.0, 1.0))
+        near, far = self.config.mission.look_at_tag_near_m, self.config.mission.look_at_tag_far_m
+        weight = float(np.clip((distance - near) / (far - near), 0.0, 1.0))
         return float(estimate.yaw + weight * wrap_angle(bearing - estimate.yaw))
 
     def _search_look(self, t: float, leader_position: np.ndarray, e: PlatformEstimate) -> float:
         """The leader's yaw while searching with a last estimate. The paper's method looks
         along the platform's last heading. A coasting method looks at where the pad should
-        be, and once that has not shown the tag for SEARCH_SCAN_AFTER_S, turns on the spot at
-        SEARCH_YAW_RATE: a prediction gone wrong (a robot that turned) is then still found
-        within one turn, instead of when the robot happens to cross the camera's view."""
+        be, and once that has not shown the tag for mission.search_scan_after_s, turns on the
+        spot at mission.search_yaw_rate_rad_s: a prediction gone wrong (a robot that turned) is
+        then still found within one turn, instead of when the robot happens to cross the
+        camera's view."""
         if self.method.coast_when_lost_s <= 0:
             return e.yaw
         to_pad = e.position[:2] - leader_position[:2]
-        look = float(np.arctan2(to_pad[1], to_pad[0])) if np.hypot(*to_pad) > 0.3 else e.yaw
-        waited = t - self.phase_since - SEARCH_SCAN_AFTER_S
-        return float(wrap_angle(look + SEARCH_YAW_RATE * max(waited, 0.0)))
+        mission = self.config.mission
+        near = mission.look_at_tag_near_m  # closer, the bearing to the pad is noise
+        look = float(np.arctan2(to_pad[1], to_pad[0])) if np.hypot(*to_pad) > near else e.yaw
+        waited = t - self.phase_since - mission.search_scan_after_s
+        return float(wrap_angle(look + mission.search_yaw_rate_rad_s * max(waited, 0.0)))
 
     def _coasted(self, t: float) -> PlatformEstimate | None:
         """The estimator's prediction of the platform while the tag is lost, carried at most
@@ -458,7 +473,7 @@ class GroundStation:
         """Fly clear of the robot, then descend to the floor."""
         if self.safe_spot is None:
             centroid = positions.mean(axis=0)
-            away = np.array(self.scenario.mission.safe_landing_offset_m)
+            away = np.array(self.config.mission.safe_landing_offset_m)
             if self.last_estimate is not None:
                 heading = self.last_estimate.yaw
                 away = rot_z(heading) @ away
@@ -468,14 +483,15 @@ class GroundStation:
                     away[:2] = -away[:2]
             self.safe_spot = positions + away
         goals = self.safe_spot.copy()
-        arrived = np.linalg.norm(positions[:, :2] - goals[:, :2], axis=1) < 0.15
+        mission = self.config.mission
+        arrived = np.linalg.norm(positions[:, :2] - goals[:, :2], axis=1) < mission.abort_arrival_m
         descend_from = self.safe_spot[:, 2]
         floor_z = self.home[:, 2]
-        goals[:, 2] = np.where(arrived, floor_z - 0.05, descend_from)
+        goals[:, 2] = np.where(arrived, floor_z - mission.descent_below_pad_m, descend_from)
         return goals
 
     def _cut_touchdowns(self, t, positions, estimate) -> None:
-        mission = self.scenario.mission
+        mission = self.config.mission
         if self.phase == Phase.DESCEND:
             height = positions[:, 2] - self._pad_z(estimate)
             newly = (~self.cut) & (height < mission.touchdown_height_m)

@@ -5,11 +5,11 @@ Three gates, each on what reaches the ground station only:
 
 - Motion capture plausibility (`screen`): a sample that moved farther from the drone's last
   accepted pose than any drone can fly in the time between them (a swapped rigid body, a jump)
-  is marked invalid; so is a pose repeated bit for bit for `FROZEN_FRAMES` frames (a frozen
+  is marked invalid; so is a pose repeated bit for bit for `frozen_frames` frames (a frozen
   stream re-sent as new: a real system's noise never repeats a pose) while the drone is told to
-  be elsewhere (with a noiseless mocap, more than `FROZEN_SETPOINT_GAP_M` away).
-- Staleness and links (`update`): a drone whose last valid pose is older than `stale_s`, or
-  whose radio link has been down for `LINK_FAILSAFE_S`, is retired for good; so is a drone whose
+  be elsewhere (with a declared noiseless mocap, more than `frozen_setpoint_gap_m` away).
+- Staleness and links (`update`): a drone whose last valid pose is older than `mocap_stale_s`,
+  or whose radio link has been down for `link_failsafe_s`, is retired for good; so is a drone whose
   pose failed the plausibility gate (after a swap, the time-scaled bound would soon accept the
   other body's track: once mocap has lied about a drone, its identity is not trusted again).
 - Tag plausibility (`PlatformGate`): a platform measurement that jumps farther, or turns more,
@@ -20,14 +20,16 @@ its last known position. It is landed blind (`override`): where it was last seen
 the pad: `pad_safe_m` from its centre, it lands there; moving out would cross its neighbours),
 or, when that is over the robot's rim or beside it, first moved radially out of the robot's
 disc (`keep_out_m` from the pad's last estimate) at its height; then a setpoint descending
-at `BLIND_DESCENT_MPS`, and its motors are cut once that descent has had time to reach the
+at `blind_descent_mps`, and its motors are cut once that descent has had time to reach the
 floor. The mission is not over while a drone that is not retired cannot hear its commands (a
 cut sent during a short link loss).
 A drone whose link is lost cannot hear any of this: its onboard watchdog holds it at its last
-position setpoint at rest after `LINK_HOLD_S`, and its failsafe lands it straight down from there
-after `LINK_FAILSAFE_S` (sim.backend models both); the others avoid it there. A drone retired
+position setpoint, and its failsafe lands it straight down from there after `link_failsafe_s`
+(the firmware the simulator models, config.FirmwareSpec); the others avoid it there. A drone retired
 over a moving pad hovers until the robot has passed (predicted from the pad's estimate), then
 descends: landing in place, it came down on the rim of a pad sliding away.
+
+Every threshold is a field of `config.HealthSpec`, in the ground station's configuration.
 """
 
 from __future__ import annotations
@@ -36,46 +38,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarmhive.config import HealthSpec, PlatformPrior
 from swarmhive.geometry import wrap_angle
 from swarmhive.mission.interface import MocapFrame, Mode, SwarmCommand
-
-# A drone's radio silent this long: its onboard failsafe lands it in place, and the ground station
-# gives it up. The Crazyflie's commander watchdog levels out after 0.5 s without setpoints and
-# stops the motors after 2 s (firmware commander.c); 1 s sits between the two.
-LINK_FAILSAFE_S = 1.0
-# Before that, a deaf drone holds: after `LINK_HOLD_S` without a setpoint (5 missed setpoints
-# at the 50 Hz control rate) its watchdog zeroes the last setpoint's velocity and acceleration
-# feed-forward and holds its last position setpoint (not in a landing: a descending setpoint
-# carries the pad's velocity and goes on, sim.backend). The stock firmware instead keeps the stale
-# full-state setpoint for 0.5 s (the drone runs on along the feed-forward, up to v / kp_pos past
-# its setpoint, into its neighbours) and then levels out (coasting at its speed). The planner
-# counts a deaf drone as a standing obstacle (ApfPlanner's inactive agents): the hold is what it
-# assumes. Neither is stock firmware: README "Faults" says how to configure both.
-LINK_HOLD_S = 0.1
-# Mocap jump gate: the drones fly at up to 2.5 m/s (ControllerGains.max_velocity_mps in the paper
-# profile); 4 m/s over the sample interval, plus noise margin, is beyond any real motion.
-MAX_PLAUSIBLE_SPEED_MPS = 4.0
-JUMP_MARGIN_M = 0.03
-# ... and a sample must lie (horizontally) where the drone's last accepted velocity could have
-# taken it: no drone here accelerates by more than 8 m/s^2 (a Crazyflie's thrust margin,
-# (T/W - 1) g; its tilt limit allows 3.6 m/s^2 sideways). A swapped pair that reappears after
-# a dropout is only its spacing away, under MAX_PLAUSIBLE_SPEED_MPS, but nowhere its velocity
-# was heading (mixed-fault seed 1049: the leader flown on a follower's pose, a contact).
-MAX_PLAUSIBLE_ACCEL_MPS2 = 8.0
-VELOCITY_SMOOTHING = 0.5  # weight of each new sample's velocity in the running estimate
-FROZEN_FRAMES = 10  # identical poses in a row (0.1 s at 100 Hz) from a noisy system: frozen
-FROZEN_SETPOINT_GAP_M = 0.05  # ... while the drone's setpoint is at least this far from it
-BLIND_DESCENT_MPS = 0.3  # a blind landing's descent rate: slow enough to touch down softly
-BLIND_SETTLE_S = 1.5  # after the planned descent, before the motors are cut
-BLIND_MOVE_MPS = 0.5  # a blind move out of the robot's disc: slow, on the drone's own estimate
-MOVING_PLATFORM_MPS = 0.05  # a pad estimated faster than this is moving (noise: ~1 cm/s)
-BLIND_PASS_MARGIN_S = 0.3  # after the robot's predicted passage, before descending
-BLIND_MAX_WAIT_S = 8.0  # longest hover for the robot to pass (a drone far ahead of it)
-# Tag gate: the robot's top speed and yaw rate, with margins for the tag's pose noise at 4 m.
-PLATFORM_GATE_MARGIN_M = 0.25
-PLATFORM_GATE_YAW_RAD = 0.5
-PLATFORM_MAX_YAW_RATE_RAD_S = 1.5
-PLATFORM_GATE_RESET = 8  # this many rejections in a row: the track itself was wrong, restart
 
 
 @dataclass
@@ -89,15 +54,12 @@ class Retirement:
 
 @dataclass
 class SwarmHealth:
-    """Health of N drones. `stale_s` is the ground station's MOCAP_STALE_S."""
+    """Health of N drones, judged with the thresholds of `spec`."""
 
     n: int
-    stale_s: float
+    spec: HealthSpec
     keep_out_m: float = 0.0  # radius around the pad's centre where no drone lands blind
     pad_safe_m: float = 0.0  # ... except within this of the centre: over the pad, it lands there
-    # With measurement noise a repeated pose is proof of a frozen stream; without (a test world),
-    # only a repeat while the drone is told to be elsewhere is.
-    noisy_mocap: bool = False
     retired: np.ndarray = field(init=False)
     retirements: dict[int, Retirement] = field(init=False, default_factory=dict)
     mocap_rejected: int = 0
@@ -126,21 +88,22 @@ class SwarmHealth:
         seen = np.isfinite(self._accepted_p[:, 0])
         last = np.where(seen[:, None], self._accepted_p, p)
         jump = np.linalg.norm(p - last, axis=1)
-        jumped = seen & (jump > MAX_PLAUSIBLE_SPEED_MPS * dt + JUMP_MARGIN_M)
+        spec = self.spec
+        jumped = seen & (jump > spec.max_plausible_speed_mps * dt + spec.jump_margin_m)
         span = np.where(np.isfinite(dt), dt, 0.0)
         # Horizontal only: touching down stops a drone's fall within a sample, legitimately.
         course = (p - (last + self._accepted_v * span[:, None]))[:, :2]
         off_course = np.sqrt(np.einsum("nk,nk->n", course, course))
         steered = np.ones(self.n, bool) if flown is None else np.asarray(flown, bool)
         jumped |= seen & steered & (
-            off_course > 0.5 * MAX_PLAUSIBLE_ACCEL_MPS2 * span**2 + JUMP_MARGIN_M)
+            off_course > 0.5 * spec.max_plausible_accel_mps2 * span**2 + spec.jump_margin_m)
         same = seen & np.all(p == self._accepted_p, axis=1)
         self._repeats = np.where(valid & same, self._repeats + 1, 0)
-        frozen = self._repeats >= FROZEN_FRAMES
+        frozen = self._repeats >= spec.frozen_frames
         if self._setpoints is not None:
             # A point that has converged onto its setpoint exactly (a noiseless test world)
             # repeats too; a frozen stream is never exactly where the drone is told to be.
-            gap = 1e-6 if self.noisy_mocap else FROZEN_SETPOINT_GAP_M
+            gap = 1e-6 if spec.mocap_position_noise_m > 0 else spec.frozen_setpoint_gap_m
             frozen &= np.linalg.norm(self._setpoints - p, axis=1) > gap
         else:
             frozen[:] = False
@@ -152,7 +115,8 @@ class SwarmHealth:
         moved = valid & seen & (span > 0)
         if moved.any():
             sample_v = (p[moved] - self._accepted_p[moved]) / span[moved, None]
-            self._accepted_v[moved] += VELOCITY_SMOOTHING * (sample_v - self._accepted_v[moved])
+            self._accepted_v[moved] += spec.velocity_smoothing * (
+                sample_v - self._accepted_v[moved])
         self._accepted_p[valid] = p[valid]
         self._accepted_t[valid] = frame.t_capture
         if not bad.any():
@@ -173,8 +137,9 @@ class SwarmHealth:
         self.unreachable = lost
         self._link_lost_since = np.where(lost, np.where(np.isnan(self._link_lost_since), t,
                                                         self._link_lost_since), np.nan)
-        stale = t - last_seen > self.stale_s
-        silent = lost & (t - self._link_lost_since >= LINK_FAILSAFE_S)
+        spec = self.spec
+        stale = t - last_seen > spec.mocap_stale_s
+        silent = lost & (t - self._link_lost_since >= spec.link_failsafe_s)
         newly = watch & ~self.retired & (stale | silent | self._jumped | self._frozen)
         for i in np.flatnonzero(newly):
             reason = ("motion capture jump" if self._jumped[i] else
@@ -187,7 +152,7 @@ class SwarmHealth:
             # A deaf drone's own failsafe lands it straight down from the setpoint it holds
             # (sim.backend): the others must avoid it there, not where we would move it.
             moving = (platform_velocity_xy is not None
-                      and float(np.hypot(*platform_velocity_xy)) > MOVING_PLATFORM_MPS)
+                      and float(np.hypot(*platform_velocity_xy)) > spec.moving_platform_mps)
             wait_s = 0.0
             if platform_xy is not None and moving:
                 # A moving pad slides out from under a drone landing blind in place (it came
@@ -200,7 +165,7 @@ class SwarmHealth:
                 if self.pad_safe_m <= distance < self.keep_out_m:
                     direction = away / distance if distance > 1e-6 else np.array([-1.0, 0.0])
                     spot = platform_xy + direction * self.keep_out_m
-            move_s = float(np.hypot(*(spot - last[:2]))) / BLIND_MOVE_MPS + wait_s
+            move_s = float(np.hypot(*(spot - last[:2]))) / spec.blind_move_mps + wait_s
             self.retirements[int(i)] = Retirement(t, reason, last.copy(), spot, move_s)
         self.retired |= newly
         return [int(i) for i in np.flatnonzero(newly)]
@@ -208,8 +173,8 @@ class SwarmHealth:
     def _robot_passed_s(self, offset: np.ndarray, velocity: np.ndarray) -> float:
         """Seconds until the disc of radius keep_out_m about the pad's centre, now `offset`
         (2,) m from the drone's spot and moving at `velocity` (2,) m/s, has left the spot for
-        good (0 when it never covers it again), plus BLIND_PASS_MARGIN_S, at most
-        BLIND_MAX_WAIT_S. Roots of |offset + velocity t| = keep_out_m."""
+        good (0 when it never covers it again), plus blind_pass_margin_s, at most
+        blind_max_wait_s. Roots of |offset + velocity t| = keep_out_m."""
         a = float(velocity @ velocity)
         b = float(offset @ velocity)
         c = float(offset @ offset) - self.keep_out_m**2
@@ -219,15 +184,16 @@ class SwarmHealth:
         leaves = (-b + np.sqrt(disc)) / a
         if leaves <= 0:
             return 0.0  # already passed
-        return float(min(leaves + BLIND_PASS_MARGIN_S, BLIND_MAX_WAIT_S))
+        return float(min(leaves + self.spec.blind_pass_margin_s, self.spec.blind_max_wait_s))
 
     # --- the blind landing -------------------------------------------------------------------
 
     def _descent(self, i: int, t: float, floor_z: float) -> tuple[float, bool]:
         r = self.retirements[i]
         elapsed = max(0.0, t - r.t - r.move_s)
-        z = max(floor_z - 0.05, r.position[2] - BLIND_DESCENT_MPS * elapsed)
-        down = elapsed > (r.position[2] - floor_z) / BLIND_DESCENT_MPS + BLIND_SETTLE_S
+        rate = self.spec.blind_descent_mps
+        z = max(floor_z - 0.05, r.position[2] - rate * elapsed)
+        down = elapsed > (r.position[2] - floor_z) / rate + self.spec.blind_settle_s
         return z, down
 
     def believed_positions(self, t: float, positions: np.ndarray) -> np.ndarray:
@@ -240,7 +206,7 @@ class SwarmHealth:
             share = min(1.0, (t - r.t) / r.move_s) if r.move_s > 0 else 1.0
             believed[i, :2] = r.position[:2] + share * (r.spot - r.position[:2])
             believed[i, 2] = max(0.0, r.position[2]
-                                 - BLIND_DESCENT_MPS * max(0.0, t - r.t - r.move_s))
+                                 - self.spec.blind_descent_mps * max(0.0, t - r.t - r.move_s))
         return believed
 
     def all_down(self, t: float, floor_z: np.ndarray) -> bool:
@@ -267,7 +233,7 @@ class SwarmHealth:
             if moving:
                 velocities[i, :2] = (r.spot - r.position[:2]) / r.move_s
             elif not down:
-                velocities[i, 2] = -BLIND_DESCENT_MPS
+                velocities[i, 2] = -self.spec.blind_descent_mps
             accelerations[i] = 0.0
         self._setpoints = positions.copy()
         return SwarmCommand(command.t, modes, positions, velocities, accelerations,
@@ -277,10 +243,13 @@ class SwarmHealth:
 class PlatformGate:
     """Rejects platform measurements the robot cannot have produced since the last accepted one.
 
-    `max_speed_mps` is the robot's top speed (the scenario's path speed, with a margin)."""
+    The bounds are the declared platform's (`PlatformPrior`: top speed and yaw rate) with the
+    margins of `HealthSpec`; never the simulated robot's."""
 
-    def __init__(self, max_speed_mps: float):
-        self.max_speed_mps = max_speed_mps
+    def __init__(self, spec: HealthSpec, platform: PlatformPrior):
+        self.spec = spec
+        self.max_speed_mps = platform.max_speed_mps + spec.platform_gate_speed_margin_mps
+        self.max_yaw_rate_rad_s = platform.max_yaw_rate_rad_s
         self._t: float | None = None
         self._position = np.zeros(3)
         self._yaw = 0.0
@@ -288,12 +257,13 @@ class PlatformGate:
         self.rejected = 0
 
     def accept(self, t: float, position: np.ndarray, yaw: float) -> bool:
-        if self._t is not None and self._rejections < PLATFORM_GATE_RESET:
+        spec = self.spec
+        if self._t is not None and self._rejections < spec.platform_gate_reset:
             dt = abs(t - self._t)
             jump = float(np.linalg.norm(position - self._position))
             turn = abs(float(wrap_angle(yaw - self._yaw)))
-            if (jump > self.max_speed_mps * dt + PLATFORM_GATE_MARGIN_M
-                    or turn > PLATFORM_MAX_YAW_RATE_RAD_S * dt + PLATFORM_GATE_YAW_RAD):
+            if (jump > self.max_speed_mps * dt + spec.platform_gate_margin_m
+                    or turn > self.max_yaw_rate_rad_s * dt + spec.platform_gate_yaw_rad):
                 self._rejections += 1
                 self.rejected += 1
                 return False

@@ -87,6 +87,15 @@ class SwarmCommand:
                    np.zeros((n, 3)), np.asarray(yaws, float))
 
 
+class BackendStop(RuntimeError):
+    """Raised by `Backend.advance` when the backend itself has ended the flight (a lab's safety
+    landing has brought every drone down); `reason` says why. The flight loop ends on it."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
 @runtime_checkable
 class Backend(Protocol):
     """A world the ground station can fly in: the simulator or the lab."""

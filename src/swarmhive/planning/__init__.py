@@ -5,7 +5,7 @@ Pure numpy over the swarm (arrays of shape (N, ...)); no dependency on a backend
 
 from swarmhive.planning.apf import ApfPlanner, PlannerOutput, apf_force, apf_potential
 from swarmhive.planning.assignment import assign_slots
-from swarmhive.planning.formation import delta_slots, formation_goals, pad_slots
+from swarmhive.planning.formation import delta_slots, formation_goals, pad_slots, slots_for
 
 __all__ = [
     "ApfPlanner",
@@ -16,4 +16,5 @@ __all__ = [
     "delta_slots",
     "formation_goals",
     "pad_slots",
+    "slots_for",
 ]

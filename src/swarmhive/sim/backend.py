@@ -8,12 +8,11 @@ busy with the previous frame skips the new one, as the real one does. Setpoints 
 after the command link's delay.
 
 Faults (`scenario.faults`, sim.faults) enter at each of these points. A drone whose radio link
-is down keeps its last setpoint; after `LINK_HOLD_S` without one its onboard watchdog holds the
-last position setpoint with the velocity and acceleration feed-forward zeroed (so it brakes
-instead of running on along a stale velocity; a landing in progress goes on), and after
-`LINK_FAILSAFE_S` its failsafe lands it straight down from that setpoint at BLIND_DESCENT_MPS
-and stops its motors on the ground. Neither is stock Crazyflie firmware (mission.health); the
-ground station assumes both.
+is down keeps its last setpoint; after `firmware.link_hold_s` without one its onboard watchdog
+holds the last position setpoint with the velocity and acceleration feed-forward zeroed (so it
+brakes instead of running on along a stale velocity; a landing in progress goes on), and after
+`firmware.link_failsafe_s` its failsafe lands it straight down from that setpoint at
+`firmware.failsafe_descent_mps` and stops its motors on the ground (config.FirmwareSpec).
 """
 
 from __future__ import annotations
@@ -24,8 +23,8 @@ from collections.abc import Callable
 import numpy as np
 
 from swarmhive.config import Scenario
-from swarmhive.mission.health import BLIND_DESCENT_MPS, LINK_FAILSAFE_S, LINK_HOLD_S
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
+from swarmhive.mission.runner import TruthSnapshot
 from swarmhive.sim.contact import DroneStatus
 from swarmhive.sim.faults import FaultInjector
 from swarmhive.sim.render import FrameRenderer
@@ -34,7 +33,6 @@ from swarmhive.vision import Camera, LeaderTracker, PiLatencyModel, TagDetector
 
 FrameSink = Callable[[float, np.ndarray], None]
 TIME_EPS = 1e-9  # s, as World.step_to
-LANDING_VZ_MPS = 0.05  # a setpoint descending faster than this is a landing in progress
 
 
 class SimBackend:
@@ -114,10 +112,11 @@ class SimBackend:
         gust = self.faults.gust(world.t, world.positions[:, 2] - self.scenario.pad.height_m)
         if gust is not None:
             world.set_wind(np.asarray(self.scenario.wind.mean_mps, float) + gust)
+        firmware = self.scenario.firmware
         self._last_reached[link_ok] = world.t
         silent_s = world.t - self._last_reached
-        hold = (~link_ok) & (silent_s > LINK_HOLD_S) & ~self._holding & ~self._failsafe
-        due = (~link_ok) & (silent_s > LINK_FAILSAFE_S)
+        hold = (~link_ok) & (silent_s > firmware.link_hold_s) & ~self._holding & ~self._failsafe
+        due = (~link_ok) & (silent_s > firmware.link_failsafe_s)
         if self._held is None or not (hold.any() or due.any() or self._failsafe.any()):
             return
         modes, positions, velocities, accelerations, yaws = self._held
@@ -125,12 +124,12 @@ class SimBackend:
         # velocity would carry the drone on by up to v / kp_pos, into its neighbours). Not in a
         # landing (a descending setpoint): its feed-forward carries the pad's velocity, and a
         # hold strands the drone over a pad sliding away; it goes on until the failsafe.
-        hold &= velocities[:, 2] > -LANDING_VZ_MPS
+        hold &= velocities[:, 2] > -firmware.landing_vz_mps
         self._holding |= hold
         velocities[hold] = 0.0
         accelerations[hold] = 0.0
         # Onboard failsafe: land in place, from the held position setpoint straight down at
-        # BLIND_DESCENT_MPS (what the ground station predicts for it), motors off once it rests
+        # failsafe_descent_mps (what the ground station predicts for it), motors off once it rests
         # on a surface.
         started = due & ~self._failsafe
         self._failsafe_from[started] = positions[started]
@@ -139,8 +138,9 @@ class SimBackend:
         idx = np.flatnonzero(self._failsafe)
         resting = world.status[idx] != DroneStatus.FLYING
         positions[idx] = self._failsafe_from[idx]
-        positions[idx, 2] -= BLIND_DESCENT_MPS * (world.t - self._failsafe_t[idx])
-        velocities[idx] = [0.0, 0.0, -BLIND_DESCENT_MPS]
+        descent = firmware.failsafe_descent_mps
+        positions[idx, 2] -= descent * (world.t - self._failsafe_t[idx])
+        velocities[idx] = [0.0, 0.0, -descent]
         accelerations[idx] = 0.0
         modes[idx] = np.where(resting, Mode.CUT, Mode.FULL_STATE)
         world.set_setpoints(modes, positions, velocities, accelerations, yaws)
@@ -203,6 +203,16 @@ class SimBackend:
         if np.any(corners[:, 2] < 0.05):
             return None
         return self.renderer.camera.project(corners)
+
+    def truth(self) -> TruthSnapshot:
+        """What the world knows and no ground station sees (mission.runner.GroundTruth)."""
+        world = self.world
+        status = np.asarray(world.status)
+        return TruthSnapshot(
+            landed_on_pad=status == DroneStatus.LANDED_PAD,
+            crashed=status == DroneStatus.CRASHED, flying=status == DroneStatus.FLYING,
+            touchdown_xy=world.touchdown_xy.copy(), touchdown_time_s=world.touchdown_time.copy(),
+            min_separation_m=float(world.min_separation_m), collisions=len(world.collisions))
 
     def close(self) -> None:
         n = len(self.drone_names)

@@ -1,0 +1,361 @@
+"""What the ground station is configured with (issue 14): mission, methods, planner, estimator,
+the pad, tag and camera geometry, and the declared prior on the platform. Nothing here describes
+the simulated world."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from swarmhive.config.base import (
+    NonNegativeFloat,
+    PositiveFloat,
+    StrictModel,
+    Vector3,
+)
+from swarmhive.config.vehicles import DroneSpec, VehicleType
+
+# --- the robot, its pad and the tag (swarmhive.sim.robot) ---------------------------------------
+
+
+class TagSpec(StrictModel):
+    family: Literal["tag36h11"] = "tag36h11"
+    tag_id: int = Field(0, ge=0, le=586)
+    # Edge of the black square, what AprilTag calls tag_size (DESIGN.md section 2): 16.6 cm.
+    size_m: PositiveFloat = 0.166
+    # The tag stands upright at the pad's front edge, facing backward (-x of the platform).
+    position_m: Vector3 = (0.48, 0.0, 0.11)  # tag centre in the platform frame (pad surface z=0)
+
+
+class PadSpec(StrictModel):
+    height_m: PositiveFloat = 0.70  # pad surface above the floor (paper, section III-C)
+    # The pad holds three drones side by side (paper, Fig. 4a) and the upright tag at its front
+    # edge: 0.5 m puts the tag far enough ahead of the leader's camera to stay in view from the
+    # tracking height down to about 8 cm above the pad (README, "Geometry of the pad").
+    radius_m: PositiveFloat = 0.50
+    layout: Literal["delta", "line", "disc", "grid"] = "delta"
+    slot_spacing_m: PositiveFloat = 0.28  # centre to centre: 9 cm clearance leader-follower
+    # A drone whose centre touches down farther than radius_m - edge_margin_m from the pad
+    # centre tips over the edge (sim.contact): about half a Crazyflie's body radius.
+    edge_margin_m: NonNegativeFloat = 0.03
+    # Explicit slots (x, y) in the platform frame override `layout` when given.
+    slots_xy: list[tuple[float, float]] | None = None
+
+
+# --- the leader's camera and vision (swarmhive.vision, swarmhive.sim.render) -------------------
+
+
+class CameraSpec(StrictModel):
+    # Raspberry Pi Camera v2.1 in its 640x480 mode (paper, section IV; datasheet FoV).
+    width_px: int = Field(640, gt=0)
+    height_px: int = Field(480, gt=0)
+    fps: PositiveFloat = 30.0
+    hfov_deg: Annotated[float, Field(gt=0, lt=180)] = 62.2
+    vfov_deg: Annotated[float, Field(gt=0, lt=180)] = 48.8
+    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    pitch_down_deg: float = 10.0  # optical axis below the body's forward axis
+    exposure_s: PositiveFloat = 0.008
+    noise_std: NonNegativeFloat = 2.0  # sensor noise, grey levels (0-255)
+    defocus_sigma_px: NonNegativeFloat = 0.0
+
+
+
+# --- the planner (swarmhive.planning) ----------------------------------------------------------
+
+
+class PlannerSpec(StrictModel):
+    xi: PositiveFloat = 1.0  # attraction scale (paper eq. 4)
+    eta: NonNegativeFloat = 0.002  # repulsion scale (paper eq. 5)
+    d0_m: PositiveFloat = 0.25  # radius of influence, on clearance between bodies
+    safety_clearance_m: NonNegativeFloat = 0.03
+    max_velocity_mps: PositiveFloat = 1.0
+    max_accel_mps2: PositiveFloat = 3.0
+    vertical_stretch: PositiveFloat = 1.0  # >1: ellipsoidal distance against downwash
+    # (m/s) per unit of force. With xi = 1 the attraction alone gives v = -2 xi k (p - g), a
+    # first-order approach at 2 xi k = 2 1/s: the bandwidth of the onboard position loop
+    # (ControllerGains.kp_pos = 2 1/s), so the modelled point never outruns what the drone tracks.
+    velocity_gain: PositiveFloat = 1.0
+    max_lead_m: PositiveFloat = 0.15  # modelled point kept within this of the measured drone
+    # Per pair, the radius of influence shrinks to the clearance the two goals will have, so
+    # neighbouring slots closer than d0 do not push each other off (Ge & Cui's GNRON problem).
+    goal_aware_influence: bool = True
+    # Closing speed of a pair capped so both can stop, each braking at this share of max_accel.
+    braking_accel_fraction: Annotated[float, Field(gt=0, le=1)] = 0.5
+    # The drones' lag in following a velocity setpoint (s), which the braking cap allows for:
+    # the onboard velocity loop (1 / kp_vel = 0.22 s) behind the attitude loop (1 / kp_att =
+    # 0.125 s) and the 30 ms motors. Measured in flight: a Crazyflie told to reverse kept its
+    # old velocity 0.25-0.3 s (mixed-fault seed 100, static). 0.15 s left contacts on the
+    # circle and among ten drones (one trial in 20 each); 0.3 s none. 0 = instant response.
+    response_time_s: NonNegativeFloat = 0.3
+    # The onboard position loop's gain (ControllerGains.kp_pos, 1/s): a position setpoint d
+    # metres ahead of a drone adds kp_pos d to the velocity it flies, which the cap counts.
+    tracking_gain_per_s: NonNegativeFloat = 2.0
+    oscillation_window_s: PositiveFloat = 1.0  # decay time of the force-reversal count
+    oscillation_flips: PositiveFloat = 4.0  # reversals within the window that mean oscillating
+    oscillation_damping: Annotated[float, Field(gt=0, le=1)] = 0.25  # gain factor; 1 = off
+    local_min_speed_mps: PositiveFloat = 0.02  # slower than this, away from the goal: stalled
+    local_min_goal_distance_m: PositiveFloat = 0.05
+    local_min_time_s: PositiveFloat = 0.25  # stalled this long: a local minimum
+    escape_gain: NonNegativeFloat = 2.0  # tangential push, times the attraction; 0 = off
+    escape_hold_s: PositiveFloat = 1.0  # how long the push lasts once triggered
+
+
+# --- the platform-state estimators (swarmhive.estimation) -------------------------------------
+
+
+class EstimatorSpec(StrictModel):
+    """Noise, gate and buffer settings of the platform-state estimators (DESIGN.md section 6)."""
+
+    # White-noise acceleration PSD of the constant-velocity model, given as its square root in
+    # m/s^2 per sqrt(Hz). The robot's acceleration limit is 0.5 m/s^2 and a 2 m circle at 1 m/s
+    # needs 0.5 m/s^2 centripetal. 0.2 balances noise against lag on the synthetic line and
+    # circle of tests/estimation (0.1: 19 cm/s velocity lag on the circle; 1.0: 26 cm/s noise).
+    process_accel_std_mps2: PositiveFloat = 0.2
+    # Same for the heading / yaw-rate filter: an S-curve of 1 m amplitude and 6 m wavelength at
+    # 1 m/s needs about 1.2 rad/s^2. 0.5 let the heading lag 20 degrees behind the S-curve's
+    # turns: the re-derived pad centre moved 10-20 cm and the leader lost the tag (s_curve seed
+    # 15); 1.2 tracked them but its yaw-rate noise lost the tag on arrival over the circle
+    # (seeds 0-1 at 6 s). 0.8 is the compromise both survive (probes: circle seeds 0-3 and
+    # s_curve seeds 3, 4, 15 land; seed 15 with one drone at 23 cm).
+    process_yaw_accel_std_rad_s2: PositiveFloat = 0.8
+    # Tag position error, 1 sigma per axis: 0.4 cm at 2 m to 3-4 cm at 4 m (DESIGN.md section 6).
+    measurement_std_m: PositiveFloat = 0.02
+    predicted_measurement_std_m: PositiveFloat = 0.06  # optical-flow carried poses drift
+    # The flow carries the tag's outline as an image-plane rigid motion: the heading it reports
+    # is the last detection's, turned only in the image plane. Trusted like a detection's, a
+    # run of them at close range turned a static pad's heading 36 degrees (line seed 4).
+    predicted_measurement_yaw_std_rad: PositiveFloat = 0.3
+    measurement_yaw_std_rad: PositiveFloat = 0.05  # about 3 degrees from the tag's rotation
+    # When the mission gives a measurement's range r (camera to tag, m), its noise grows with it:
+    # std = max(floor, slope (r - offset)) per axis, and the same for yaw. Fitted to the
+    # simulated pipeline's pose errors (paper profile, 1.5 m/s, 4 trials, ~1100 fixes): the
+    # worst axis is 0.3 / 0.7 / 2.0 / 2.9 / 4.4 / 5.2 cm at 0.55 / 1.25 / 2.25 / 2.75 / 4.25 /
+    # 5.25 m; yaw 0.005 / 0.014 / 0.039 / 0.060 / 0.091 / 0.115 rad. The lateral error
+    # is mostly the tag's yaw error times the 0.48 m lever arm from tag to pad centre.
+    range_std_slope: NonNegativeFloat = 0.012  # m per m of range
+    range_yaw_std_slope: NonNegativeFloat = 0.023  # rad per m of range
+    range_std_offset_m: NonNegativeFloat = 0.5
+    # Floors above the near-range RMS (0.3 cm, 0.005 rad): close in, the errors have heavy tails
+    # (blurred or clipped tags during the descent, the leader's pose interpolated while it
+    # turns) of 1-3 cm and 0.015-0.03 rad, which a 0.3 cm floor turns into gate rejections of
+    # every good fix that follows one bad one, and a 0.005 rad yaw floor into yaw-rate jumps.
+    range_std_floor_m: PositiveFloat = 0.01
+    range_yaw_std_floor_rad: PositiveFloat = 0.02
+    # Coordinated-turn prediction: rotate the velocity by the filtered yaw rate over each step
+    # (estimation.kalman); False gives the plain constant-velocity model.
+    coordinated_turn: bool = True
+    # The pad rides on a ground robot: its height is a slow random walk with no vertical velocity
+    # (this PSD, m^2/s: 5 cm drift per sqrt(s)). With a free vertical velocity a few pitched tag
+    # poses gave the height a 0.3 m/s rate that 0.5 s of extrapolation turned into a pad 24 cm
+    # too high, and motors cut 30 cm in the air (fast, 4.2 m/s). False: constant velocity in z.
+    level_platform: bool = True
+    process_height_psd_m2_s: PositiveFloat = 0.0025
+    # A differential drive moves along its heading: above this speed (m/s) each accepted fix
+    # also updates the heading with the direction of the filtered velocity (error: sigma_v
+    # across it / speed, inflated threefold, at least 0.03 rad). The tag's own yaw from a
+    # near-frontal view can be 20-30 degrees off for a few frames (fast, 4.2 m/s); the velocity
+    # comes from the fixes' positions and does not share that error. Not below 0.8 m/s (and
+    # only when the speed is 5 sigma clear of zero): the fixes' centres are re-derived with
+    # the filtered heading, so at low speed velocity noise would turn the heading, the heading
+    # the centres, and the centres the velocity (a static pad ran off 40 cm at 0.3 m/s).
+    # None: off.
+    heading_from_velocity_min_speed_mps: PositiveFloat | None = 0.8
+    # Innovation gates, NIS against chi-square at p = 0.999: 3 dof 16.27, 1 dof 10.83.
+    gate_nis_position: PositiveFloat = 16.27
+    gate_nis_yaw: PositiveFloat = 10.83
+    max_consecutive_rejections: int = Field(5, ge=1)  # then re-initialise on the measurement
+    # Measurements this much older than the newest are too late to apply (PX4: 0.02-0.25 s lag;
+    # our Pi latency is about 0.045 s plus spikes).
+    lag_buffer_s: PositiveFloat = 0.5
+    max_prediction_s: PositiveFloat = 1.0  # the estimate is invalid this long after the last fix
+    velocity_filter_tau_s: PositiveFloat = 0.2  # hold-last: low-pass of finite-difference speed
+
+
+# --- the mission (swarmhive.mission) -----------------------------------------------------------
+
+
+class MissionSpec(StrictModel):
+    control_rate_hz: PositiveFloat = 50.0
+    takeoff_height_m: PositiveFloat = 1.0
+    track_height_above_pad_m: PositiveFloat = 0.20
+    landing_threshold_m: PositiveFloat = 0.10  # horizontal, every drone to its goal
+    abort_threshold_m: PositiveFloat = 0.25  # during descent: beyond it, climb back to track
+    descent_rate_mps: PositiveFloat = 0.25
+    touchdown_height_m: NonNegativeFloat = 0.07  # motors cut this far above the pad
+    tag_lost_timeout_s: PositiveFloat = 1.0
+    max_search_retries: int = Field(3, ge=0)
+    search_timeout_s: PositiveFloat = 20.0
+    time_limit_s: PositiveFloat = 60.0
+    safe_landing_offset_m: Vector3 = (-2.0, 0.0, 0.0)  # from the swarm, away from the robot
+    # While the tag is lost (HOLD) the swarm climbs this much above where it is (or the
+    # tracking height), to widen the camera's view.
+    hold_climb_m: NonNegativeFloat = 0.3
+    # Searching with a last estimate: the leader stands off this far behind the pad's last
+    # known (or predicted) centre, along its heading, this high above the pad: the forward
+    # camera sees the upright tag from there, not from over the pad.
+    search_standoff_m: NonNegativeFloat = 1.2
+    search_height_above_pad_m: NonNegativeFloat = 0.4
+    # The leader's slow scan while it looks for the tag (rad/s): one turn in 16 s.
+    search_yaw_rate_rad_s: PositiveFloat = 0.4
+    # A coasting search looks at the prediction this long, then scans.
+    search_scan_after_s: NonNegativeFloat = 2.0
+    # Below this over the pad a lost tag no longer aborts the descent: the swarm finishes it.
+    commit_height_m: NonNegativeFloat = 0.12
+    # A descent (not yet committed) climbs back to TRACK once the estimate's 1-sigma exceeds
+    # this times the method's confidence bound; between 1 and this factor it goes on.
+    unsure_factor: Annotated[float, Field(ge=1)] = 2.0
+    # While the swarm flies over the robot but is not landing, no setpoint is lower than this
+    # share of the tracking height above the pad: the APF cannot press a drone into the pad.
+    floor_share_of_track_height: Annotated[float, Field(ge=0, le=1)] = 0.5
+    # The descent's setpoints end this far below the pad surface, so the drones press onto it.
+    descent_below_pad_m: NonNegativeFloat = 0.05
+    # An abort's drones descend once within this (horizontal) of their safe spot.
+    abort_arrival_m: PositiveFloat = 0.15
+    # The leader yaws toward the tag while farther than look_at_tag_far_m from its slot and
+    # along the platform's heading within look_at_tag_near_m, blending in between.
+    look_at_tag_near_m: NonNegativeFloat = 0.3
+    look_at_tag_far_m: PositiveFloat = 1.0
+    # Drone velocities (the settle check, the braking cap) are differences of mocap poses
+    # this far apart, ending this long before the tick (the newest frame is a few ms old).
+    velocity_baseline_s: PositiveFloat = 0.04
+    velocity_end_lag_s: NonNegativeFloat = 0.01
+
+    @model_validator(mode="after")
+    def _look_at_tag_blend(self) -> MissionSpec:
+        if self.look_at_tag_far_m <= self.look_at_tag_near_m:
+            raise ValueError("mission.look_at_tag_far_m: must be larger than look_at_tag_near_m")
+        return self
+
+
+class MethodSpec(StrictModel):
+    """How the ground station turns tag detections into the swarm's goals (swarmhive.mission)."""
+
+    estimator: Literal["hold_last", "kalman"] = "hold_last"
+    # Velocity the planner is told the goal moves at: none, from differences of consecutive
+    # tag-derived poses (no extrapolation of the position), or the estimator's state.
+    goal_velocity: Literal["none", "finite_difference", "estimate"] = "finite_difference"
+    predict_to_now: bool = False  # latency compensation: goals at the present, not capture time
+    # Aim this far ahead of the present (s), to cover the command link and the drones' tracking
+    # lag. Not the fall after the motor cut: a falling drone keeps the pad's horizontal velocity.
+    lead_s: NonNegativeFloat = 0.0
+    descend_when_confident: bool = False  # also require the estimator's covariance under bound
+    confidence_std_m: PositiveFloat = 0.05
+    # The leader yaws toward the tag while far from its slot (the platform's heading near it):
+    # on curves the heading does not point from the approaching leader to the pad.
+    look_at_tag: bool = False
+    # Descend only once every drone also moves with its slot within this speed (m/s); None: off.
+    settle_speed_mps: PositiveFloat | None = None
+    # The leader's share of each leader-follower avoidance, against a follower's 1 (the
+    # planner's yield weights): below 1 the leader has right of way, so a follower swinging
+    # round to its slot does not push the one drone with the camera off its track. 0 made a
+    # follower the leader was closing on take it all, more than it could accelerate (static
+    # seed 3: contact); 0.25 let followers push the leader off the tag on the circle (80 % over
+    # 20); 0.1: no contact in 20 static and 20 circle trials. 1 is the paper's equal split.
+    leader_yield_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
+    # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
+    # for up to this long after the last fix (s), instead of the last estimate: a moving robot
+    # is searched for where it will be, not where it was. 0: off (the paper's behaviour).
+    coast_when_lost_s: NonNegativeFloat = 0.0
+    # Approach in an opened formation: each follower's offset from the leader is scaled by
+    # 1 + approach_spread while the leader is farther than approach_spread_range_m (plus the
+    # landing threshold) from its slot, closing linearly to the pad's own layout as the leader
+    # arrives. The swarm converges at speed with wide gaps and closes up only at the pad,
+    # where it moves with it. 0: off (the paper's fixed slots).
+    approach_spread: NonNegativeFloat = 0.0
+    approach_spread_range_m: PositiveFloat = 1.0
+
+
+def default_methods() -> dict[str, MethodSpec]:
+    return {
+        "paper": MethodSpec(),
+        "predictive": MethodSpec(estimator="kalman", goal_velocity="estimate",
+                                 predict_to_now=True,
+                                 descend_when_confident=True, look_at_tag=True,
+                                 # 0.15 m/s drifts 9 cm over the 0.6 s descent from 0.2 m
+                                 settle_speed_mps=0.15, leader_yield_weight=0.1,
+                                 # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
+                                 # coordinated-turn prediction still has it within ~0.3 m
+                                 coast_when_lost_s=5.0, approach_spread=1.0),
+    }
+
+
+
+
+class PlatformPrior(StrictModel):
+    """What the ground station is told about the robot it lands on: never read from the world.
+
+    A lab declares its robot; the simulator's robot may drive faster or turn harder than
+    declared, and the ground station must cope with what it sees."""
+
+    # The paper's experiments drive at up to 1.5 m/s (paper, section V).
+    max_speed_mps: NonNegativeFloat = 1.5
+    max_yaw_rate_rad_s: PositiveFloat = 1.5  # a differential drive turning on the spot
+    body_radius_m: PositiveFloat = 0.50  # the cylinder under the pad (paper, section III-C)
+
+
+class HealthSpec(StrictModel):
+    """How the ground station judges its drones and the tag stream (mission.health)."""
+
+    # A drone unseen by motion capture this long is flown blind: it is landed and retired.
+    mocap_stale_s: PositiveFloat = 0.3
+    # A drone's radio silent this long: its onboard failsafe lands it in place (firmware
+    # FirmwareSpec), and the ground station gives it up. The Crazyflie's commander watchdog
+    # levels out after 0.5 s without setpoints and stops the motors after 2 s (commander.c).
+    link_failsafe_s: PositiveFloat = 1.0
+    # Motion-capture jump gate: no drone here flies faster than this (m/s) or accelerates by
+    # more than this (m/s^2: a Crazyflie's thrust margin (T/W - 1) g; its tilt limit allows
+    # 3.6 m/s^2 sideways). A sample outside both, plus the margin, is another body or a glitch.
+    max_plausible_speed_mps: PositiveFloat = 4.0
+    max_plausible_accel_mps2: PositiveFloat = 8.0
+    jump_margin_m: NonNegativeFloat = 0.03
+    velocity_smoothing: Annotated[float, Field(gt=0, le=1)] = 0.5  # new sample's weight
+    # The declared noise of the lab's motion capture (m, 1 sigma): with noise, a pose repeated
+    # bit for bit for frozen_frames frames is a frozen stream; without (a noiseless test
+    # world), only a repeat while the drone is told to be frozen_setpoint_gap_m elsewhere is.
+    mocap_position_noise_m: NonNegativeFloat = 0.0005  # Vicon Vantage: sub-millimetre
+    frozen_frames: int = Field(10, ge=2)  # 0.1 s at 100 Hz
+    frozen_setpoint_gap_m: PositiveFloat = 0.05
+    # A blind landing: descent rate, the wait after it before the motors are cut, and the
+    # speed of a move out of the robot's disc first.
+    blind_descent_mps: PositiveFloat = 0.3
+    blind_settle_s: NonNegativeFloat = 1.5
+    blind_move_mps: PositiveFloat = 0.5
+    # A drone landing blind touches down this far clear of the robot's disc.
+    blind_keep_out_margin_m: NonNegativeFloat = 0.25
+    moving_platform_mps: NonNegativeFloat = 0.05  # a pad estimated faster than this is moving
+    blind_pass_margin_s: NonNegativeFloat = 0.3  # after the robot's predicted passage
+    blind_max_wait_s: NonNegativeFloat = 8.0  # longest hover for the robot to pass
+    # Tag plausibility gate: the platform's declared top speed and yaw rate (PlatformPrior)
+    # plus these margins for the tag's pose noise at 4 m.
+    platform_gate_speed_margin_mps: NonNegativeFloat = 0.5
+    platform_gate_margin_m: NonNegativeFloat = 0.25
+    platform_gate_yaw_rad: NonNegativeFloat = 0.5
+    platform_gate_reset: int = Field(8, ge=1)  # rejections in a row: the track was wrong
+
+
+class GroundStationConfig(StrictModel):
+    """Everything the ground station is built from, and nothing of the world it flies in.
+
+    `Scenario.ground_station` cuts it out of a scenario; a lab builds it from the same file."""
+
+    name: str = "paper"
+    vehicles: dict[str, VehicleType]
+    drones: list[DroneSpec]
+    pad: PadSpec = PadSpec()
+    tag: TagSpec = TagSpec()
+    camera: CameraSpec = CameraSpec()
+    planner: PlannerSpec = PlannerSpec()
+    estimator: EstimatorSpec = EstimatorSpec()
+    mission: MissionSpec = MissionSpec()
+    methods: dict[str, MethodSpec] = Field(default_factory=default_methods)
+    platform: PlatformPrior = PlatformPrior()
+    health: HealthSpec = HealthSpec()
+
+    @property
+    def leader_index(self) -> int:
+        return next(i for i, d in enumerate(self.drones) if d.role == "leader")
+
+    @property
+    def body_radii_m(self) -> list[float]:
+        return [self.vehicles[d.vehicle].body_radius_m for d in self.drones]

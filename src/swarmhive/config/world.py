@@ -1,0 +1,211 @@
+"""The world a trial is flown in (issue 14): the robot's path, wind, sensor and link models,
+the start, the simulator's settings and the injected faults. Only the simulator reads it."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from swarmhive.config.base import (
+    NonNegativeFloat,
+    PositiveFloat,
+    Probability,
+    StrictModel,
+    Vector3,
+)
+from swarmhive.config.vehicles import ControllerGains
+
+
+class RobotPath(StrictModel):
+    kind: Literal["stationary", "line", "arc", "circle", "s_curve", "stop_and_go"] = "line"
+    speed_mps: NonNegativeFloat = 0.0
+    accel_mps2: PositiveFloat = 0.5  # acceleration limit of the differential drive
+    radius_m: PositiveFloat = 2.0  # arc and circle
+    s_curve_amplitude_m: PositiveFloat = 1.0
+    s_curve_wavelength_m: PositiveFloat = 6.0
+    stop_period_s: PositiveFloat = 4.0  # stop-and-go: drive, then stop, each this long
+    start_delay_s: NonNegativeFloat = 0.0
+    arc_angle_rad: PositiveFloat = 1.5708  # arc: turn left this much on radius_m, then straight
+
+
+class RobotSpec(StrictModel):
+    body_radius_m: PositiveFloat = 0.50  # the cylinder under the pad (paper, section III-C)
+    wheel_base_m: PositiveFloat = 0.40
+    path: RobotPath = RobotPath()
+
+
+
+class LatencyModel(StrictModel):
+    """How late each of the leader's detections reaches the ground station.
+
+    Mid-exposure to the frame in the Pi's memory (readout), then the Pi 4's compute, which
+    depends on the tracker's mode (a full-frame search, or the region around the tracked tag),
+    then the link. The Pi is busy only while computing: a frame that arrives while it is busy
+    is skipped. Defaults are estimates (the paper reports none); their derivation is in
+    swarmhive/vision/latency.py. Measure on the Pi and override."""
+
+    readout_s: NonNegativeFloat = 0.012  # Pi Camera v2 640x480 binned mode: ~11 ms readout
+    full_frame_compute_mean_s: NonNegativeFloat = 0.025  # AprilTag 3 at decimate 2, Pi 4 core
+    roi_compute_mean_s: NonNegativeFloat = 0.009  # ROI detection + pose + LK flow, Pi 4 core
+    compute_std_fraction: NonNegativeFloat = 0.2  # spread of compute time, relative
+    link_mean_s: NonNegativeFloat = 0.005  # one local Wi-Fi hop
+    link_std_s: NonNegativeFloat = 0.002
+
+
+class VisionSpec(StrictModel):
+    quad_decimate: PositiveFloat = 2.0
+    threads: int = Field(1, ge=1)
+    roi_margin_px: int = Field(40, ge=0)
+    max_predicted_frames: int = Field(5, ge=0)  # flow keeps the track this many frames
+    max_range_m: PositiveFloat = 6.0  # pose gate: detections beyond are rejected
+    latency: LatencyModel = LatencyModel()
+
+
+# --- sensors and links (swarmhive.sim.mocap, swarmhive.sim.link) --------------------------------
+
+
+class MocapSpec(StrictModel):
+    rate_hz: PositiveFloat = 100.0
+    position_noise_m: NonNegativeFloat = 0.0005  # Vicon Vantage: sub-millimetre
+    attitude_noise_rad: NonNegativeFloat = 0.002
+    latency_s: NonNegativeFloat = 0.005
+    dropout_prob: Probability = 0.0
+
+
+class LinkSpec(StrictModel):
+    command_rate_hz: PositiveFloat = 50.0  # ground station -> Crazyflies
+    command_latency_s: NonNegativeFloat = 0.005
+    command_drop_prob: Probability = 0.0
+
+
+# --- wind (swarmhive.sim.wind) -----------------------------------------------------------------
+
+
+class WindSpec(StrictModel):
+    mean_mps: Vector3 = (0.0, 0.0, 0.0)
+    gust_intensity_mps: NonNegativeFloat = 0.0  # Dryden sigma
+    gust_length_scale_m: PositiveFloat = 10.0
+
+
+
+class SwarmStart(StrictModel):
+    """Where the swarm sits at t=0, on the floor behind the robot."""
+
+    distance_behind_m: tuple[float, float] = (2.0, 4.0)  # drawn per trial (paper: up to 4 m)
+    lateral_jitter_m: NonNegativeFloat = 0.3
+    spacing_m: PositiveFloat = 0.5
+
+
+class SimSpec(StrictModel):
+    rate_hz: PositiveFloat = 500.0  # dynamics and attitude/rate control (Crazyflie: 500 Hz)
+    ground_effect: bool = True  # Cheeseman-Bennett, near the floor and the pad
+    ground_effect_max: Annotated[float, Field(ge=1)] = 1.6  # clip of T_IGE / T_OGE
+    integrator: Literal["rk4"] = "rk4"
+    # Touching a surface faster than this (relative to it) breaks the drone: a Crazyflie
+    # survives drops of ~20 cm (2 m/s), landing legs absorb no more.
+    crash_speed_mps: PositiveFloat = 2.0
+    # Touchdown after the motor cut (sim.world): the feet strike the pad, the frame bounces and
+    # slides. Horizontal scatter, 1 sigma per axis, per m/s of impact speed: a drop from the
+    # 7 cm cut height strikes at 1.2 m/s and scatters 2.8 cm, which with the swarm's hover
+    # error gives the paper's static landing RMSE (4.4 cm, Table I). See README, calibration.
+    touchdown_scatter_m_per_mps: NonNegativeFloat = 0.024
+    pad_friction: PositiveFloat = 0.5  # feet on the pad: a sliding drone stops in v^2 / 2 mu g
+
+
+class FaultSpec(StrictModel):
+    """Injected faults (issue 9; sim.faults, sim.backend, sim.world). All off by default.
+
+    Times are simulated seconds from the trial's start; a window is [start, start + duration).
+    Drone indices are positions in `drones`; None picks the default victim (the first follower,
+    i.e. the drone after the leader). Probabilities are per camera frame or per mocap frame.
+    """
+
+    # Vision: the tag region covered by an occluder (a hand, a prop) for a window, or in random
+    # bursts of `tag_occlusion_burst_frames` frames starting with this per-frame probability.
+    tag_occlusion_start_s: float | None = None
+    tag_occlusion_duration_s: NonNegativeFloat = 0.0
+    tag_occlusion_burst_prob: Probability = 0.0
+    tag_occlusion_burst_frames: int = Field(15, ge=1)  # 0.5 s at 30 fps
+    whole_frame_occlusion: bool = False  # cover the whole frame, not only the tag region
+    # False detections, added to the real one: another tag id, a mirrored pose (the planar
+    # ambiguity of a small tag: the tag seen flipped about its vertical axis) or the right id
+    # displaced by a random offset of `false_detection_offset_m` (1 sigma per axis).
+    false_detection_prob: Probability = 0.0
+    false_detection_kind: Literal["other_id", "mirrored", "displaced"] = "other_id"
+    false_detection_offset_m: NonNegativeFloat = 0.5
+    frame_drop_prob: Probability = 0.0
+    # A burst of motion blur over the whole frame (a shake), `blur_px` long, horizontal.
+    blur_start_s: float | None = None
+    blur_duration_s: NonNegativeFloat = 0.0
+    blur_px: NonNegativeFloat = 12.0
+    latency_spike_prob: Probability = 0.0
+    latency_spike_s: NonNegativeFloat = 0.0
+    # Motion capture: random per-drone dropouts, a dropout window of one drone, a frozen pose
+    # (the last frame re-sent with valid=True), and two rigid bodies swapped from a time on.
+    mocap_dropout_prob: Probability = 0.0
+    mocap_dropout_drone: int | None = Field(None, ge=0)  # with start: the dropout window's drone
+    mocap_dropout_start_s: float | None = None
+    mocap_dropout_duration_s: NonNegativeFloat = 0.0
+    mocap_freeze_drone: int | None = Field(None, ge=0)
+    mocap_freeze_start_s: float | None = None
+    mocap_freeze_duration_s: NonNegativeFloat = 0.0
+    mocap_swap_at_s: float | None = None  # swap the rows of the two drones below from then on
+    mocap_swap_drones: tuple[int, int] | None = None  # None: the leader and the first follower
+    # Links: the leader-to-ground stream cut for a window, delayed by a constant extra latency
+    # for a window, or reordered (each detection held back up to `reorder_max_s` at random).
+    leader_link_cut_start_s: float | None = None
+    leader_link_cut_duration_s: NonNegativeFloat = 0.0
+    leader_link_delay_start_s: float | None = None
+    leader_link_delay_duration_s: NonNegativeFloat = 0.0
+    leader_link_delay_s: NonNegativeFloat = 0.0
+    leader_link_reorder_prob: Probability = 0.0
+    leader_link_reorder_max_s: NonNegativeFloat = 0.1
+    follower_link_loss_start_s: float | None = None
+    follower_link_loss_duration_s: NonNegativeFloat = 0.0
+    follower_link_loss_drone: int | None = Field(None, ge=0)
+    # Vehicles: a gust while the swarm is within `gust_height_m` of the pad (touchdown), one
+    # drone's thrust scaled by `weak_motor_factor` (a worn motor), the robot braking at its
+    # acceleration limit or turning at a constant yaw rate from a time on.
+    gust_at_touchdown_mps: Vector3 = (0.0, 0.0, 0.0)
+    gust_height_m: PositiveFloat = 0.25  # above the pad, any drone
+    gust_duration_s: PositiveFloat = 1.0
+    weak_motor_factor: Annotated[float, Field(gt=0, le=1)] = 1.0
+    weak_motor_drone: int | None = Field(None, ge=0)
+    robot_brake_at_s: float | None = None
+    robot_turn_at_s: float | None = None
+    robot_turn_rate_rad_s: float = 0.5
+
+
+
+
+class FirmwareSpec(StrictModel):
+    """What the simulated drones' onboard software does when their radio goes quiet (sim.backend
+    and the CRTP emulator, sim.crtp.firmware).
+
+    A stock Crazyflie's commander watchdog keeps the last setpoint for 0.5 s, then levels out,
+    and stops the motors after 2 s (firmware commander.c). The defaults here are the ground
+    station's assumptions (mission.health): hold the last position setpoint at rest after
+    `link_hold_s` (not in a landing), then land straight down from it at `failsafe_descent_mps`
+    after `link_failsafe_s`, motors off once resting."""
+
+    link_hold_s: PositiveFloat = 0.1  # 5 missed setpoints at the 50 Hz control rate
+    link_failsafe_s: PositiveFloat = 1.0
+    failsafe_descent_mps: PositiveFloat = 0.3
+    # A setpoint descending faster than this is a landing in progress: no hold.
+    landing_vz_mps: NonNegativeFloat = 0.05
+
+
+class WorldSpec(StrictModel):
+    """The simulated world of a scenario: what a ground station never reads."""
+
+    robot: RobotSpec = RobotSpec()
+    start: SwarmStart = SwarmStart()
+    mocap: MocapSpec = MocapSpec()
+    link: LinkSpec = LinkSpec()
+    wind: WindSpec = WindSpec()
+    sim: SimSpec = SimSpec()
+    faults: FaultSpec = FaultSpec()
+    vision: VisionSpec = VisionSpec()
+    firmware: FirmwareSpec = FirmwareSpec()
+    controllers: dict[str, ControllerGains] = {}

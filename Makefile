@@ -21,9 +21,11 @@ $(VENV)/.installed-test: pyproject.toml $(BIN)/activate
 run: $(VENV)/.installed
 	$(BIN)/swarmhive campaign --out reports/paper
 
-# Every test, then ruff.
+# Every test: the simulated ones on both cores, then the real-time ones alone (they share the
+# wall clock with their own threads only); then the type checker and ruff.
 test: $(VENV)/.installed-test
-	$(BIN)/python -m pytest -n 2 -q
+	$(BIN)/python -m pytest -n 2 -q -m "not realtime"
+	$(BIN)/python -m pytest -q -m realtime
 	$(BIN)/ruff check src tests benchmarks
 
 bench: $(VENV)/.installed-test

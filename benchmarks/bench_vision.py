@@ -3,7 +3,7 @@
 Run: .venv/bin/python benchmarks/bench_vision.py [--frames N]
 
 Printed beside the reference measured in the same run: full-frame AprilTag 3 at quad_decimate
-1 (DESIGN.md section 6 measured ~22 ms for it and ~4.5 ms at decimate 2 on this kind of
+1 (the reference figures measured ~22 ms for it and ~4.5 ms at decimate 2 on this kind of
 machine). Targets: render <= 1 ms, full frame <= 6 ms, tracking mode (ROI detection + pose +
 flow) <= 2 ms. The scene: the paper scenario, the leader approaching the tag from 3 m to 1 m
 at 10 degrees off its axis, with motion blur from 0.5 m/s and a 0.3 rad/s yaw rate.

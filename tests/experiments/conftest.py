@@ -1,4 +1,4 @@
-"""Schema validation of the files the CLI writes (DESIGN.md section 5)."""
+"""Schema validation of the files the CLI writes (the contracts in swarmhive/schemas)."""
 
 import json
 from importlib import resources

@@ -33,7 +33,7 @@ ON_PAD_M = 0.40
 
 
 def _schema() -> dict:
-    """The trial.json contract shipped in the package (DESIGN.md section 5)."""
+    """The trial.json contract shipped in the package."""
     return json.loads(resources.files("swarmhive.schemas").joinpath("trial.schema.json")
                       .read_text())
 

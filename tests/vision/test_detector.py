@@ -1,6 +1,6 @@
 """AprilTag 3 detection and pose on rendered frames of the 16.6 cm tag (paper scenario).
 
-Reference figures (DESIGN.md section 6): range about 5 m at decimate 2; position error about
+Reference figures (docs/benchmarks.md): range about 5 m at decimate 2; position error about
 0.1 cm at 1 m, 0.4 cm at 2 m, 1.2 cm at 3 m, 3-4 cm at 4 m; 8 px of motion blur stops
 detection beyond 2.5-3 m.
 """

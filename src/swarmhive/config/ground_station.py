@@ -22,7 +22,7 @@ from swarmhive.config.vehicles import DroneSpec, VehicleType
 class TagSpec(StrictModel):
     family: Literal["tag36h11"] = "tag36h11"
     tag_id: int = Field(0, ge=0, le=586)
-    # Edge of the black square, what AprilTag calls tag_size (DESIGN.md section 2): 16.6 cm.
+    # Edge of the black square, what AprilTag calls tag_size (docs/architecture.md): 16.6 cm.
     size_m: PositiveFloat = 0.166
     # The tag stands upright at the pad's front edge, facing backward (-x of the platform).
     position_m: Vector3 = (0.48, 0.0, 0.11)  # tag centre in the platform frame (pad surface z=0)
@@ -32,7 +32,7 @@ class PadSpec(StrictModel):
     height_m: PositiveFloat = 0.70  # pad surface above the floor (paper, section III-C)
     # The pad holds three drones side by side (paper, Fig. 4a) and the upright tag at its front
     # edge: 0.5 m puts the tag far enough ahead of the leader's camera to stay in view from the
-    # tracking height down to about 8 cm above the pad (README, "Geometry of the pad").
+    # tracking height down to about 8 cm above the pad (docs/simulation.md).
     radius_m: PositiveFloat = 0.50
     layout: Literal["delta", "line", "disc", "grid"] = "delta"
     slot_spacing_m: PositiveFloat = 0.28  # centre to centre: 9 cm clearance leader-follower
@@ -105,7 +105,8 @@ class PlannerSpec(StrictModel):
 
 
 class EstimatorSpec(StrictModel):
-    """Noise, gate and buffer settings of the platform-state estimators (DESIGN.md section 6)."""
+    """Noise, gate and buffer settings of the platform-state estimators (PX4 and ArduPilot
+    precision landing, docs/methods.md)."""
 
     # White-noise acceleration PSD of the constant-velocity model, given as its square root in
     # m/s^2 per sqrt(Hz). The robot's acceleration limit is 0.5 m/s^2 and a 2 m circle at 1 m/s
@@ -119,7 +120,7 @@ class EstimatorSpec(StrictModel):
     # (seeds 0-1 at 6 s). 0.8 is the compromise both survive (probes: circle seeds 0-3 and
     # s_curve seeds 3, 4, 15 land; seed 15 with one drone at 23 cm).
     process_yaw_accel_std_rad_s2: PositiveFloat = 0.8
-    # Tag position error, 1 sigma per axis: 0.4 cm at 2 m to 3-4 cm at 4 m (DESIGN.md section 6).
+    # Tag position error, 1 sigma per axis: 0.4 cm at 2 m to 3-4 cm at 4 m (docs/benchmarks.md).
     measurement_std_m: PositiveFloat = 0.02
     predicted_measurement_std_m: PositiveFloat = 0.06  # optical-flow carried poses drift
     # The flow carries the tag's outline as an image-plane rigid motion: the heading it reports
@@ -334,10 +335,9 @@ class HealthSpec(StrictModel):
     platform_gate_reset: int = Field(8, ge=1)  # rejections in a row: the track was wrong
 
 
-class GroundStationConfig(StrictModel):
-    """Everything the ground station is built from, and nothing of the world it flies in.
-
-    `Scenario.ground_station` cuts it out of a scenario; a lab builds it from the same file."""
+class GroundStationSections(StrictModel):
+    """The sections of a scenario that a ground station is configured with (shared by
+    `GroundStationConfig` and `Scenario`)."""
 
     name: str = "paper"
     vehicles: dict[str, VehicleType]
@@ -352,6 +352,18 @@ class GroundStationConfig(StrictModel):
     platform: PlatformPrior = PlatformPrior()
     health: HealthSpec = HealthSpec()
 
+    @model_validator(mode="after")
+    def _one_leader_and_known_vehicles(self) -> GroundStationSections:
+        names = [d.name for d in self.drones]
+        if len(set(names)) != len(names):
+            raise ValueError("drone names must be unique")
+        if sum(d.role == "leader" for d in self.drones) != 1:
+            raise ValueError("exactly one drone must have role 'leader'")
+        for i, drone in enumerate(self.drones):
+            if drone.vehicle not in self.vehicles:
+                raise ValueError(f"drones.{i}.vehicle: unknown vehicle type {drone.vehicle!r}")
+        return self
+
     @property
     def leader_index(self) -> int:
         return next(i for i, d in enumerate(self.drones) if d.role == "leader")
@@ -359,3 +371,10 @@ class GroundStationConfig(StrictModel):
     @property
     def body_radii_m(self) -> list[float]:
         return [self.vehicles[d.vehicle].body_radius_m for d in self.drones]
+
+
+class GroundStationConfig(GroundStationSections):
+    """Everything the ground station is built from, and nothing of the world it flies in.
+
+    `Scenario.ground_station` cuts it out of a scenario; a lab builds it from the same file.
+    A `Scenario` is not a `GroundStationConfig`: a ground station cannot be handed the world."""

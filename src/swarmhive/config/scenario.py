@@ -9,74 +9,18 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import Field, model_validator
+from pydantic import model_validator
 
-from swarmhive.config.base import StrictModel
-from swarmhive.config.ground_station import (
-    CameraSpec,
-    EstimatorSpec,
-    GroundStationConfig,
-    HealthSpec,
-    MethodSpec,
-    MissionSpec,
-    PadSpec,
-    PlannerSpec,
-    PlatformPrior,
-    TagSpec,
-    default_methods,
-)
+from swarmhive.config.ground_station import GroundStationConfig, GroundStationSections
 from swarmhive.config.pad_layout import slots_for
-from swarmhive.config.vehicles import ControllerGains, DroneSpec, VehicleType
-from swarmhive.config.world import (
-    FaultSpec,
-    FirmwareSpec,
-    LinkSpec,
-    MocapSpec,
-    RobotSpec,
-    SimSpec,
-    SwarmStart,
-    VisionSpec,
-    WindSpec,
-    WorldSpec,
-)
+from swarmhive.config.vehicles import ControllerGains
+from swarmhive.config.world import WorldSections, WorldSpec
 
 
-class Scenario(StrictModel):
-    name: str = "paper"
+class Scenario(WorldSections, GroundStationSections):
+    """One trial's whole configuration: the ground station's sections and the world's."""
+
     description: str = ""
-    vehicles: dict[str, VehicleType]
-    controllers: dict[str, ControllerGains] = {}
-    drones: list[DroneSpec]
-    start: SwarmStart = SwarmStart()
-    robot: RobotSpec = RobotSpec()
-    pad: PadSpec = PadSpec()
-    tag: TagSpec = TagSpec()
-    camera: CameraSpec = CameraSpec()
-    vision: VisionSpec = VisionSpec()
-    platform: PlatformPrior = PlatformPrior()
-    health: HealthSpec = HealthSpec()
-    firmware: FirmwareSpec = FirmwareSpec()
-    mocap: MocapSpec = MocapSpec()
-    link: LinkSpec = LinkSpec()
-    wind: WindSpec = WindSpec()
-    planner: PlannerSpec = PlannerSpec()
-    estimator: EstimatorSpec = EstimatorSpec()
-    mission: MissionSpec = MissionSpec()
-    sim: SimSpec = SimSpec()
-    faults: FaultSpec = FaultSpec()
-    methods: dict[str, MethodSpec] = Field(default_factory=default_methods)
-
-    @model_validator(mode="after")
-    def _consistent(self) -> Scenario:
-        names = [d.name for d in self.drones]
-        if len(set(names)) != len(names):
-            raise ValueError("drone names must be unique")
-        if sum(d.role == "leader" for d in self.drones) != 1:
-            raise ValueError("exactly one drone must have role 'leader'")
-        for i, drone in enumerate(self.drones):
-            if drone.vehicle not in self.vehicles:
-                raise ValueError(f"drones.{i}.vehicle: unknown vehicle type {drone.vehicle!r}")
-        return self
 
     @model_validator(mode="after")
     def _physically_possible(self) -> Scenario:
@@ -112,10 +56,6 @@ class Scenario(StrictModel):
     def world(self) -> WorldSpec:
         """The simulated world this scenario flies in (only the simulator reads it)."""
         return WorldSpec(**{name: getattr(self, name) for name in WorldSpec.model_fields})
-
-    @property
-    def leader_index(self) -> int:
-        return next(i for i, d in enumerate(self.drones) if d.role == "leader")
 
     def controller_for(self, vehicle: str) -> ControllerGains:
         return self.controllers.get(vehicle, ControllerGains())

@@ -108,7 +108,7 @@ class SimSpec(StrictModel):
     # Touchdown after the motor cut (sim.world): the feet strike the pad, the frame bounces and
     # slides. Horizontal scatter, 1 sigma per axis, per m/s of impact speed: a drop from the
     # 7 cm cut height strikes at 1.2 m/s and scatters 2.8 cm, which with the swarm's hover
-    # error gives the paper's static landing RMSE (4.4 cm, Table I). See README, calibration.
+    # error gives the paper's static landing RMSE (4.4 cm, Table I). See docs/calibration.md.
     touchdown_scatter_m_per_mps: NonNegativeFloat = 0.024
     pad_friction: PositiveFloat = 0.5  # feet on the pad: a sliding drone stops in v^2 / 2 mu g
 
@@ -196,8 +196,9 @@ class FirmwareSpec(StrictModel):
     landing_vz_mps: NonNegativeFloat = 0.05
 
 
-class WorldSpec(StrictModel):
-    """The simulated world of a scenario: what a ground station never reads."""
+class WorldSections(StrictModel):
+    """The sections of a scenario that describe the simulated world (shared by `WorldSpec`
+    and `Scenario`)."""
 
     robot: RobotSpec = RobotSpec()
     start: SwarmStart = SwarmStart()
@@ -209,3 +210,7 @@ class WorldSpec(StrictModel):
     vision: VisionSpec = VisionSpec()
     firmware: FirmwareSpec = FirmwareSpec()
     controllers: dict[str, ControllerGains] = {}
+
+
+class WorldSpec(WorldSections):
+    """The simulated world of a scenario: what a ground station never reads."""

@@ -4,7 +4,7 @@ A measurement is the platform's pose derived from one tag detection (the mission
 pose in the camera frame into the platform pose in the world frame). An estimate is what the
 ground station believes the platform's state to be at a time it asks about.
 
-Frames: world (z up, DESIGN.md section 4). Times: backend clock, seconds. Pure: no I/O.
+Frames: world (z up, docs/architecture.md). Times: backend clock, seconds. Pure: no I/O.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ constant-rate filter on the heading (yaw, yaw rate) fed by the tag's yaw. The po
 predicts with a coordinated-turn transition: over each step the horizontal velocity rotates by
 the heading filter's yaw rate (a differential drive moves along its heading, so its velocity
 turns with it); with zero yaw rate it is the constant-velocity (CV) model PX4's and ArduPilot's
-precision landing use (a KF per axis, DESIGN.md section 6). Why this and not either extreme:
+precision landing use (a KF per axis, docs/methods.md). Why this and not either extreme:
   - a plain CV filter must explain a turn as noise: on a 2 m circle at 1 m/s (0.5 m/s^2
     centripetal) its velocity lags by ~0.2 m/s at our process noise, which the velocity
     feed-forward hands straight to the drones; raising the noise to cut the lag makes the

@@ -23,8 +23,9 @@ a fresh GroundStation and compares against. Numbers are JSON floats, which Pytho
 reads back bit for bit; a non-finite value (a stale mocap row on hardware) is written as null.
 
 Every FlightLog has its own foxglove Context, so logs written at the same time (trials in
-threads) never share channels. Arrays follow DESIGN.md: (N, 3) over drones in the order of
-`drone_names`, quaternions (x, y, z, w) as Foxglove and scipy both want them.
+threads) never share channels. Arrays follow the project's conventions (docs/architecture.md):
+(N, 3) over drones in the order of `drone_names`, quaternions (x, y, z, w) as Foxglove and
+scipy both want them.
 """
 
 from __future__ import annotations

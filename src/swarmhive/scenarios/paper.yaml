@@ -1,6 +1,6 @@
 # The paper's experiment (Gupta et al., SwarmHive), as a calibrated simulation profile.
 # Units SI, angles in radians unless a key says _deg. Every key is optional except
-# vehicles and drones; unknown keys are errors. See README "Scenario files".
+# vehicles and drones; unknown keys are errors. See docs/scenarios.md.
 name: paper
 description: >-
   One 0.262 kg leader with a forward camera and two 0.032 kg Crazyflie 2.1 followers land in
@@ -82,7 +82,7 @@ planner:
 
 vision:
   latency:
-    # The calibration's one free figure (README, "Calibrating the paper profile"): the Pi 4's
+    # The calibration's one free figure (docs/calibration.md): the Pi 4's
     # compute per frame. 30 ms for a full-frame AprilTag 3 search and 18 ms in tracking mode
     # (ROI detection, pose, flow, hand-off, publishing) put every speed of Table I within 30 %
     # of the paper; the per-step derivation is in swarmhive/vision/latency.py.

@@ -12,6 +12,7 @@ Arguments follow cflib's `HighLevelCommander` (absolute heights, absolute go-to)
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -19,6 +20,18 @@ import numpy as np
 from swarmhive.geometry import wrap_angle
 
 HighLevelKind = Literal["takeoff", "land", "goto", "stop"]
+
+
+def smootherstep(tau, duration):
+    """s, ds/dt and d2s/dt2 of the rest-to-rest polynomial at normalised time `tau` (clipped to
+    [0, 1]) of a move lasting `duration` s; scalars or arrays over drones."""
+    tau = np.clip(tau, 0.0, 1.0)
+    t2 = tau * tau
+    t3 = t2 * tau
+    s = t3 * tau * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
+    ds = t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3) / duration
+    dds = t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3) / duration**2
+    return s, ds, dds
 
 
 class HighLevelCommander:
@@ -67,15 +80,37 @@ class HighLevelCommander:
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Positions (N, 3), velocities, accelerations and yaws (N,) of every trajectory at t."""
-        tau = np.clip((t - self.start_t) / self.duration, 0.0, 1.0)
-        t2 = tau * tau
-        t3 = t2 * tau
-        s = t3 * tau * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
-        ds = t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3) / self.duration
-        dds = t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3) / self.duration**2
+        s, ds, dds = smootherstep((t - self.start_t) / self.duration, self.duration)
         span = self.goal - self.start
         positions = self.start + span * s[:, None]
         velocities = span * ds[:, None]
         accelerations = span * dds[:, None]
         yaws = self.start_yaw + self.yaw_change * s
         return positions, velocities, accelerations, yaws
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One drone's rest-to-rest move from `start` to `end` (world frame, m) and `yaw0` to `yaw1`
+    (rad), beginning at `t0` (s, simulator clock) and lasting `duration_s`: the CRTP emulator's
+    high-level commander (sim.crtp.firmware), one drone at a time."""
+
+    t0: float
+    duration_s: float
+    start: np.ndarray
+    end: np.ndarray
+    yaw0: float
+    yaw1: float
+    kind: str  # "takeoff", "land", "goto"
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Position (m), velocity (m/s), acceleration (m/s^2) and yaw (rad) at time t."""
+        duration = max(self.duration_s, 1e-3)
+        s, ds, dds = smootherstep((t - self.t0) / duration, duration)
+        delta = self.end - self.start
+        yaw_delta = float(wrap_angle(self.yaw1 - self.yaw0))
+        return (self.start + s * delta, ds * delta, dds * delta,
+                float(wrap_angle(self.yaw0 + s * yaw_delta)))
+
+    def finished(self, t: float) -> bool:
+        return t >= self.t0 + self.duration_s

@@ -1,7 +1,7 @@
 """The differential-drive robot carrying the landing pad.
 
-The robot starts at the origin heading +x (DESIGN.md section 4) and drives along a path at a
-speed profile limited by its acceleration. Motion is a closed-form function of time, so
+The robot starts at the origin heading +x (docs/architecture.md, conventions) and drives along
+a path at a speed profile limited by its acceleration. Motion is a closed-form function of time, so
 `Robot.state(t)` is deterministic and costs a few scalar operations. A differential drive cannot
 slip sideways: the heading is always the path's tangent and the yaw rate is curvature x speed.
 

@@ -7,8 +7,8 @@ coordinates with s = tag_size / 2: (-s, +s), (+s, +s), (+s, -s), (-s, -s), i.e. 
 bottom-right, top-right, top-left as seen. `tests/vision/test_tags.py` checks this convention
 against pupil-apriltags on rendered frames.
 
-Size: `TagSpec.size_m` is the edge of the black square (AprilTag's tag_size, DESIGN.md section
-2); the printed tag with its white border is 10/8 of that.
+Size: `TagSpec.size_m` is the edge of the black square (AprilTag's tag_size, docs/architecture.md);
+the printed tag with its white border is 10/8 of that.
 """
 
 from __future__ import annotations

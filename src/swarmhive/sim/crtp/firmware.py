@@ -27,9 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmhive.geometry import wrap_angle
 from swarmhive.mission.interface import Mode
 from swarmhive.sim.crtp import tables, wire
-from swarmhive.sim.crtp.planner import Segment, wrap_angle
+from swarmhive.sim.high_level import Segment
 
 WATCHDOG_SHUTDOWN_S = 2.0  # COMMANDER_WDT_TIMEOUT_SHUTDOWN in commander.h
 INITIAL_POSITION_VARIANCE = (1e4, 1e4, 1.0)  # m^2: stdDevInitialPosition_xy = 100, _z = 1

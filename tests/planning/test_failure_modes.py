@@ -118,3 +118,44 @@ def test_a_squeeze_in_a_moving_swarm_moves_as_one_body_instead_of_stopping_dead(
     assert np.all(closing <= 1e-9)
     np.testing.assert_allclose(out.mean(axis=0), v.mean(axis=0), atol=1e-9)
     assert np.all(out[:, 0] > 1.9)
+
+
+def test_limits_that_can_all_be_met_are_met_with_the_least_change():
+    # Four agents in a line closing in on each other, each neighbouring pair 0.05 m/s over its
+    # limit. The passes converge slowly on such a chain (each agent's push shifts its other
+    # pair), but every limit can be met: the cap takes off each pair's excess and no more,
+    # instead of stopping the pairs closing altogether as it does for a squeeze.
+    from swarmhive.planning.failure_modes import braking_speed_limit, cap_closing_speed
+    positions = np.array([[0.3 * k, 0.0, 1.0] for k in range(4)])
+    v = np.array([[0.3, 0.0, 0.0], [0.1, 0.0, 0.0], [-0.1, 0.0, 0.0], [-0.3, 0.0, 0.0]])
+    i, j = np.triu_indices(4, k=1)
+    offset = positions[i] - positions[j]
+    grad = offset / np.linalg.norm(offset, axis=1)[:, None]
+    brake, dt, tau, allowed = 1.5, 0.02, 0.3, 0.15
+    # Neighbours' gaps at which the limit is `allowed` m/s (braking_speed_limit inverted).
+    gap = np.where(j - i == 1, allowed * tau + allowed**2 / (4.0 * brake), 1.0)
+    out = cap_closing_speed(v, np.ones(4, bool), (i, j), grad, gap, brake, dt,
+                            response_time_s=tau)
+    closing = -np.einsum("pk,pk->p", grad, out[i] - out[j])
+    limit = braking_speed_limit(gap, brake, dt, tau)
+    assert np.all(closing <= limit + 1e-6)
+    neighbours = j - i == 1
+    np.testing.assert_allclose(closing[neighbours], allowed, atol=1e-5)  # at, not below
+    np.testing.assert_allclose(out, [[0.225, 0, 0], [0.075, 0, 0], [-0.075, 0, 0],
+                                     [-0.225, 0, 0]], atol=1e-5)
+
+
+def test_a_squeeze_whose_limits_cannot_all_be_met_rides_with_its_fixed_agents():
+    # A drone pressed between two landed ones riding a pad at 0.5 m/s, inside both margins:
+    # opening one gap closes the other, so the passes stall and the fallback moves it with them.
+    from swarmhive.planning.failure_modes import cap_closing_speed
+    positions = np.array([[0.0, 0.0, 1.0], [0.15, 0.0, 1.0], [0.30, 0.0, 1.0]])
+    v = np.array([[0.0, 0.5, 0.0], [0.1, 0.6, 0.0], [0.0, 0.5, 0.0]])
+    i, j = np.array([0, 0, 1]), np.array([1, 2, 2])
+    offset = positions[i] - positions[j]
+    grad = offset / np.linalg.norm(offset, axis=1)[:, None]
+    gap = np.array([-0.01, 0.02, -0.01])
+    out = cap_closing_speed(v, np.array([False, True, False]), (i, j), grad, gap,
+                            brake_accel=1.5, dt=0.02, response_time_s=0.3)
+    np.testing.assert_array_equal(out[[0, 2]], v[[0, 2]])
+    np.testing.assert_allclose(out[1], [0.0, 0.5, 0.0], atol=1e-12)

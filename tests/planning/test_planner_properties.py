@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
-from point_swarm import clearances, fly
+from point_swarm import fly
 
 from swarmhive.config import PlannerSpec
 from swarmhive.planning import ApfPlanner, delta_slots, formation_goals
@@ -68,6 +68,7 @@ def test_random_swarms_with_downwash_ellipsoids_stay_clear_and_arrive(swarm) -> 
 
 @settings(max_examples=8, deadline=None)
 @given(st.integers(0, 2**32 - 1))
+@example(22784)  # the braking cap acts on a chain of pairs at 0.2-0.3 m clearance
 def test_setpoints_respect_limits_and_lead_bound(seed) -> None:
     rng = np.random.default_rng(seed)
     n = 6
@@ -78,6 +79,7 @@ def test_setpoints_respect_limits_and_lead_bound(seed) -> None:
     goals = _spread_points(rng, radii, [-1, -1, 0.5], [1, 1, 1.5], 0.1)
     dt = 0.02
     previous = np.zeros((n, 3))
+    limited = 0
     for _ in range(100):
         out = planner.step(positions, goals, dt)
         # A drone that follows at only 70 % of the commanded speed: the modelled point leads.
@@ -85,11 +87,14 @@ def test_setpoints_respect_limits_and_lead_bound(seed) -> None:
         assert (np.linalg.norm(out.velocity, axis=1) <= spec.max_velocity_mps + 1e-9).all()
         np.testing.assert_allclose(out.acceleration, (out.velocity - previous) / dt, atol=1e-9)
         assert (np.linalg.norm(out.position - positions, axis=1) <= spec.max_lead_m + 0.02).all()
+        # The acceleration limit binds every agent no safety override acted on this tick.
+        # Distance does not say the braking cap was idle: it reaches 2 v tau + v^2 / a_brake
+        # (over a metre at 1 m/s), and acts at any clearance on a pair closing too fast.
+        accel = np.linalg.norm(out.acceleration, axis=1)
+        assert (accel[~out.overridden] <= spec.max_accel_mps2 + 1e-9).all()
+        limited += int((~out.overridden).sum())
         previous = out.velocity
-    accel = np.linalg.norm(np.array(out.acceleration), axis=1)
-    # Far apart at the end (clearance > 0.1 m): the braking cap is idle, the limit holds.
-    if clearances(positions, radii).min() > 0.1:
-        assert (accel <= spec.max_accel_mps2 + 1e-9).all()
+    assert limited > 0  # the flag does not excuse everyone
 
 
 def test_goal_velocity_is_fed_forward_to_a_moving_formation() -> None:

@@ -174,7 +174,11 @@ def apf_force(positions, goals, radii, spec: PlannerSpec) -> np.ndarray:
 class PlannerOutput:
     """Setpoints for one tick, world frame: position (N,3) m, velocity (N,3) m/s, acceleration
     (N,3) m/s^2; per-agent flags (N,) bool; goals (N,3): the goals actually steered to (an
-    unreachable goal moved to its closest feasible point)."""
+    unreachable goal moved to its closest feasible point).
+
+    overridden (N,): a safety override changed the agent's velocity after the acceleration
+    limit this tick (the braking cap, or the floor's climb or stop), so its acceleration may
+    exceed max_accel; every other agent's is within max_accel."""
 
     position: np.ndarray
     velocity: np.ndarray
@@ -183,6 +187,7 @@ class PlannerOutput:
     local_minimum: np.ndarray
     unreachable: np.ndarray
     goals: np.ndarray
+    overridden: np.ndarray
 
 
 def _clip_norm(vectors: np.ndarray, limit: float) -> np.ndarray:
@@ -196,9 +201,10 @@ class ApfPlanner:
     Every tick: force F from the measured positions; velocity setpoint v = goal velocity (feed-
     forward) + velocity_gain * F, saturated at max_velocity, its change limited to max_accel
     * dt; then every pair's closing speed capped so both can brake before the safety clearance
-    (the one step allowed past max_accel). The acceleration setpoint is the applied change of v
-    over dt. The position setpoint is the modelled point, integrated from v and held within
-    max_lead of the measured drone, so it never runs away from a drone that cannot follow.
+    (the one step allowed past max_accel, with the floor's below: PlannerOutput.overridden
+    says where they acted). The acceleration setpoint is the applied change of v over dt. The
+    position setpoint is the modelled point, integrated from v and held within max_lead of the
+    measured drone, so it never runs away from a drone that cannot follow.
 
     Inactive agents (landed, or not planned) stay obstacles but get no setpoint change: their
     position setpoint is held, velocity and acceleration are zero; on becoming active again they
@@ -300,13 +306,14 @@ class ApfPlanner:
         desired = _clip_norm(feed_forward + gain[:, None] * force, spec.max_velocity_mps)
         velocity = self._velocity + _clip_norm(desired - self._velocity, spec.max_accel_mps2 * dt)
         floor = None
+        climbed = np.zeros(n, dtype=bool)
         if floor_z is not None:
             floor = np.broadcast_to(np.asarray(floor_z, float), (n,))
             # Below the floor (pushed there by a drone above): climb back, at least at
             # FLOOR_CLIMB_GAIN x the depth, before the cap sees the velocities.
             climb = np.minimum(FLOOR_CLIMB_GAIN * (floor - positions[:, 2]), FLOOR_CLIMB_MPS)
-            velocity[:, 2] = np.where(active & (climb > 0), np.maximum(velocity[:, 2], climb),
-                                      velocity[:, 2])
+            climbed = active & (climb > 0) & (climb > velocity[:, 2])
+            velocity[:, 2] = np.where(climbed, climb, velocity[:, 2])
         # The cap must see inactive agents as they move: standing still, or measured (a drone
         # landed on the moving pad rides it). Their setpoints do not change (zeroed below).
         velocity[~active] = 0.0
@@ -327,16 +334,20 @@ class ApfPlanner:
             closing = -np.einsum("pk,pk->p", geometry.grad,
                                  measured[geometry.i] - measured[geometry.j])
             gap = gap - response * np.maximum(closing, 0.0)
+        uncapped = velocity + pull
         aimed = fm.cap_closing_speed(
-            velocity + pull, active, (geometry.i, geometry.j), geometry.grad, gap,
+            uncapped, active, (geometry.i, geometry.j), geometry.grad, gap,
             brake, dt, max_speed=np.inf, response_time_s=response,
             yield_weights=self.yield_weights,
         )
+        # The cap returns the rows it leaves alone bit for bit.
+        overridden = active & (climbed | (aimed != uncapped).any(axis=1))
         velocity = _clip_norm(aimed - pull, spec.max_velocity_mps)
         velocity[~active] = 0.0
         if floor is not None:  # and the cap's corrections may not sink anyone below it
             sinking = (self._model[:, 2] + velocity[:, 2] * dt < floor) & (velocity[:, 2] < 0)
             velocity[sinking, 2] = 0.0
+            overridden |= active & sinking
         acceleration = np.where(active[:, None], (velocity - self._velocity) / dt, 0.0)
         self._velocity = velocity
 
@@ -346,7 +357,7 @@ class ApfPlanner:
         return PlannerOutput(
             position=self._model.copy(), velocity=velocity.copy(), acceleration=acceleration,
             oscillating=self._oscillating.copy(), local_minimum=local_minimum,
-            unreachable=unreachable & active, goals=anchors,
+            unreachable=unreachable & active, goals=anchors, overridden=overridden,
         )
 
     def _cap_pairs(self, positions, aimed, measured, field_geometry: PairGeometry,

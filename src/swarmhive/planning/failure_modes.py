@@ -25,6 +25,12 @@ _TINY = 1e-9
 # converge slowly from being stopped dead (a deadlock) for a round-off residual.
 _CLOSING_TOLERANCE_MPS = 1e-6
 _SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dead
+# cap_closing_speed's Jacobi passes beyond its first `iterations` go on only while they still
+# converge, each two passes cutting the largest excess below this share of it (chains of pairs
+# whose limits can all be met converge at 0.2-0.5 per two passes; a squeeze, whose limits
+# cannot, stalls near 1), and never beyond _MAX_PASSES in all.
+_PASS_CONTRACTION = 0.9
+_MAX_PASSES = 64
 
 
 def row_norm(vectors: np.ndarray) -> np.ndarray:
@@ -121,8 +127,13 @@ def cap_closing_speed(
     stretched metric); gap_m (P,) = clearance minus the safety clearance. The excess is removed
     along grad, shared by two movable agents in proportion to `yield_weights` (None: equally),
     all by the one movable agent otherwise;
-    a few Jacobi passes settle agents with several neighbours, speeds are clipped back to
-    max_speed; a pair still closing too fast after that first stops closing (its velocities
+    Jacobi passes settle agents with several neighbours: `iterations` of them, then more while
+    they still converge (_PASS_CONTRACTION), until every pair is within
+    _CLOSING_TOLERANCE_MPS of its limit; speeds are clipped back to max_speed. Limits that can
+    all be met are met by the passes, however slowly they converge: the fallback would remove
+    a pair's whole closing speed for a residual of micrometres per second, a step of tenths of
+    a m/s where the limits asked for hundredths. A pair still closing too fast after the
+    passes (a squeeze: its limits cannot all be met) first stops closing (its velocities
     along its line averaged), and a squeeze that still remains moves as one body at its mean
     velocity: relative motion is what collides, so nobody is stopped dead in a moving swarm
     (a 2 m/s swarm told to stop at once keeps going for its response time, and scatters).
@@ -141,12 +152,17 @@ def cap_closing_speed(
     speed = row_norm(v)
     work = np.flatnonzero((movable[i] | movable[j]) & (speed[i] + speed[j] > limit))
     changed_any = np.zeros(n, dtype=bool)
-    for _ in range(iterations):
+    largest = []  # the largest excess before each pass (pairs outside `work` are within limit)
+    for pass_ in range(max(iterations, _MAX_PASSES)):
         wi, wj = i[work], j[work]
         excess = -np.einsum("pk,pk->p", grad[work], v[wi] - v[wj]) - limit[work]
         violated = excess > 1e-12
         if not violated.any():
             break
+        largest.append(excess[violated].max())
+        if pass_ >= max(iterations, 2) and (largest[-1] <= _CLOSING_TOLERANCE_MPS
+                                            or largest[-1] > _PASS_CONTRACTION * largest[-3]):
+            break  # close enough for the check below, or a squeeze: the fallback's
         k = work[violated]
         ki, kj = i[k], j[k]
         grad_sq = np.maximum(np.einsum("pk,pk->p", grad[k], grad[k]), _TINY)

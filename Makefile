@@ -26,6 +26,7 @@ run: $(VENV)/.installed
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -n 2 -q -m "not realtime"
 	$(BIN)/python -m pytest -q -m realtime
+	$(BIN)/mypy
 	$(BIN)/ruff check src tests benchmarks
 
 bench: $(VENV)/.installed-test

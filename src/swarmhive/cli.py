@@ -9,17 +9,23 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 
 from swarmhive.config import Scenario, ScenarioError, default_scenario_text, load_scenario
 
-try:  # typer >= 0.20 carries its own copy of click
-    from typer._click import exceptions as click_exceptions
-except ImportError:  # pragma: no cover - older typer uses click itself
-    from click import exceptions as click_exceptions
+# typer re-exports Abort and Exit at every version this project allows (typer>=0.12), but not
+# UsageError, the base of click's command-line errors: newer typer carries its own copy of click
+# (typer._click, where Abort no longer lives), older typer depends on click itself.
+if TYPE_CHECKING:
+    from typer._click.exceptions import UsageError
+else:
+    try:
+        from typer._click.exceptions import UsageError
+    except ImportError:  # pragma: no cover - typer before its vendored click
+        from click.exceptions import UsageError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="SwarmHive: a drone swarm landing in formation on a moving robot.")
@@ -286,16 +292,19 @@ def main(argv: list[str] | None = None) -> int:
     except (BadInput, ScenarioError) as err:
         print(f"swarmhive: error: {err}", file=sys.stderr)
         return 2
-    except click_exceptions.UsageError as err:
+    except UsageError as err:
         message = err.format_message().replace("\n", " ")
         if message:  # empty when the usage (no command given) has just been shown
             print(f"swarmhive: error: {message}", file=sys.stderr)
         return 2
-    except (click_exceptions.Abort, KeyboardInterrupt):
+    except (typer.Abort, KeyboardInterrupt):
         print("swarmhive: interrupted", file=sys.stderr)
         return 130
     except typer.Exit as err:
         return err.exit_code
+    except Exception as err:  # a bug inside: one line, exit code 1
+        print(f"swarmhive: internal error: {type(err).__name__}: {err}", file=sys.stderr)
+        return 1
     return result if isinstance(result, int) else 0
 
 

@@ -8,6 +8,7 @@ Camera frame as OpenCV (x right, y down, z forward).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -63,6 +64,10 @@ def rot_z(yaw: np.ndarray | float) -> np.ndarray:
     return np.stack(rows, -2)
 
 
+@overload
+def wrap_angle(angle: float) -> float: ...  # a numpy float64, which is a float
+@overload
+def wrap_angle(angle: np.ndarray) -> np.ndarray: ...
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
     """Wrap to [-pi, pi)."""
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi

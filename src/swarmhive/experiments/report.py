@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from swarmhive.atomic_files import write_json_atomic
 from swarmhive.experiments.metrics import PAPER_TABLE_I, SAFE_LANDING_M
@@ -32,7 +34,7 @@ def table_markdown(summary: list[dict], methods: list[str]) -> str:
                 paper = PAPER_TABLE_I.get(drone, {}).get(v) if method == "paper" else None
                 cells.append(_cell(row, paper))
             lines.append(f"| {drone} | " + " | ".join(cells) + " |")
-        for label, key, fmt in [
+        columns: list[tuple[str, str, Callable[[Any], str]]] = [
             (f"success rate (landed, all within {SAFE_LANDING_M * 100:.0f} cm)",
              "success_rate", lambda x: f"{100 * x:.0f} %"),
             ("trials", "trials", str),
@@ -40,7 +42,8 @@ def table_markdown(summary: list[dict], methods: list[str]) -> str:
             ("min separation (cm, clearance)", "min_separation_m",
              lambda x: "n/a" if x is None else f"{100 * x:.1f}"),
             ("trials that raised", "errors", str),
-        ]:
+        ]
+        for label, key, fmt in columns:
             cells = []
             for v in speeds:
                 row = next((r for r in rows if r["drone"] == "mean" and

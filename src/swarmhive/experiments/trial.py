@@ -15,7 +15,8 @@ from swarmhive.config import Scenario
 from swarmhive.geometry import rot_z
 from swarmhive.logs.recorder import GroundStationRecorder
 from swarmhive.mission.ground_station import GroundStation
-from swarmhive.mission.runner import fly
+from swarmhive.mission.interface import Observations, SwarmCommand
+from swarmhive.mission.runner import FlightSink, fly
 from swarmhive.sim.backend import SimBackend
 
 SETTLE_S = 1.0  # simulated time after the mission ends, for cut drones to come to rest
@@ -65,7 +66,7 @@ class _Recorder:
     def __init__(self, recording: TrialRecording, backend: SimBackend):
         self.recording, self.backend = recording, backend
 
-    def __call__(self, gs, obs, command) -> None:
+    def __call__(self, gs: GroundStation, obs: Observations, command: SwarmCommand) -> None:
         world = self.backend.world
         platform = world.platform_state()
         self.recording.t.append(obs.t)
@@ -83,7 +84,7 @@ def run_trial(scenario: Scenario, method: str, seed: int, *, flight_log=None,
     frame_sink = flight_log.log_camera_frame if flight_log is not None else None
     backend = SimBackend(scenario, seed, positions0, yaws0, frame_sink=frame_sink)
     gs = GroundStation(scenario.ground_station, method)
-    sinks = []
+    sinks: list[FlightSink] = []
     if recording is not None:
         sinks.append(_Recorder(recording, backend))
     if flight_log is not None:

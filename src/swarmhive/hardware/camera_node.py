@@ -169,7 +169,7 @@ class DetectionReceiver:
 
     def poll(self) -> list[TagDetection]:
         """Detections received since the last call (heartbeats only update `last_message_t`)."""
-        detections = []
+        detections: list[TagDetection] = []
         while True:
             try:
                 raw = self.socket.recv(self._zmq.NOBLOCK)

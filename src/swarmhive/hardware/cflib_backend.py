@@ -24,6 +24,7 @@ import threading
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,6 +40,9 @@ from swarmhive.mission.interface import (
     SwarmCommand,
 )
 
+if TYPE_CHECKING:
+    from swarmhive.hardware.camera_node import DetectionReceiver
+
 logger = logging.getLogger(__name__)
 
 
@@ -51,7 +55,8 @@ class CflibBackend:
 
     `limits` default to the swarm file's `safety:` section."""
 
-    def __init__(self, swarm: SwarmFile, poses: PoseSource | None, detections=None,
+    def __init__(self, swarm: SwarmFile, poses: PoseSource | None,
+                 detections: DetectionReceiver | None = None,
                  limits: SafetyLimits | None = None, *, use_extpose: bool = True,
                  pump_period_s: float = 0.01, connect_timeout_s: float = 15.0,
                  rw_cache: str | None = None, install_sigint: bool = True,
@@ -64,7 +69,7 @@ class CflibBackend:
         self.t0 = time.monotonic() if t0_monotonic is None else t0_monotonic
         self.poses, self.detections = poses, detections
         for source in (poses, detections):  # stamp arrivals on this backend's clock
-            if hasattr(source, "bind_clock"):
+            if source is not None and hasattr(source, "bind_clock"):
                 source.bind_clock(self.now)
         limits = limits or swarm.safety
         self.limits, self.use_extpose = limits, use_extpose

@@ -69,9 +69,9 @@ class SafetyMonitor:
     flying: bool = False
     last_mocap_t: float | None = None
     last_detection_t: float | None = None
-    link_down_since: np.ndarray | None = None  # (N,) s, nan where the link is up
+    link_down_since: np.ndarray = field(init=False)  # (N,) s, nan where the link is up
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self.link_down_since = np.full(self.n_drones, np.nan)
 
     # --- inputs ---------------------------------------------------------------------------------

@@ -77,7 +77,7 @@ def _float3(value: Any, where: str) -> tuple[float, float, float]:
         raise _fail(where, f"must be three numbers [x, y, z], got {value!r}") from None
     if len(out) != 3:
         raise _fail(where, f"must be three numbers [x, y, z], got {len(out)}")
-    return out  # type: ignore[return-value]
+    return out[0], out[1], out[2]
 
 
 def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
@@ -139,7 +139,7 @@ def _parse_safety(section: Any, where: str) -> SafetyLimits:
     unknown = sorted(set(section) - known)
     if unknown:
         raise _fail(where, f"unknown key {unknown[0]!r} (known: {', '.join(sorted(known))})")
-    values = {}
+    values: dict[str, Any] = {}  # SafetyLimits' keyword arguments, of their several types
     for key, value in section.items():
         if key.startswith("fence_"):
             values[key] = _float3(value, f"{where}.{key}")

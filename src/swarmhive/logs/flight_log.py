@@ -61,6 +61,7 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+from numpy.typing import ArrayLike
 
 from swarmhive.config import Scenario
 from swarmhive.mission.interface import Observations, SwarmCommand
@@ -137,12 +138,15 @@ OBSERVATIONS_SCHEMA = {
 }
 
 
-def _numbers(array) -> list:
+def _numbers(array: ArrayLike) -> list:
     """An array as nested lists of floats, non-finite entries as None (JSON null)."""
     values = np.asarray(array, float)
-    if np.isfinite(values).all():
+    finite = np.isfinite(values)
+    if finite.all():
         return values.tolist()
-    return np.where(np.isfinite(values), values, None).tolist()
+    numbers = values.astype(object)  # Python floats, and room for None
+    numbers[~finite] = None
+    return numbers.tolist()
 
 
 def scenario_yaml(scenario: Scenario) -> str:
@@ -280,7 +284,8 @@ class FlightLog:
             "rotation": np.asarray(rotation, float).tolist(),
             "platform_position": (np.asarray(platform_position, float).tolist()
                                   if accepted else None),
-            "platform_yaw": float(platform_yaw) if accepted else None,
+            "platform_yaw": (float(platform_yaw) if accepted and platform_yaw is not None
+                             else None),
         }, log_time=_nanoseconds(t_arrival))
 
     def log_setpoints(self, t: float, modes: np.ndarray, positions: np.ndarray,

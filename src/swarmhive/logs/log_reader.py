@@ -317,7 +317,7 @@ def _commands(raw: list[bytes], names: list[str]) -> LoggedCommands:
 
 
 def _phases(raw: list[bytes]) -> list[LoggedPhase]:
-    phases = []
+    phases: list[LoggedPhase] = []
     for k, data in enumerate(raw):
         where = f"{PHASE_TOPIC}[{k}]"
         document = _json(where, data)

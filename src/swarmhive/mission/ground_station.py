@@ -83,18 +83,19 @@ class GroundStation:
         self.phase_since = 0.0
         self.t_start: float | None = None
         self.cut = np.zeros(self.n, dtype=bool)  # motors off for good
-        self.home = None  # (N, 3) where each drone took off
-        self.home_yaws = None
-        self._goals_xy = None
-        self.goals = None
-        self.hold_point = None  # (N, 3) held while the tag is lost
-        self.descent_start_z = None
+        self.home: np.ndarray | None = None  # (N, 3) where each drone took off
+        self.home_yaws: np.ndarray | None = None
+        self._goals_xy: np.ndarray | None = None
+        self.goals: np.ndarray | None = None
+        self.hold_point: np.ndarray | None = None  # (N, 3) held while the tag is lost
+        self.descent_start_z: np.ndarray | None = None
         self.search_yaw = 0.0
-        self.safe_spot = None
+        self.safe_spot: np.ndarray | None = None
         self.last_estimate: PlatformEstimate | None = None
-        self._slot_velocities = None  # (N, 3) the slots' velocities at the last TRACK goals
-        self._last_t = None
-        self._command = None
+        # (N, 3) the slots' velocities at the last TRACK goals
+        self._slot_velocities: np.ndarray | None = None
+        self._last_t: float | None = None
+        self._command: SwarmCommand | None = None
         # This tick's detections, each with the measurement it gave (None: rejected).
         self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
@@ -124,7 +125,7 @@ class GroundStation:
         measurement = PlatformMeasurement(
             det.t_capture, position, yaw, det.predicted,
             range_m=float(np.linalg.norm(det.position_m)),
-            tag_offset_xy=tuple(self.config.tag.position_m[:2]))
+            tag_offset_xy=self.config.tag.position_m[:2])
         if (self.platform_gate.accept(det.t_capture, position, yaw)
                 and self.estimator.update(measurement)):
             self.log.measurements.append(measurement)
@@ -145,10 +146,12 @@ class GroundStation:
         timeout = self.config.mission.tag_lost_timeout_s
         return estimate is not None and estimate.valid and estimate.age_s <= timeout
 
-    def _update_phase(self, t: float, positions: np.ndarray, estimate) -> None:
+    def _update_phase(self, t: float, positions: np.ndarray,
+                      estimate: PlatformEstimate | None) -> None:
         mission = self.config.mission
         if self.phase in TERMINAL:
             return
+        assert self.t_start is not None and self.home is not None  # set by tick() first
         if self.phase != Phase.ABORT and t - self.t_start > mission.time_limit_s:
             self._enter(t, Phase.ABORT, "time-out")
         if self.phase == Phase.TAKEOFF:
@@ -233,16 +236,19 @@ class GroundStation:
         start = t - (mission.velocity_end_lag_s + mission.velocity_baseline_s)
         ends = [(self.mocap.pose_at(i, start), self.mocap.pose_at(i, end))
                 for i in range(self.n)]
-        if any(a is None or b is None for a, b in ends):
+        known = [(a, b) for a, b in ends if a is not None and b is not None]
+        if len(known) < len(ends):
             return None
-        return np.array([(b[0] - a[0]) / mission.velocity_baseline_s for a, b in ends])
+        return np.array([(b[0] - a[0]) / mission.velocity_baseline_s for a, b in known])
 
-    def _confident(self, estimate: PlatformEstimate, factor: float = 1.0) -> bool:
+    def _confident(self, estimate: PlatformEstimate | None, factor: float = 1.0) -> bool:
         """The estimate the swarm aims at now (predicted from the newest fix, its covariance
         grown by the prediction) within the method's confidence bound times `factor`: a track
-        whose last fixes are 0.4 s old is not confident, however tight it was then."""
+        whose last fixes are 0.4 s old is not confident, however tight it was then. The phase
+        machine asks only with a fresh estimate."""
         if not self.method.descend_when_confident:
             return True
+        assert estimate is not None
         return bool(estimate.confident(factor * self.method.confidence_std_m))
 
     # --- goals -----------------------------------------------------------------------------
@@ -252,7 +258,7 @@ class GroundStation:
             return float(estimate.position[2])
         return self.config.pad.height_m
 
-    def _floor_z(self, estimate) -> float | None:
+    def _floor_z(self, estimate: PlatformEstimate | None) -> float | None:
         """Lowest setpoint (m) while the swarm flies over the robot but is not landing: half the
         tracking height above the pad, so the APF cannot press a drone into the pad."""
         if self.phase not in (Phase.TRACK, Phase.HOLD, Phase.SEARCH):
@@ -306,11 +312,11 @@ class GroundStation:
                                  floor_z=self._floor_z(goal_estimate),
                                  measured_velocities=self._measured_velocities(t))
         modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)
-        self._command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
-                                     goal_yaws)
-        self._command = self.health.override(self._command, self.home[:, 2])
+        command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
+                               goal_yaws)
+        self._command = command = self.health.override(command, self.home[:, 2])
         self.goals = goals
-        return self._command
+        return command
 
     def _check_health(self, t: float, obs: Observations, positions: np.ndarray) -> None:
         """Retire drones that cannot be flown (mission.health): out of the mission, landed
@@ -327,7 +333,8 @@ class GroundStation:
             reason = self.health.retirements[self.leader].reason
             self._enter(t, Phase.ABORT, f"leader lost: {reason}")
 
-    def _compute_goals_xy(self, estimate, positions, yaws) -> np.ndarray | None:
+    def _compute_goals_xy(self, estimate: PlatformEstimate | None, positions: np.ndarray,
+                          yaws: np.ndarray) -> np.ndarray | None:
         if estimate is None or not estimate.valid:
             return None
         centre = np.append(estimate.position[:2], 0.0)
@@ -342,8 +349,10 @@ class GroundStation:
             goals = leader_goal + scale * (goals - leader_goal)
         return goals
 
-    def _goals(self, t, positions, yaws, estimate):
+    def _goals(self, t: float, positions: np.ndarray, yaws: np.ndarray,
+               estimate: PlatformEstimate | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Goals (N,3), goal velocities (N,3) and yaws (N,) for the current phase."""
+        assert self.home is not None and self.home_yaws is not None  # set by tick() first
         mission = self.config.mission
         n = self.n
         zero_v = np.zeros((n, 3))
@@ -381,6 +390,7 @@ class GroundStation:
             return goals, search_velocity, search_yaws
         if phase == Phase.HOLD:
             coasted = self._coasted(t)
+            assert self.hold_point is not None  # set by _lose_tag, the only way into HOLD
             if coasted is None:
                 return self.hold_point.copy(), zero_v, yaws.copy()
             # Follow where the platform is predicted to be, at the hold's climbed height.
@@ -394,7 +404,9 @@ class GroundStation:
             return self._abort_goals(positions, estimate), zero_v, yaws.copy()
         if phase in (Phase.LANDED, Phase.DONE):
             return positions.copy(), zero_v, yaws.copy()
-        # TRACK and DESCEND: the slots on the moving pad.
+        # TRACK and DESCEND: the slots on the moving pad. Entered only with a fresh estimate,
+        # so there is a last valid one and its slots.
+        assert estimate is not None and self._goals_xy is not None
         goals = np.column_stack([self._goals_xy, np.full(n, self._track_z())])
         velocity = zero_v
         if self.method.goal_velocity != "none" and estimate.velocity is not None:
@@ -408,6 +420,7 @@ class GroundStation:
             elapsed = t - self.phase_since
             pad_z = self._pad_z(estimate)
             bottom = pad_z - mission.descent_below_pad_m
+            assert self.descent_start_z is not None  # set on entering DESCEND
             z = np.maximum(self.descent_start_z - mission.descent_rate_mps * elapsed, bottom)
             goals[:, 2] = z
             velocity = velocity.copy()
@@ -419,7 +432,8 @@ class GroundStation:
                                                       estimate)
         return goals, velocity, yaws
 
-    def _leader_look_yaw(self, leader_position, leader_goal, estimate) -> float:
+    def _leader_look_yaw(self, leader_position: np.ndarray, leader_goal: np.ndarray,
+                         estimate: PlatformEstimate) -> float:
         """The leader's yaw: toward the tag while it is far from its slot, the platform's heading
         once near it (rad). On a curve the platform's heading does not point from a drone metres
         behind to the pad, and the forward camera would lose the tag; near the slot the bearing
@@ -469,8 +483,10 @@ class GroundStation:
         return PlatformEstimate(t, held.position, np.zeros(3), held.yaw, 0.0,
                                 held.position_cov, held.valid, now.age_s)
 
-    def _abort_goals(self, positions, estimate) -> np.ndarray:
+    def _abort_goals(self, positions: np.ndarray,
+                     estimate: PlatformEstimate | None) -> np.ndarray:
         """Fly clear of the robot, then descend to the floor."""
+        assert self.home is not None  # set by tick() first
         if self.safe_spot is None:
             centroid = positions.mean(axis=0)
             away = np.array(self.config.mission.safe_landing_offset_m)
@@ -490,7 +506,9 @@ class GroundStation:
         goals[:, 2] = np.where(arrived, floor_z - mission.descent_below_pad_m, descend_from)
         return goals
 
-    def _cut_touchdowns(self, t, positions, estimate) -> None:
+    def _cut_touchdowns(self, t: float, positions: np.ndarray,
+                        estimate: PlatformEstimate | None) -> None:
+        assert self.home is not None  # set by tick() first
         mission = self.config.mission
         if self.phase == Phase.DESCEND:
             height = positions[:, 2] - self._pad_z(estimate)
@@ -508,4 +526,7 @@ class GroundStation:
     def finished(self) -> bool:
         if self.phase not in TERMINAL:
             return False
-        return self.home is None or self.health.all_down(self._last_t, self.home[:, 2])
+        if self.home is None:
+            return True
+        assert self._last_t is not None  # tick() sets it before home
+        return self.health.all_down(self._last_t, self.home[:, 2])

@@ -154,7 +154,7 @@ class SwarmHealth:
             moving = (platform_velocity_xy is not None
                       and float(np.hypot(*platform_velocity_xy)) > spec.moving_platform_mps)
             wait_s = 0.0
-            if platform_xy is not None and moving:
+            if platform_xy is not None and platform_velocity_xy is not None and moving:
                 # A moving pad slides out from under a drone landing blind in place (it came
                 # down on the rim and tipped over): it hovers where it is until the robot's
                 # disc, carried on at the estimated velocity, has passed, then descends.

@@ -42,7 +42,8 @@ class MocapHistory:
 
         None when no valid frame of that drone brackets or is within 50 ms of t.
         """
-        before = after = None
+        before: MocapFrame | None = None
+        after: MocapFrame | None = None
         for frame in reversed(self._frames):
             if not frame.valid[index]:
                 continue
@@ -50,11 +51,9 @@ class MocapHistory:
                 before = frame
                 break
             after = frame
-        if before is None and after is None:
-            return None
         if before is None or after is None:
             nearest = before if before is not None else after
-            if abs(nearest.t_capture - t) > 0.05:
+            if nearest is None or abs(nearest.t_capture - t) > 0.05:
                 return None
             return nearest.positions[index].copy(), nearest.quaternions[index].copy()
         span = after.t_capture - before.t_capture

@@ -91,9 +91,9 @@ class FlightResult:
                 "name": spec.name, "role": spec.role, "landed": bool(self.landed[i]),
                 "slot_xy": [float(slot[0]), float(slot[1])],
                 "touchdown_xy": ([float(touchdown[0]), float(touchdown[1])]
-                                 if has_touchdown else None),
+                                 if has_touchdown and touchdown is not None else None),
                 "landing_error_m": (float(np.linalg.norm(touchdown - slot))
-                                    if has_touchdown else None),
+                                    if has_touchdown and touchdown is not None else None),
             })
         time_to_land = None
         if self.outcome == "landed":

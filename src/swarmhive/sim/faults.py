@@ -13,12 +13,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 
 from swarmhive.config import FaultSpec
 from swarmhive.mission.interface import MocapFrame, TagDetection
+
+if TYPE_CHECKING:
+    from swarmhive.sim.robot import PlatformState, Robot
 
 OCCLUDER_GREY = 110  # a matte grey occluder, between the tag's black and white
 OCCLUDER_SCALE = 1.5  # the occluder covers the tag and its white border with some margin
@@ -74,12 +78,12 @@ class FaultInjector:
         the whole frame, and blur the frame in a blur burst. Returns a new image when changed."""
         spec = self.spec
         if self.occluded(t):
-            tag_pixels = None if spec.whole_frame_occlusion else tag_pixels()
-            if tag_pixels is None:
+            corners = None if spec.whole_frame_occlusion else tag_pixels()
+            if corners is None:
                 image = np.full_like(image, OCCLUDER_GREY) if spec.whole_frame_occlusion else image
             else:
-                centre = tag_pixels.mean(axis=0)
-                polygon = centre + OCCLUDER_SCALE * (tag_pixels - centre)
+                centre = corners.mean(axis=0)
+                polygon = centre + OCCLUDER_SCALE * (corners - centre)
                 image = image.copy()
                 cv2.fillConvexPoly(image, np.rint(polygon).astype(np.int32), OCCLUDER_GREY)
         if _in_window(t, spec.blur_start_s, spec.blur_duration_s) and spec.blur_px >= 1:
@@ -187,7 +191,7 @@ class TurningRobot:
     turns on a radius; at constant speed the yaw rate is the one asked for). Distance along the
     path keeps the robot's own speed profile, braking fault included."""
 
-    def __init__(self, robot, turn_at_s: float, turn_rate_rad_s: float):
+    def __init__(self, robot: Robot, turn_at_s: float, turn_rate_rad_s: float):
         self.robot = robot
         self.turn_at_s = turn_at_s
         self._start = robot.state(turn_at_s)
@@ -195,10 +199,10 @@ class TurningRobot:
         self._s0 = s0
         self._curvature = turn_rate_rad_s / v0 if v0 > 1e-6 else 0.0
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Any:
         return getattr(self.robot, name)
 
-    def state(self, t: float):
+    def state(self, t: float) -> PlatformState:
         if t <= self.turn_at_s or self._curvature == 0.0:
             return self.robot.state(t)
         s, speed = self.robot._distance_along(t)

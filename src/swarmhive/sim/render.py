@@ -165,7 +165,8 @@ class FrameRenderer:
         grid = np.stack(np.meshgrid(np.arange(cam.width), np.arange(cam.height)), -1)
         ideal = cam.undistort_points(grid.reshape(-1, 2).astype(float))
         maps = ideal.reshape(cam.height, cam.width, 2).astype(np.float32)
-        return cv2.convertMaps(maps, None, cv2.CV_16SC2)
+        # opencv-python's stub wants an array for map2; OpenCV documents None (no second map).
+        return cv2.convertMaps(maps, None, cv2.CV_16SC2)  # type: ignore[call-overload]
 
     def _ensure_noise(self, rng: np.random.Generator) -> None:
         if self._noise_pos is not None:
@@ -369,7 +370,7 @@ class FrameRenderer:
         (r_wc, p_wc), cam_from_platform, cam_from_tag = self._poses(
             leader_position, _quat_matrix(leader_quat), platform_position, float(platform_yaw))
         axis = r_wc[:, 2]  # optical axis in the world
-        frame = self._ideal
+        frame: np.ndarray = self._ideal
         self._draw_background_and_floor(frame, r_wc.T, -r_wc.T @ p_wc,
                                         float(np.arctan2(axis[1], axis[0])),
                                         float(np.arcsin(np.clip(axis[2], -1, 1))))
@@ -393,6 +394,7 @@ class FrameRenderer:
             # One offset for both halves of the same signed table: frame + noise, saturated.
             dx, dy = rng.integers(0, _NOISE_MARGIN, size=2)
             h, w = frame.shape
+            assert self._noise_pos is not None and self._noise_neg is not None  # _ensure_noise
             cv2.add(frame, self._noise_pos[dy: dy + h, dx: dx + w], dst=frame)
             cv2.subtract(frame, self._noise_neg[dy: dy + h, dx: dx + w], dst=frame)
         return frame

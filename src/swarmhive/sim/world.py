@@ -58,7 +58,8 @@ class World:
         self.controller = OnboardController(self.params, gains, self.dt)
         self.commander = HighLevelCommander(n)
         faults = scenario.faults
-        self.robot = Robot(scenario.robot, scenario.pad, faults.robot_brake_at_s)
+        self.robot: Robot | TurningRobot = Robot(scenario.robot, scenario.pad,
+                                                 faults.robot_brake_at_s)
         if faults.robot_turn_at_s is not None:
             self.robot = TurningRobot(self.robot, faults.robot_turn_at_s,
                                       faults.robot_turn_rate_rad_s)

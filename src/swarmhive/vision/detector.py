@@ -13,6 +13,7 @@ same pose the full frame would give.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -32,7 +33,11 @@ class PupilDetector(Detector):
     now and then (pupil-labs/apriltags issues #46 and #52; the order fixed as in
     duckietown/lib-dt-apriltags pull request #26)."""
 
-    def __del__(self):
+    # Set by pupil_apriltags.Detector.__init__ (ctypes handles); declared for the checker.
+    tag_detector_ptr: Any
+    tag_families: dict[str, Any]
+
+    def __del__(self) -> None:
         if getattr(self, "tag_detector_ptr", None) is None:
             return
         self.libc.apriltag_detector_destroy.restype = None

@@ -12,8 +12,9 @@ import cv2
 import numpy as np
 
 # LK settings: a 21 px window over 3 pyramid levels follows ~60 px of motion per frame.
-_LK_PARAMS = dict(winSize=(21, 21), maxLevel=3,
-                  criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
+_LK_WIN_SIZE = (21, 21)
+_LK_MAX_LEVEL = 3
+_LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03)
 _MIN_POINTS = 6
 _RANSAC_THRESHOLD_PX = 2.0
 
@@ -40,7 +41,8 @@ def track_features(previous: np.ndarray, current: np.ndarray, points: np.ndarray
         return points, np.zeros(0, bool)
     found, status, _ = cv2.calcOpticalFlowPyrLK(previous, current,
                                                 points.reshape(-1, 1, 2).astype(np.float32),
-                                                None, **_LK_PARAMS)
+                                                None, winSize=_LK_WIN_SIZE,
+                                                maxLevel=_LK_MAX_LEVEL, criteria=_LK_CRITERIA)
     return found.reshape(-1, 2), status.reshape(-1).astype(bool)
 
 

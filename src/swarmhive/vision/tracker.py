@@ -93,7 +93,7 @@ class LeaderTracker:
             return TrackResult(detection.tag_id, detection.corners_px, detection.position_m,
                                detection.rotation, detection.decision_margin, False,
                                float(t_capture), mode)
-        if can_predict:
+        if can_predict and predicted is not None:  # (can_predict implies a prediction)
             rotation, position = self.detector.pose_from_corners(predicted)
             self._corners = predicted
             self._predicted_frames += 1
@@ -126,4 +126,6 @@ class LeaderTracker:
 
     @staticmethod
     def _best(detections: list[Detection]) -> Detection | None:
-        return max(detections, key=lambda d: d.decision_margin, default=None)
+        if not detections:
+            return None
+        return max(detections, key=lambda d: d.decision_margin)

@@ -254,7 +254,9 @@ class SimulatedCrazyflie:
             self.source = "off"
 
     # --- commanders ---------------------------------------------------------------------------
-    def _accept_low(self, mode: int, setpoint, t: float) -> None:
+    def _accept_low(self, mode: Mode,
+                    setpoint: tuple[np.ndarray, np.ndarray, np.ndarray, float],
+                    t: float) -> None:
         if self.params["stabilizer.stop"]:
             return
         self.low_mode, self.low_setpoint, self.last_low_t = mode, setpoint, t
@@ -321,10 +323,10 @@ class SimulatedCrazyflie:
             fmt_offset = 3 + linear_offset
             relative = bool(payload[2])
             x, y, z, yaw, duration = struct.unpack_from("<fffff", payload, fmt_offset)
-            target = np.array([x, y, z])
+            goal = np.array([x, y, z])
             if relative:
-                target = target + (self.segment.end if self.segment else position)
-            self._start_segment("goto", target, yaw, duration, t)
+                goal = goal + (self.segment.end if self.segment else position)
+            self._start_segment("goto", goal, yaw, duration, t)
         elif cmd == wire.HL_STOP:
             self.source, self.segment = "off", None
         return []

@@ -18,7 +18,7 @@ import socket
 import threading
 import time
 from collections import deque
-from typing import Protocol
+from typing import Protocol, cast
 
 import numpy as np
 
@@ -134,8 +134,8 @@ class CrtpServer:
         try:
             while not self._stop.is_set():
                 timeout = max(0.0, next_tick - self.sim_time())
-                for key, _ in self._selector.select(timeout):
-                    self._receive(key.fileobj, key.data)
+                for key, _ in self._selector.select(timeout):  # only sockets are registered
+                    self._receive(cast(socket.socket, key.fileobj), key.data)
                 if self.sim_time() >= next_tick:
                     self._tick(self.sim_time())
                     next_tick += self.step_s

@@ -1,6 +1,6 @@
 """The `swarmhive` command line: fly, campaign, replay, scenario, vision-sweep.
 
-Exit codes (DESIGN.md section 5): 0 for a run that completed, whatever the landing outcome;
+Exit codes (docs/outputs.md): 0 for a run that completed, whatever the landing outcome;
 2 for bad input, with one line naming what is wrong and nothing written; 1 for an internal
 error. Options are checked before any output folder is created.
 """
@@ -269,6 +269,27 @@ def replay(
         raise BadInput(str(err)) from None
     scenario = _apply_sets(flight.scenario, set_)
     run_replay(flight, scenario, list(set_ or []), out, quiet=quiet)
+
+
+@app.command()
+def report(
+    folders: Annotated[list[Path], typer.Argument(help="Campaign folders (each with a "
+                                                      "results.json).")],
+    out: Annotated[Path | None, typer.Option(help="Write the tables to this Markdown file "
+                                                  "instead of stdout.")] = None,
+) -> None:
+    """Print the results tables of finished campaigns, with the command that reflies each."""
+    from swarmhive.atomic_files import write_text_atomic
+    from swarmhive.experiments.report import results_markdown
+
+    try:
+        text = results_markdown(folders)
+    except ValueError as err:
+        raise BadInput(str(err)) from None
+    if out is None:
+        sys.stdout.write(text)
+    else:
+        write_text_atomic(out, text)
 
 
 @app.command("vision-sweep")

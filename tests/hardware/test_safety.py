@@ -108,3 +108,36 @@ def test_limits_are_checked_on_construction():
         SafetyLimits(breach_action="hover")
     with pytest.raises(ValueError, match="fence_min_m"):
         SafetyLimits(fence_min_m=(0, 0, 0), fence_max_m=(1, 1, 0))
+
+
+def test_a_stall_of_the_monitor_itself_is_not_motion_capture_silence():
+    """Checked every 10 ms, then not for 0.4 s (the process froze): motion capture that was
+    streaming until the freeze has not been silent for the monitor's 0.3 s timeout."""
+    monitor = flying_monitor()
+    t = 0.0
+    for _ in range(50):
+        t += 0.01
+        monitor.mocap_arrived(t)
+        monitor.detection_arrived(t)
+        monitor.check(t)
+    t += 0.4  # the freeze
+    assert monitor.check(t) == SafetyState.NOMINAL
+    monitor.mocap_arrived(t)  # frames read once awake again
+    assert monitor.check(t + 0.01) == SafetyState.NOMINAL
+
+
+def test_motion_capture_silent_while_the_monitor_runs_still_lands_the_swarm():
+    monitor = flying_monitor()
+    t = 0.0
+    for _ in range(50):
+        t += 0.01
+        monitor.mocap_arrived(t)
+        monitor.detection_arrived(t)
+        monitor.check(t)
+    t += 0.4  # a freeze, and then motion capture never comes back
+    monitor.check(t)
+    for _ in range(40):  # 0.4 s of awake checks without a frame
+        t += 0.01
+        monitor.detection_arrived(t)
+        monitor.check(t)
+    assert monitor.state == SafetyState.LANDING and "motion capture silent" in monitor.reason

@@ -109,13 +109,15 @@ def test_outcome_rules(phase, landed, crashed, stop, expected):
 def test_a_flight_whose_phases_end_landed_is_landed_without_truth():
     """The hardware path's old rule recorded such a flight as timeout: every drone cut by the
     ground station and resting on the pad (last mocap pose) is a landing."""
-    from swarmhive.mission.runner import _down_on_a_surface
+    from swarmhive.mission.runner import _resting_on_the_pad
 
     gs = GroundStation(SCENARIO.ground_station, "paper")
     gs.phase = Phase.LANDED
     gs.cut[:] = True
     on_pad = np.tile([0.0, 0.0, SCENARIO.pad.height_m + 0.02], (3, 1))
-    landed = _down_on_a_surface(gs, on_pad, stopped=False)
+    landed = _resting_on_the_pad(gs, on_pad, stopped=False)
     assert landed.all() and decide_outcome(gs, landed, None, None, None) == "landed"
     hovering = on_pad + [0.0, 0.0, 0.5]
-    assert not _down_on_a_surface(gs, hovering, stopped=False).any()
+    assert not _resting_on_the_pad(gs, hovering, stopped=False).any()
+    on_the_floor = on_pad * [1.0, 1.0, 0.0]  # fell off the pad
+    assert not _resting_on_the_pad(gs, on_the_floor, stopped=False).any()

@@ -221,6 +221,11 @@ class MissionSpec(StrictModel):
     # this far apart, ending this long before the tick (the newest frame is a few ms old).
     velocity_baseline_s: PositiveFloat = 0.04
     velocity_end_lag_s: NonNegativeFloat = 0.01
+    # The flight loop ends this long after time_limit_s: room for an abort's safe landing.
+    abort_landing_margin_s: NonNegativeFloat = 40.0
+    # Without ground truth (a lab), a cut drone whose last pose is this close to the pad's
+    # height rests on the pad.
+    on_pad_height_tolerance_m: PositiveFloat = 0.1
 
     @model_validator(mode="after")
     def _look_at_tag_blend(self) -> MissionSpec:
@@ -300,6 +305,9 @@ class HealthSpec(StrictModel):
 
     # A drone unseen by motion capture this long is flown blind: it is landed and retired.
     mocap_stale_s: PositiveFloat = 0.3
+    # A gap between two ground-station ticks longer than this is the ground station's own stall
+    # (a frozen process): it counts as this long only when judging silence (mission.awake_clock).
+    max_tick_gap_s: PositiveFloat = 0.1
     # A drone's radio silent this long: its onboard failsafe lands it in place (firmware
     # FirmwareSpec), and the ground station gives it up. The Crazyflie's commander watchdog
     # levels out after 0.5 s without setpoints and stops the motors after 2 s (commander.c).

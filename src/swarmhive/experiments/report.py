@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -15,14 +16,17 @@ def _cell(row: dict | None, paper: float | None) -> str:
     return ours if paper is None else f"{ours} ({paper:.2f})"
 
 
-def table_markdown(summary: list[dict], methods: list[str]) -> str:
-    """Table I per method: RMSE per drone and speed with the paper's value in brackets."""
+def table_markdown(summary: list[dict], methods: list[str], beside_paper: bool = True) -> str:
+    """Table I per method: RMSE per drone and speed, with the paper's value in brackets for the
+    paper's method when `beside_paper` (the paper's own experiment: its scenario)."""
     lines = []
     speeds = sorted({r["platform_speed_mps"] for r in summary})
     for method in methods:
         rows = [r for r in summary if r["method"] == method]
         drones = list(dict.fromkeys(r["drone"] for r in rows))
-        lines.append(f"### Method `{method}`: landing RMSE in cm, ours (paper)\n")
+        compare = beside_paper and method == "paper"
+        heading = "ours (paper)" if compare else "ours"
+        lines.append(f"### Method `{method}`: landing RMSE in cm, {heading}\n")
         lines.append("| drone \\ robot speed (m/s) | " + " | ".join(f"{v:g}" for v in speeds)
                      + " |")
         lines.append("|---|" + "---|" * len(speeds))
@@ -31,7 +35,7 @@ def table_markdown(summary: list[dict], methods: list[str]) -> str:
             for v in speeds:
                 row = next((r for r in rows if r["drone"] == drone and
                             r["platform_speed_mps"] == v), None)
-                paper = PAPER_TABLE_I.get(drone, {}).get(v) if method == "paper" else None
+                paper = PAPER_TABLE_I.get(drone, {}).get(v) if compare else None
                 cells.append(_cell(row, paper))
             lines.append(f"| {drone} | " + " | ".join(cells) + " |")
         columns: list[tuple[str, str, Callable[[Any], str]]] = [
@@ -60,9 +64,33 @@ def write_report(document: dict, scenario, out_dir: Path) -> list[Path]:
     methods = document["config"]["methods"]
     trajectories = document.pop("_trajectories", {})
     write_json_atomic(out_dir / "results.json", document)
-    table = table_markdown(document["summary"], methods)
+    table = table_markdown(document["summary"], methods,
+                           beside_paper=document["config"]["scenario"] == "paper")
     (out_dir / "table.md").write_text(table)
     plot_rmse(document["summary"], out_dir / "rmse.png", methods)
     written = [out_dir / "results.json", out_dir / "table.md", out_dir / "rmse.png"]
     written += plot_campaign_trajectories(trajectories, scenario, out_dir)
     return written
+
+
+def results_markdown(folders: list[Path]) -> str:
+    """The results tables of campaign folders (each holding a results.json), one section per
+    folder with the command that reflies it: what `swarmhive report` prints and the results
+    pages of the docs are made of. Raises ValueError naming a folder that holds no results."""
+    sections = []
+    for folder in folders:
+        path = Path(folder) / "results.json"
+        try:
+            document = json.loads(path.read_text())
+            config, summary = document["config"], document["summary"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ValueError(f"{path}: not a campaign's results.json") from None
+        speeds = ",".join(f"{v:g}" for v in config["speeds"])
+        command = (f"swarmhive campaign --scenario {config['scenario']} --speeds {speeds} "
+                   f"--methods {','.join(config['methods'])} --trials {config['trials']} "
+                   f"--seed {config['seed']}"
+                   + (f" --faults {config['faults']}" if config.get("faults") else ""))
+        sections.append(f"## `{config['scenario']}`\n\n```\n{command}\n```\n\n"
+                        + table_markdown(summary, config["methods"],
+                                         beside_paper=config["scenario"] == "paper"))
+    return "\n".join(sections)

@@ -24,6 +24,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from swarmhive.mission.awake_clock import AwakeClock
 from swarmhive.mission.interface import SwarmCommand
 
 
@@ -48,6 +49,9 @@ class SafetyLimits:
     link_timeout_s: float = 0.5
     land_speed_mps: float = 0.3  # descent speed of the safety landing
     landed_height_m: float = 0.08  # below this (above the floor), a drone counts as down
+    # A gap between two checks longer than this is the monitor's own stall (its process frozen
+    # or starved): it counts this long only toward a stream's silence (mission.awake_clock).
+    max_check_gap_s: float = 0.1
 
     def __post_init__(self):
         if self.breach_action not in ("clip", "land"):
@@ -73,6 +77,9 @@ class SafetyMonitor:
 
     def __post_init__(self) -> None:
         self.link_down_since = np.full(self.n_drones, np.nan)
+        self._awake = AwakeClock(self.limits.max_check_gap_s)
+        self._mocap_frozen_at = 0.0
+        self._detection_frozen_at = 0.0
 
     # --- inputs ---------------------------------------------------------------------------------
     def start_flight(self, t: float) -> None:
@@ -81,11 +88,15 @@ class SafetyMonitor:
         self.last_mocap_t = t if self.last_mocap_t is None else max(self.last_mocap_t, t)
         self.last_detection_t = t if self.last_detection_t is None else max(
             self.last_detection_t, t)
+        self._mocap_frozen_at = self._detection_frozen_at = self._awake.frozen_s
 
     def mocap_arrived(self, t: float) -> None:
         self.last_mocap_t = t
+        self._mocap_frozen_at = self._awake.frozen_s
 
     def detection_arrived(self, t: float) -> None:
+        if t != self.last_detection_t:
+            self._detection_frozen_at = self._awake.frozen_s
         self.last_detection_t = t
 
     def links(self, t: float, link_ok: np.ndarray) -> None:
@@ -105,16 +116,22 @@ class SafetyMonitor:
     # --- decisions ------------------------------------------------------------------------------
     def check(self, t: float, positions: np.ndarray | None = None) -> SafetyState:
         """Run the watchdogs and the measured-position fence at time t; returns the state."""
+        self._awake.tick(t)
         if self.state != SafetyState.NOMINAL or not self.flying:
             return self.state
         lim = self.limits
-        if self.last_mocap_t is not None and t - self.last_mocap_t > lim.mocap_timeout_s:
+        # Silence in the monitor's awake time: its own stall is not a stream's outage.
+        mocap_silent = (None if self.last_mocap_t is None else
+                        float(self._awake.silence(t, self.last_mocap_t, self._mocap_frozen_at)))
+        camera_silent = (None if self.last_detection_t is None else float(
+            self._awake.silence(t, self.last_detection_t, self._detection_frozen_at)))
+        if mocap_silent is not None and mocap_silent > lim.mocap_timeout_s:
             self._trigger(t, SafetyState.LANDING,
-                          f"motion capture silent for {t - self.last_mocap_t:.2f} s")
-        elif (self.watch_detections and self.last_detection_t is not None
-              and t - self.last_detection_t > lim.detection_timeout_s):
+                          f"motion capture silent for {mocap_silent:.2f} s")
+        elif (self.watch_detections and camera_silent is not None
+              and camera_silent > lim.detection_timeout_s):
             self._trigger(t, SafetyState.LANDING,
-                          f"leader camera silent for {t - self.last_detection_t:.2f} s")
+                          f"leader camera silent for {camera_silent:.2f} s")
         else:
             down_for = t - self.link_down_since
             lost = np.flatnonzero(down_for > lim.link_timeout_s)

@@ -40,6 +40,7 @@ import numpy as np
 
 from swarmhive.config import HealthSpec, PlatformPrior
 from swarmhive.geometry import wrap_angle
+from swarmhive.mission.awake_clock import AwakeClock
 from swarmhive.mission.interface import MocapFrame, Mode, SwarmCommand
 
 
@@ -75,6 +76,9 @@ class SwarmHealth:
         self._jumped = np.zeros(self.n, dtype=bool)
         self.unreachable = np.zeros(self.n, dtype=bool)
         self._frozen = np.zeros(self.n, dtype=bool)
+        self._awake = AwakeClock(self.spec.max_tick_gap_s)
+        self._last_seen = np.full(self.n, -np.inf)
+        self._frozen_at_seen = np.zeros(self.n)
 
     # --- gates ------------------------------------------------------------------------------
 
@@ -138,7 +142,14 @@ class SwarmHealth:
         self._link_lost_since = np.where(lost, np.where(np.isnan(self._link_lost_since), t,
                                                         self._link_lost_since), np.nan)
         spec = self.spec
-        stale = t - last_seen > spec.mocap_stale_s
+        self._awake.tick(t)
+        seen_anew = last_seen > self._last_seen
+        self._frozen_at_seen[seen_anew] = self._awake.frozen_s
+        self._last_seen = np.maximum(self._last_seen, last_seen)
+        # Unseen for mocap_stale_s of the ground station's own awake time: a stall of its own
+        # process (the frames may be waiting to be read) does not retire the swarm.
+        stale = ((t - last_seen > spec.mocap_stale_s)
+                 & (self._awake.silence(t, last_seen, self._frozen_at_seen) > spec.mocap_stale_s))
         silent = lost & (t - self._link_lost_since >= spec.link_failsafe_s)
         newly = watch & ~self.retired & (stale | silent | self._jumped | self._frozen)
         for i in np.flatnonzero(newly):

@@ -31,11 +31,6 @@ from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.interface import Backend, BackendStop, Observations, SwarmCommand
 from swarmhive.mission.phases import Phase
 
-# After the mission's own time limit, room for an abort's safe landing (s).
-ABORT_MARGIN_S = 40.0
-# A drone whose last valid pose is this close above the floor or the pad counts as down (m).
-ON_SURFACE_M = 0.1
-
 FlightSink = Callable[[GroundStation, Observations, SwarmCommand], None]
 
 
@@ -68,7 +63,7 @@ class FlightResult:
     t_end: float
     ticks: int
     overruns: int  # ticks skipped because the loop came late (real-time backends)
-    landed: np.ndarray  # (N,) bool: down on the pad (truth) or on a surface (mocap)
+    landed: np.ndarray  # (N,) bool: resting on the pad (truth, or its height in mocap)
     truth: TruthSnapshot | None
     min_separation_m: float  # from truth when given, else from motion capture
     collisions: int
@@ -187,16 +182,17 @@ def fly(backend: Backend, gs: GroundStation, *, sinks: Iterable[FlightSink] = ()
         progress: Callable[[float], None] | None = None,
         close: bool = True) -> FlightResult:
     """Fly `gs`'s mission on `backend` until it finishes or its time limit (plus
-    ABORT_MARGIN_S) passes. `settle_s`: backend time run after the mission (cut drones come to
-    rest) before the truth is read. Closes the backend at the end (landing whoever is still
-    airborne) unless `close` is False. Never raises for what happens in flight: an exception in
-    the loop is the outcome "error", with the drones still in the backend's hands."""
+    mission.abort_landing_margin_s) passes. `settle_s`: backend time run after the mission
+    (cut drones come to rest) before the truth is read. Closes the backend at the end (landing
+    whoever is still airborne) unless `close` is False. Never raises for what happens in
+    flight: an exception in the loop is the outcome "error", with the drones still in the
+    backend's hands."""
     wall_start = time.perf_counter()
     mission = gs.config.mission
     dt = 1.0 / mission.control_rate_hz
     t_start = backend.now()
     t = t_start
-    deadline = t_start + mission.time_limit_s + ABORT_MARGIN_S
+    deadline = t_start + mission.time_limit_s + mission.abort_landing_margin_s
     watch = _MocapWatch(gs.radii)
     sinks = [watch, *sinks]
     ticks = overruns = 0
@@ -238,7 +234,7 @@ def fly(backend: Backend, gs: GroundStation, *, sinks: Iterable[FlightSink] = ()
         crashed = snapshot.crashed
         min_separation, collisions = snapshot.min_separation_m, snapshot.collisions
     else:
-        landed = _down_on_a_surface(gs, watch.last_positions, stop_reason is not None)
+        landed = _resting_on_the_pad(gs, watch.last_positions, stop_reason is not None)
         crashed = None
         min_separation = watch.min_clearance if np.isfinite(watch.min_clearance) else 1e9
         collisions = watch.collisions
@@ -248,9 +244,12 @@ def fly(backend: Backend, gs: GroundStation, *, sinks: Iterable[FlightSink] = ()
                         time.perf_counter() - wall_start)
 
 
-def _down_on_a_surface(gs: GroundStation, positions: np.ndarray, stopped: bool) -> np.ndarray:
+def _resting_on_the_pad(gs: GroundStation, positions: np.ndarray, stopped: bool) -> np.ndarray:
     """(N,) bool: motors off (cut by the ground station, or by a backend's safety stop) with
-    the last valid pose no higher than ON_SURFACE_M above the pad (on it, or on the floor)."""
+    the last valid pose within mission.on_pad_height_tolerance_m of the pad's height. The pad
+    is not tracked, so where on it is unknown; a drone on the floor is not landed, as in the
+    simulator's truth."""
     z = positions[:, 2]
-    low = np.isfinite(z) & (z < gs.config.pad.height_m + ON_SURFACE_M)
-    return low & (gs.cut | stopped)
+    tolerance = gs.config.mission.on_pad_height_tolerance_m
+    on_pad = np.isfinite(z) & (np.abs(z - gs.config.pad.height_m) < tolerance)
+    return on_pad & (gs.cut | stopped)

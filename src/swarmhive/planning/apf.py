@@ -1,7 +1,7 @@
 """The paper's artificial potential field (eqs. 3-5), vectorised over the swarm, and the planner
 that integrates it into setpoints every tick.
 
-Per agent i, with every other agent j as an obstacle (DESIGN.md section 1):
+Per agent i, with every other agent j as an obstacle (paper, eqs. 3-5):
 
     U_i = xi |p_i - g_i|^2 + sum_j 0.5 eta (1/rho_ij - 1/d0_ij)^2   (rho_ij <= d0_ij, else 0)
     F_i = -dU_i/dp_i = -2 xi (p_i - g_i) + sum_j eta (1/rho_ij - 1/d0_ij) / rho_ij^2 * drho_ij/dp_i
@@ -15,7 +15,7 @@ spherical clearance, so their horizontal spacing and landing points are unchange
 approaching from above or below another is held a vertical gap `vertical_stretch` times larger
 and is pushed sideways apart sooner, so stacked approaches separate before they descend.
 drho/dp_i = S^2 (p_i - p_j) / |S (p_i - p_j)|, the unit vector between centres when S = I: that
-is how we read DESIGN.md's (p - q_j)/rho_j, since with rho a clearance, dividing by rho would not
+is how we read the paper's (p - q_j)/rho_j, since with rho a clearance, dividing by rho would not
 be the gradient (a finite-difference test checks that ours is).
 
 d0_ij is the paper's d0, except with `goal_aware_influence` (the default): it shrinks to the

@@ -18,7 +18,8 @@ import cv2
 import numpy as np
 
 from swarmhive.config import load_scenario
-from swarmhive.sim.render import FrameRenderer, leader_pose_viewing_tag
+from swarmhive.sim.render import FrameRenderer, LeaderState, leader_pose_viewing_tag
+from swarmhive.sim.robot import PlatformState
 from swarmhive.vision import LeaderTracker, TagDetector
 from swarmhive.vision.flow import rigid_transform, select_features, track_features
 
@@ -49,7 +50,8 @@ def main() -> None:
     velocity, rates = np.array([0.5, 0.0, 0.0]), np.array([0.0, 0.0, 0.3])
 
     def render(pose):
-        return renderer.render(pose[0], pose[1], velocity, rates, PAD, 0.0, ZERO3, 0.0, rng)
+        return renderer.render(LeaderState(pose[0], pose[1], velocity, rates),
+                               PlatformState(np.asarray(PAD, float), 0.0, ZERO3, 0.0), rng)
 
     render_ms = _median_ms(render, poses)
     frames = [render(pose) for pose in poses]

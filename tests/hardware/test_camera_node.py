@@ -14,7 +14,7 @@ pytest.importorskip("zmq")
 from swarmhive.config import load_scenario  # noqa: E402
 from swarmhive.geometry import quat_from_yaw  # noqa: E402
 from swarmhive.hardware.camera_node import CameraError, CameraNode, DetectionReceiver, opencv_frames  # noqa: E402
-from swarmhive.sim.render import FrameRenderer  # noqa: E402
+from swarmhive.sim.render import FrameRenderer, LeaderState  # noqa: E402
 from swarmhive.sim.world import World  # noqa: E402
 from tests.hardware.conftest import free_tcp_port  # noqa: E402
 
@@ -31,8 +31,8 @@ def rendered_flight(scenario) -> list[np.ndarray]:
     for k in range(N_TAG_FRAMES + N_BLANK_FRAMES):
         yaw = 0.0 if k < N_TAG_FRAMES else np.pi
         position = np.array([-1.5 + 0.01 * k, 0.0, 1.0])
-        frames.append(renderer.render(position, quat_from_yaw(yaw), np.zeros(3), np.zeros(3),
-                                      pad.position, pad.yaw, pad.velocity, pad.yaw_rate, rng))
+        leader = LeaderState(position, quat_from_yaw(yaw), np.zeros(3), np.zeros(3))
+        frames.append(renderer.render(leader, pad, rng))
     return frames
 
 

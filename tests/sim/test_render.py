@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from swarmhive.config import load_scenario
-from swarmhive.sim.render import FrameRenderer, leader_pose_viewing_tag
+from swarmhive.sim.render import FrameRenderer, LeaderState, leader_pose_viewing_tag
+from swarmhive.sim.robot import PlatformState
 from swarmhive.vision import TagDetector
 from swarmhive.vision.tags import tag36h11_cells, tag_corners_tag_frame
 
@@ -21,8 +22,9 @@ def _render(renderer, range_m, azimuth_deg=0.0, yaw_rate=0.0, seed=0, platform_y
             pad=PAD):
     position, quat = leader_pose_viewing_tag(renderer, pad, platform_yaw, range_m,
                                              np.radians(azimuth_deg))
-    frame = renderer.render(position, quat, ZERO3, np.array([0, 0, yaw_rate]), pad,
-                            platform_yaw, ZERO3, 0.0, np.random.default_rng(seed))
+    frame = renderer.render(LeaderState(position, quat, ZERO3, np.array([0.0, 0.0, yaw_rate])),
+                            PlatformState(np.asarray(pad, float), platform_yaw, ZERO3, 0.0),
+                            np.random.default_rng(seed))
     return frame, position, quat
 
 
@@ -113,7 +115,8 @@ def test_distorted_camera_draws_where_the_distorted_projection_says():
                             "camera.distortion": (0.15, -0.2, 0.0, 0.0, 0.0)})
     position, quat = leader_pose_viewing_tag(renderer, PAD, 0.0, 1.2)
     position = position + [0.0, 0.25, 0.1]  # the tag off-axis, where distortion acts
-    frame = renderer.render(position, quat, ZERO3, ZERO3, PAD, 0.0, ZERO3, 0.0,
+    frame = renderer.render(LeaderState(position, quat, ZERO3, ZERO3),
+                            PlatformState(np.asarray(PAD, float), 0.0, ZERO3, 0.0),
                             np.random.default_rng(0))
     (det,) = TagDetector(renderer.camera, quad_decimate=1.0).detect(frame)
     expected = _project(renderer, position, quat, tag_corners_tag_frame(0.166))

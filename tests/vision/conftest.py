@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from swarmhive.config import load_scenario
-from swarmhive.sim.render import FrameRenderer, leader_pose_viewing_tag
+from swarmhive.sim.render import FrameRenderer, LeaderState, leader_pose_viewing_tag
+from swarmhive.sim.robot import PlatformState
 from swarmhive.vision import TagDetector
 from swarmhive.vision.tags import tag_corners_tag_frame
 
@@ -28,8 +29,9 @@ class Scene:
 
     def frame(self, range_m: float, azimuth_deg: float = 0.0, yaw_rate: float = 0.0):
         position, quat = self.pose(range_m, azimuth_deg)
-        return self.renderer.render(position, quat, ZERO3, np.array([0.0, 0.0, yaw_rate]), PAD,
-                                    0.0, ZERO3, 0.0, self.rng)
+        leader = LeaderState(position, quat, ZERO3, np.array([0.0, 0.0, yaw_rate]))
+        return self.renderer.render(leader, PlatformState(np.asarray(PAD, float), 0.0, ZERO3, 0.0),
+                                    self.rng)
 
     def truth(self, range_m: float, azimuth_deg: float = 0.0):
         """(tag centre (3,) in the camera frame, corners (4, 2) px)."""

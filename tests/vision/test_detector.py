@@ -8,6 +8,8 @@ detection beyond 2.5-3 m.
 import numpy as np
 import pytest
 
+from swarmhive.sim.render import LeaderState
+from swarmhive.sim.robot import PlatformState
 from swarmhive.vision import TagDetector
 
 RANGES_M = [0.3, 0.5, 1.0, 2.0, 3.0, 4.0]
@@ -76,8 +78,9 @@ def test_other_tag_ids_are_ignored(paper_renderer):
 def test_frame_without_the_tag_returns_nothing(scene, detector):
     position, quat = scene.pose(2.0)
     backward = np.array([0.0, 0.0, 1.0, 0.0])  # yawed by 180 degrees: facing away
-    frame = scene.renderer.render(position, backward, np.zeros(3), np.zeros(3), [0, 0, 0.7], 0.0,
-                                  np.zeros(3), 0.0, scene.rng)
+    frame = scene.renderer.render(LeaderState(position, backward, np.zeros(3), np.zeros(3)),
+                                  PlatformState(np.array([0.0, 0.0, 0.7]), 0.0, np.zeros(3), 0.0),
+                                  scene.rng)
     assert detector.detect(frame) == []
 
 

@@ -4,6 +4,8 @@ and the full-frame fallback."""
 import numpy as np
 
 from swarmhive.config import VisionSpec
+from swarmhive.sim.render import LeaderState
+from swarmhive.sim.robot import PlatformState
 from swarmhive.vision import LeaderTracker, TagDetector
 
 from .conftest import PAD, ZERO3
@@ -15,7 +17,8 @@ def _approach(scene, ranges_m, occluded=()):
     for i, range_m in enumerate(ranges_m):
         position, quat = scene.pose(range_m, 10.0)
         velocity = np.array([(ranges_m[1] - ranges_m[0]) * -30.0, 0.0, 0.0])
-        frame = scene.renderer.render(position, quat, velocity, ZERO3, PAD, 0.0, ZERO3, 0.0,
+        frame = scene.renderer.render(LeaderState(position, quat, velocity, ZERO3),
+                                      PlatformState(np.asarray(PAD, float), 0.0, ZERO3, 0.0),
                                       scene.rng)
         truth, corners = scene.truth(range_m, 10.0)
         if i in occluded:

@@ -15,7 +15,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from swarmhive.config import Scenario, load_scenario
-from swarmhive.sim.render import FrameRenderer, leader_pose_viewing_tag
+from swarmhive.sim.render import FrameRenderer, LeaderState, leader_pose_viewing_tag
+from swarmhive.sim.robot import PlatformState
 from swarmhive.vision import TagDetector
 
 _PAD = np.array([0.0, 0.0, 0.70])
@@ -43,8 +44,8 @@ def _condition(renderer, detector, rng, range_m, azimuth_deg, blur_px, frames) -
                 * Rotation.from_rotvec(rng.normal(0.0, _JITTER_RAD, 3))).as_quat()
         cam = renderer.tag_corners_cam(position, quat, _PAD, 0.0, frame_points)
         truth_position, truth_rotation = cam[0], (cam[1:] - cam[0]).T
-        frame = renderer.render(position, quat, _ZERO3, np.array([0.0, 0.0, yaw_rate]), _PAD,
-                                0.0, _ZERO3, 0.0, rng)
+        frame = renderer.render(LeaderState(position, quat, _ZERO3, np.array([0.0, 0.0, yaw_rate])),
+                                PlatformState(np.asarray(_PAD, float), 0.0, _ZERO3, 0.0), rng)
         found = detector.detect(frame)
         if found:
             det = found[0]

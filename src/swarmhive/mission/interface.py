@@ -2,7 +2,7 @@
 
 The ground station sees the world only as timestamped observations and acts only by returning
 commands. The simulator (`swarmhive.sim.backend.SimBackend`) and real hardware
-(`swarmhive.hardware.backend.CflibBackend`) implement `Backend`; `check_backend` is the
+(`swarmhive.hardware.cflib_backend.CflibBackend`) implement `Backend`; `check_backend` is the
 conformance check every backend must pass.
 
 All arrays are over drones, in the order of `Backend.drone_names`.
@@ -15,6 +15,8 @@ from enum import IntEnum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from swarmhive.vision.tracker import TrackResult
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,16 @@ class TagDetection:
     corners_px: np.ndarray  # (4, 2)
     predicted: bool = False
     decision_margin: float = 0.0
+
+    @classmethod
+    def from_track(cls, track: TrackResult, t_arrival: float) -> TagDetection:
+        """What the leader sends of one tracked frame, arriving at `t_arrival` (s)."""
+        d = track.detection
+        return cls(t_capture=float(track.t_capture), t_arrival=float(t_arrival),
+                   tag_id=int(d.tag_id), position_m=np.asarray(d.position_m, float),
+                   rotation=np.asarray(d.rotation, float),
+                   corners_px=np.asarray(d.corners_px, float), predicted=bool(track.predicted),
+                   decision_margin=float(d.decision_margin))
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDet
 from swarmhive.mission.runner import TruthSnapshot
 from swarmhive.sim.contact import DroneStatus
 from swarmhive.sim.faults import FaultInjector
-from swarmhive.sim.render import FrameRenderer
+from swarmhive.sim.render import FrameRenderer, LeaderState
 from swarmhive.sim.world import World
 from swarmhive.vision import Camera, LeaderTracker, PiLatencyModel, TagDetector
 
@@ -168,10 +168,9 @@ class SimBackend:
         world = self.world
         platform = world.platform_state()
         i = self.leader
-        image = self.renderer.render(
-            world.positions[i], world.quaternions[i], world.velocities[i], world.body_rates[i],
-            platform.position, platform.yaw, platform.velocity, platform.yaw_rate,
-            self._render_rng)
+        leader = LeaderState(world.positions[i], world.quaternions[i], world.velocities[i],
+                             world.body_rates[i])
+        image = self.renderer.render(leader, platform, self._render_rng)
         image = self.faults.corrupt_frame(t_capture, image, lambda: self._tag_pixels(platform))
         self.frames_rendered += 1
         if self.frame_sink is not None:
@@ -184,12 +183,7 @@ class SimBackend:
             return
         self.frames_detected += 1
         arrival = ready_t + compute_s + self.latency.sample_link()
-        detection = TagDetection(
-            t_capture=t_capture, t_arrival=arrival, tag_id=int(result.tag_id),
-            position_m=np.asarray(result.position_m, float),
-            rotation=np.asarray(result.rotation, float),
-            corners_px=np.asarray(result.corners_px, float), predicted=bool(result.predicted),
-            decision_margin=float(result.decision_margin))
+        detection = TagDetection.from_track(result, arrival)
         for delivered in self.faults.leader_stream(detection):
             self._sequence += 1
             heapq.heappush(self._detections, (delivered.t_arrival, self._sequence, delivered))

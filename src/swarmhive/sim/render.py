@@ -17,14 +17,29 @@ camera frame as OpenCV; the tag's pose on the platform from `swarmhive.vision.ta
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from swarmhive.config import Scenario
 from swarmhive.geometry import Pose, camera_in_body
+from swarmhive.sim.robot import PlatformState
 from swarmhive.vision.camera import Camera
 from swarmhive.vision.tags import CELLS_TOTAL, tag36h11_texture, tag_in_platform
+
+
+@dataclass(frozen=True)
+class LeaderState:
+    """The camera-carrying drone at a frame's mid-exposure: `position` (3,) m and `quaternion`
+    (4,) x, y, z, w in the world, `velocity` (3,) m/s in the world, `body_rates` (3,) rad/s in
+    its body frame (the motion that blurs the frame)."""
+
+    position: np.ndarray
+    quaternion: np.ndarray
+    velocity: np.ndarray
+    body_rates: np.ndarray
 
 _NEAR_M = 0.02  # near clipping plane of the camera, m
 _FLOOR_TEXEL_M = 0.02  # floor texture resolution, m per texel (a 20.48 m tile, wrapped)
@@ -357,15 +372,14 @@ class FrameRenderer:
             ends.append(self.camera.project(corners).mean(axis=0))
         return ends[1] - ends[0]
 
-    def render(self, leader_position, leader_quat, leader_velocity, leader_body_rates,
-               platform_position, platform_yaw, platform_velocity, platform_yaw_rate,
+    def render(self, leader: LeaderState, platform: PlatformState,
                rng: np.random.Generator) -> np.ndarray:
-        """One grayscale frame (H, W) uint8 at mid-exposure.
-
-        Leader: position (3,) m and quaternion (4,) x, y, z, w in the world, velocity (3,) m/s
-        in the world, body rates (3,) rad/s in its body frame. Platform: pad centre (3,) m on
-        the pad surface, yaw (rad), velocity (3,) m/s, yaw rate (rad/s). `rng` draws the
-        sensor noise (the noise table on the first call, then its offsets)."""
+        """One grayscale frame (H, W) uint8 at mid-exposure, seen by `leader` of `platform`.
+        `rng` draws the sensor noise (the noise table on the first call, then its offsets)."""
+        leader_position, leader_quat = leader.position, leader.quaternion
+        leader_velocity, leader_body_rates = leader.velocity, leader.body_rates
+        platform_position, platform_yaw = platform.position, platform.yaw
+        platform_velocity, platform_yaw_rate = platform.velocity, platform.yaw_rate
         self._ensure_noise(rng)
         (r_wc, p_wc), cam_from_platform, cam_from_tag = self._poses(
             leader_position, _quat_matrix(leader_quat), platform_position, float(platform_yaw))

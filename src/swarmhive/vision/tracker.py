@@ -30,17 +30,34 @@ _FEATURE_BOX_GROW = 0.1  # grow the tag's box by this fraction of its size to se
 
 @dataclass(frozen=True)
 class TrackResult:
-    """The tag in one frame: the `Detection` fields, the frame's capture time (s), whether the
-    estimate is a flow prediction, and how it was found ("roi", "full" or "flow")."""
+    """The tag in one frame: the `Detection` (decoded, or its outline carried by the flow and
+    its pose re-solved from it), the frame's capture time (s), whether it is a flow prediction,
+    and how it was found ("roi", "full" or "flow")."""
 
-    tag_id: int
-    corners_px: np.ndarray  # (4, 2) OpenCV pixels, AprilTag order
-    position_m: np.ndarray  # (3,) tag centre in the camera frame
-    rotation: np.ndarray  # (3, 3) tag frame -> camera frame
-    decision_margin: float
+    detection: Detection
     predicted: bool
     t_capture: float
     mode: Literal["roi", "full", "flow"]
+
+    @property
+    def tag_id(self) -> int:
+        return self.detection.tag_id
+
+    @property
+    def corners_px(self) -> np.ndarray:
+        return self.detection.corners_px  # (4, 2) OpenCV pixels, AprilTag order
+
+    @property
+    def position_m(self) -> np.ndarray:
+        return self.detection.position_m  # (3,) tag centre in the camera frame
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return self.detection.rotation  # (3, 3) tag frame -> camera frame
+
+    @property
+    def decision_margin(self) -> float:
+        return self.detection.decision_margin
 
 
 def _box(corners: np.ndarray, grow_px: float) -> tuple[int, int, int, int]:
@@ -90,15 +107,13 @@ class LeaderTracker:
         self._previous = gray.copy()
         if detection is not None:
             self._adopt(gray, detection)
-            return TrackResult(detection.tag_id, detection.corners_px, detection.position_m,
-                               detection.rotation, detection.decision_margin, False,
-                               float(t_capture), mode)
+            return TrackResult(detection, False, float(t_capture), mode)
         if can_predict and predicted is not None:  # (can_predict implies a prediction)
             rotation, position = self.detector.pose_from_corners(predicted)
             self._corners = predicted
             self._predicted_frames += 1
-            return TrackResult(self._tag_id, predicted, position, rotation, 0.0, True,
-                               float(t_capture), "flow")
+            carried = Detection(self._tag_id, predicted, position, rotation, 0.0)
+            return TrackResult(carried, True, float(t_capture), "flow")
         self._corners = None
         self._points = np.empty((0, 2), np.float32)
         return None

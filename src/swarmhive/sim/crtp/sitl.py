@@ -88,7 +88,7 @@ class SitlSimulator:
                       ) -> Iterator[tuple[float, np.ndarray]]:
         """The leader's rendered view at the camera's fps, paced by wall time:
         (t_capture wall-clock s, grey HxW uint8)."""
-        from swarmhive.sim.render import FrameRenderer
+        from swarmhive.sim.render import FrameRenderer, LeaderState
 
         renderer = FrameRenderer(self.scenario)
         i = self.scenario.leader_index
@@ -103,7 +103,6 @@ class SitlSimulator:
                 platform = world.platform_state()
                 state = (world.positions[i].copy(), world.quaternions[i].copy(),
                          world.velocities[i].copy(), world.body_rates[i].copy())
-            image = renderer.render(*state, platform.position, platform.yaw, platform.velocity,
-                                    platform.yaw_rate, self._render_rng)
+            image = renderer.render(LeaderState(*state), platform, self._render_rng)
             self.frames_rendered += 1
             yield t_wall, image

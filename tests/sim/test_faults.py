@@ -151,16 +151,18 @@ def test_weak_motor_needs_faster_rotors_to_hover():
 
 
 def test_deaf_drone_brakes_to_its_last_setpoint_and_lands_there():
-    """A follower losing its radio at 1.5 m/s: its watchdog zeroes the stale velocity feed-
-    forward (firmware.link_hold_s), so it brakes, tilt-limited, instead of running on to
-    v / kp_pos past its last setpoint; its failsafe then lands it straight down from there."""
+    """A follower losing its radio at 1.5 m/s with the hold_and_land firmware: its watchdog
+    zeroes the stale velocity feed-forward (firmware.hold_after_s), so it brakes, tilt-limited,
+    instead of running on to v / kp_pos past its last setpoint; its failsafe then lands it
+    straight down from there."""
     from swarmhive.mission.interface import Mode, SwarmCommand
     from swarmhive.sim.backend import SimBackend
 
     loss_t, v = 4.0, 1.5
     scenario = load_scenario().with_overrides(**{"faults.follower_link_loss_drone": 1,
                                                  "faults.follower_link_loss_start_s": loss_t,
-                                                 "faults.follower_link_loss_duration_s": 10.0})
+                                                 "faults.follower_link_loss_duration_s": 10.0,
+                                                 "firmware.link_loss": "hold_and_land"})
     start = np.array([[-4.0, 0.0, 0.0], [-4.0, 1.0, 0.0], [-4.0, -1.0, 0.0]])
     backend = SimBackend(scenario, 0, start, np.zeros(3))
     firmware = scenario.firmware
@@ -180,11 +182,48 @@ def test_deaf_drone_brakes_to_its_last_setpoint_and_lands_there():
     # Braking bound: the watchdog's delay, then the tilt-limited stop (firmware 20 deg), plus
     # about 0.1 s of attitude response. The stale setpoint ran it on 0.78 m here.
     tilt = scenario.controller_for(scenario.drones[1].vehicle).max_tilt_rad
-    bound = v * firmware.link_hold_s + v**2 / (2 * 9.81 * np.tan(tilt)) + v * 0.1
+    bound = v * firmware.hold_after_s + v**2 / (2 * 9.81 * np.tan(tilt)) + v * 0.1
     assert overrun < bound
     # The failsafe lands it from the setpoint it holds: 5 cm, at the blind-landing rate.
-    landing = track[track[:, 0] > loss_t + firmware.link_failsafe_s + 0.5]
+    landing = track[track[:, 0] > loss_t + firmware.land_after_s + 0.5]
     assert np.all(np.abs(landing[:, 1] - last_x) < 0.05)
     assert np.all(np.abs(landing[:, 2] - 1.0) < 0.05)
     rate = -np.polyfit(landing[:, 0], landing[:, 3], 1)[0]
-    assert rate == pytest.approx(firmware.failsafe_descent_mps, abs=0.05)
+    assert rate == pytest.approx(firmware.land_descent_mps, abs=0.05)
+
+
+def test_a_stock_crazyflie_that_loses_its_radio_runs_on_levels_out_then_falls():
+    """Stock firmware (the default): the stale full-state setpoint for 0.5 s, then level
+    attitude with the height held (it coasts on, slowing only by drag), motors off at 2 s."""
+    from swarmhive.mission.interface import Mode, SwarmCommand
+    from swarmhive.sim.backend import SimBackend
+    from swarmhive.sim.contact import DroneStatus
+
+    loss_t, v = 4.0, 1.0
+    scenario = load_scenario().with_overrides(**{"faults.follower_link_loss_drone": 1,
+                                                 "faults.follower_link_loss_start_s": loss_t,
+                                                 "faults.follower_link_loss_duration_s": 10.0})
+    assert scenario.firmware.link_loss == "stock"
+    start = np.array([[-4.0, 0.0, 0.0], [-4.0, 1.0, 0.0], [-4.0, -1.0, 0.0]])
+    backend = SimBackend(scenario, 0, start, np.zeros(3))
+    t, dt, track = 0.0, 0.02, []
+    while t < 7.5:
+        t = round(t + dt, 6)
+        backend.advance(t)
+        setpoints = start + [v * max(0.0, t - 1.0), 0.0, 1.0]  # climbing, then at v along x
+        velocities = np.tile([v if t > 1.0 else 0.0, 0.0, 0.0], (3, 1))
+        backend.send(SwarmCommand(t, np.full(3, Mode.FULL_STATE), setpoints, velocities,
+                                  np.zeros((3, 3)), np.zeros(3)))
+        track.append((t, *backend.world.positions[1], *backend.world.velocities[1]))
+    track = np.array(track)
+    levelled = track[(track[:, 0] > loss_t + 0.7) & (track[:, 0] < loss_t + 1.9)]
+    # Level: coasting on (no position loop pulls it back to its setpoint, only drag slows it;
+    # the stale feed-forward had taken it v / kp_pos past the setpoint at 0.3 m/s), height held.
+    speed = levelled[:, 4]
+    assert np.all(speed > 0.15) and np.all(np.diff(levelled[:, 1]) > 0)
+    assert speed[-1] > 0.6 * speed[0]
+    assert np.all(np.abs(levelled[:, 3] - 1.0) < 0.1)
+    # Motors off at 2 s: it falls, and ends on the floor.
+    assert track[-1, 3] < 0.1
+    assert backend.world.status[1] in (DroneStatus.CRASHED, DroneStatus.LANDED_FLOOR)
+    assert backend.world.status[0] == DroneStatus.FLYING  # the others fly on

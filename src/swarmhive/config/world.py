@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from swarmhive.config.base import (
     NonNegativeFloat,
@@ -180,20 +180,33 @@ class FaultSpec(StrictModel):
 
 
 class FirmwareSpec(StrictModel):
-    """What the simulated drones' onboard software does when their radio goes quiet (sim.backend
-    and the CRTP emulator, sim.crtp.firmware).
+    """What the simulated drones' onboard software does when setpoints stop arriving: one model
+    for the simulator (sim.backend) and the CRTP emulator (sim.crtp), in sim.onboard.
 
-    A stock Crazyflie's commander watchdog keeps the last setpoint for 0.5 s, then levels out,
-    and stops the motors after 2 s (firmware commander.c). The defaults here are the ground
-    station's assumptions (mission.health): hold the last position setpoint at rest after
-    `link_hold_s` (not in a landing), then land straight down from it at `failsafe_descent_mps`
-    after `link_failsafe_s`, motors off once resting."""
+    `link_loss: stock` is a stock Crazyflie (firmware commander.c): the last streamed setpoint
+    is kept for `watchdog_level_s`, then the drone levels out (attitude level, height held,
+    coasting on its speed), and after `watchdog_shutdown_s` its motors stop: it falls.
+    `link_loss: hold_and_land` is a named non-stock option, what the ground station's blind
+    landing assumes (config.HealthSpec): after `hold_after_s` the last position setpoint is held
+    at rest (not during a landing, a setpoint descending faster than `landing_vz_mps`), after
+    `land_after_s` the drone descends straight down from it at `land_descent_mps` and stops its
+    motors once it rests. A real Crazyflie needs custom firmware for it."""
 
-    link_hold_s: PositiveFloat = 0.1  # 5 missed setpoints at the 50 Hz control rate
-    link_failsafe_s: PositiveFloat = 1.0
-    failsafe_descent_mps: PositiveFloat = 0.3
-    # A setpoint descending faster than this is a landing in progress: no hold.
+    link_loss: Literal["stock", "hold_and_land"] = "stock"
+    watchdog_level_s: PositiveFloat = 0.5  # COMMANDER_WDT_TIMEOUT_STABILIZE
+    watchdog_shutdown_s: PositiveFloat = 2.0  # COMMANDER_WDT_TIMEOUT_SHUTDOWN
+    hold_after_s: PositiveFloat = 0.1  # 5 missed setpoints at the 50 Hz control rate
+    land_after_s: PositiveFloat = 1.0
+    land_descent_mps: PositiveFloat = 0.3
     landing_vz_mps: NonNegativeFloat = 0.05
+
+    @model_validator(mode="after")
+    def _ordered(self) -> FirmwareSpec:
+        if self.watchdog_shutdown_s <= self.watchdog_level_s:
+            raise ValueError("firmware.watchdog_shutdown_s: must be later than watchdog_level_s")
+        if self.land_after_s <= self.hold_after_s:
+            raise ValueError("firmware.land_after_s: must be later than hold_after_s")
+        return self
 
 
 class WorldSections(StrictModel):

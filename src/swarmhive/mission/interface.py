@@ -79,6 +79,10 @@ class Mode(IntEnum):
     FULL_STATE = 1  # track position, velocity, acceleration and yaw
     POSITION = 2  # track position and yaw only
     CUT = 3  # emergency stop: motors off now, stays off
+    # Attitude level, yaw rate zero, height held at the setpoint's z: what a stock Crazyflie's
+    # commander watchdog does after 0.5 s without a setpoint (commander.c). No ground station
+    # sends it; the simulated firmware does (sim.onboard).
+    LEVEL = 4
 
 
 @dataclass(frozen=True)

@@ -8,11 +8,9 @@ busy with the previous frame skips the new one, as the real one does. Setpoints 
 after the command link's delay.
 
 Faults (`scenario.faults`, sim.faults) enter at each of these points. A drone whose radio link
-is down keeps its last setpoint; after `firmware.link_hold_s` without one its onboard watchdog
-holds the last position setpoint with the velocity and acceleration feed-forward zeroed (so it
-brakes instead of running on along a stale velocity; a landing in progress goes on), and after
-`firmware.link_failsafe_s` its failsafe lands it straight down from that setpoint at
-`firmware.failsafe_descent_mps` and stops its motors on the ground (config.FirmwareSpec).
+is down keeps its last setpoint, and its firmware's watchdog does with it what
+`scenario.firmware` says (sim.onboard: a stock Crazyflie levels out after 0.5 s and stops its
+motors after 2 s; the named option `hold_and_land` holds and lands it in place).
 """
 
 from __future__ import annotations
@@ -27,6 +25,7 @@ from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDet
 from swarmhive.mission.runner import TruthSnapshot
 from swarmhive.sim.contact import DroneStatus
 from swarmhive.sim.faults import FaultInjector
+from swarmhive.sim.onboard import LinkWatchdog
 from swarmhive.sim.render import FrameRenderer, LeaderState
 from swarmhive.sim.world import World
 from swarmhive.vision import Camera, LeaderTracker, PiLatencyModel, TagDetector
@@ -70,10 +69,7 @@ class SimBackend:
         self.frames_rendered = 0
         self.frames_detected = 0
         self._last_reached = np.zeros(len(self.drone_names))  # last setpoint received, s
-        self._failsafe = np.zeros(len(self.drone_names), dtype=bool)
-        self._holding = np.zeros(len(self.drone_names), dtype=bool)  # watchdog hold, link down
-        self._failsafe_from = np.zeros((len(self.drone_names), 3))  # where its landing starts
-        self._failsafe_t = np.zeros(len(self.drone_names))  # s, when it started
+        self.watchdog = LinkWatchdog(scenario.firmware, len(self.drone_names))
         self._tag_points = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]],
                                     float) * (scenario.tag.size_m / 2)
 
@@ -112,43 +108,19 @@ class SimBackend:
         gust = self.faults.gust(world.t, world.positions[:, 2] - self.scenario.pad.height_m)
         if gust is not None:
             world.set_wind(np.asarray(self.scenario.wind.mean_mps, float) + gust)
-        firmware = self.scenario.firmware
         self._last_reached[link_ok] = world.t
-        silent_s = world.t - self._last_reached
-        hold = (~link_ok) & (silent_s > firmware.link_hold_s) & ~self._holding & ~self._failsafe
-        due = (~link_ok) & (silent_s > firmware.link_failsafe_s)
-        if self._held is None or not (hold.any() or due.any() or self._failsafe.any()):
+        if self._held is None:
             return
-        modes, positions, velocities, accelerations, yaws = self._held
-        # Onboard watchdog: hold the last position setpoint, feed-forward zeroed (the stale
-        # velocity would carry the drone on by up to v / kp_pos, into its neighbours). Not in a
-        # landing (a descending setpoint): its feed-forward carries the pad's velocity, and a
-        # hold strands the drone over a pad sliding away; it goes on until the failsafe.
-        hold &= velocities[:, 2] > -firmware.landing_vz_mps
-        self._holding |= hold
-        velocities[hold] = 0.0
-        accelerations[hold] = 0.0
-        # Onboard failsafe: land in place, from the held position setpoint straight down at
-        # failsafe_descent_mps (what the ground station predicts for it), motors off once it rests
-        # on a surface.
-        started = due & ~self._failsafe
-        self._failsafe_from[started] = positions[started]
-        self._failsafe_t[started] = world.t
-        self._failsafe |= due
-        idx = np.flatnonzero(self._failsafe)
-        resting = world.status[idx] != DroneStatus.FLYING
-        positions[idx] = self._failsafe_from[idx]
-        descent = firmware.failsafe_descent_mps
-        positions[idx, 2] -= descent * (world.t - self._failsafe_t[idx])
-        velocities[idx] = [0.0, 0.0, -descent]
-        accelerations[idx] = 0.0
-        modes[idx] = np.where(resting, Mode.CUT, Mode.FULL_STATE)
-        world.set_setpoints(modes, positions, velocities, accelerations, yaws)
+        # The link-lost drones' own firmware (sim.onboard): it overwrites the setpoint it holds.
+        silent_s = np.where(link_ok, 0.0, world.t - self._last_reached)
+        resting = world.status != DroneStatus.FLYING
+        if self.watchdog.apply(world.t, silent_s, self._held, resting):
+            world.set_setpoints(*self._held)
 
     def _apply(self, command: SwarmCommand) -> None:
         # A drone whose radio link is down keeps the last setpoint it received.
-        reachable = self.faults.link_ok(self.world.t) & ~self._failsafe
-        self._holding &= ~reachable  # a fresh setpoint ends the watchdog's hold
+        reachable = self.faults.link_ok(self.world.t) & ~self.watchdog.acting
+        self.watchdog.heard(reachable)  # a fresh setpoint ends the watchdog's hold
         if self._held is not None and not reachable.all():
             lost = ~reachable
             fields = [np.array(a, copy=True) for a in (command.modes, command.positions,

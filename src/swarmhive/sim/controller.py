@@ -89,6 +89,8 @@ class OnboardController:
         self._two_kp_att = 2.0 * self.kp_att
         self._rotor_max_sq_armed = np.zeros(n)
         self.modes = np.full(n, int(Mode.IDLE))
+        self._level = np.zeros(n, dtype=bool)
+        self._any_level = False
         self.cut_latched = np.zeros(n, dtype=bool)
         self.disabled = np.zeros(n, dtype=bool)  # broken (crashed): motors never run again
         self.armed = np.zeros(n, dtype=bool)
@@ -137,7 +139,10 @@ class OnboardController:
         self._target_v[...] = np.where(full, np.asarray(velocities, dtype=float).T, 0.0)
         self._target_a[...] = np.where(full, np.asarray(accelerations, dtype=float).T, 0.0)
         self._target_yaw[...] = yaws
-        armed = ((modes == Mode.FULL_STATE) | (modes == Mode.POSITION)) & ~self.cut_latched
+        self._level = modes == Mode.LEVEL
+        self._any_level = bool(self._level.any())
+        armed = ((modes == Mode.FULL_STATE) | (modes == Mode.POSITION) | self._level)
+        armed &= ~self.cut_latched
         armed &= ~self.disabled
         newly = armed & ~self.armed
         self.pos_integral[:, newly] = 0.0
@@ -181,6 +186,8 @@ class OnboardController:
         np.multiply(self.kp_vel, v_error, out=f)  # specific thrust vector, m/s^2
         f += np.multiply(self.ki_vel, self.vel_integral, out=work)
         f += self._target_a
+        if self._any_level:  # level attitude: no horizontal thrust, the height loop alone
+            f[0:2, self._level] = 0.0
         f_xy, f_z = self._f_xy, self._f_z
         f_z += GRAVITY
         np.maximum(f_z, 0.2 * GRAVITY, out=f_z)

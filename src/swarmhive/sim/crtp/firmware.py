@@ -8,8 +8,10 @@ the log data due. It touches no socket and no world, so it is testable packet by
 Modelled as the firmware does (commander.c, crtp_commander_high_level.c, supervisor.c):
 - low-level setpoints (stop, position, full state) take over from the high-level commander;
   `notify_setpoint_stop` hands control back to it, holding the last setpoint;
-- the commander watchdog: streamed setpoints older than 2 s stop the motors
-  (COMMANDER_WDT_TIMEOUT_SHUTDOWN); the emergency-stop watchdog, once pinged, locks the drone
+- the commander watchdog on streamed setpoints: the one onboard model of every simulated
+  drone (sim.onboard, config.FirmwareSpec), applied by the server over the whole swarm; here
+  only the commander's own state follows it (a stock drone's low-level source is off once the
+  watchdog has stopped its motors); the emergency-stop watchdog, once pinged, locks the drone
   if the pings stop for 1 s;
 - takeoff / land / go_to / stop from the high-level commander (see `planner`);
 - extpos / extpose / emergency stop on the localization port, arm / emergency stop on the
@@ -27,12 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmhive.config import FirmwareSpec
 from swarmhive.geometry import wrap_angle
 from swarmhive.mission.interface import Mode
 from swarmhive.sim.crtp import tables, wire
 from swarmhive.sim.high_level import Segment
 
-WATCHDOG_SHUTDOWN_S = 2.0  # COMMANDER_WDT_TIMEOUT_SHUTDOWN in commander.h
 INITIAL_POSITION_VARIANCE = (1e4, 1e4, 1.0)  # m^2: stdDevInitialPosition_xy = 100, _z = 1
 ESTOP_WATCHDOG_S = 1.0  # locSrv emergency-stop watchdog timeout (crtp_localization_service.c)
 POSITION_VARIANCE_GROWTH = 0.01  # m^2/s without position measurements (dead-reckoning drift)
@@ -51,8 +53,10 @@ class DroneState:
 class SimulatedCrazyflie:
     """The onboard protocol stack and commanders of one drone; `vbat_v` its battery (V)."""
 
-    def __init__(self, name: str, vbat_v: float = 4.0, extpos_timeout_s: float = 0.5):
+    def __init__(self, name: str, vbat_v: float = 4.0, extpos_timeout_s: float = 0.5,
+                 firmware: FirmwareSpec | None = None):
         self.name = name
+        self.firmware = FirmwareSpec() if firmware is None else firmware
         self.vbat_v = vbat_v
         self.extpos_timeout_s = extpos_timeout_s
         self.params = {e.full_name: value for e, value in tables.PARAM_TOC}
@@ -81,7 +85,8 @@ class SimulatedCrazyflie:
         self._t = t
         self.state = state
         self.variance = self.variance + POSITION_VARIANCE_GROWTH * dt
-        if self.source == "low" and t - self.last_low_t > WATCHDOG_SHUTDOWN_S:
+        if (self.firmware.link_loss == "stock" and self.source == "low"
+                and t - self.last_low_t > self.firmware.watchdog_shutdown_s):
             self.source = "off"
         if t > self.estop_deadline:
             self._emergency_stop()
@@ -102,6 +107,10 @@ class SimulatedCrazyflie:
                 return Mode.FULL_STATE, position, velocity, acceleration, yaw
             return Mode.FULL_STATE, self.hold[0].copy(), zero, zero, self.hold[1]
         return Mode.IDLE, self.state.position.copy(), zero, zero, 0.0
+
+    def setpoint_age(self, t: float) -> float:
+        """Seconds since the last streamed setpoint while they drive the drone; 0 otherwise."""
+        return t - self.last_low_t if self.source == "low" and not self.locked else 0.0
 
     @property
     def flying(self) -> bool:

@@ -22,8 +22,11 @@ from typing import Protocol, cast
 
 import numpy as np
 
+from swarmhive.config import FirmwareSpec
 from swarmhive.mission.interface import MocapFrame
+from swarmhive.sim.contact import DroneStatus
 from swarmhive.sim.crtp.firmware import DroneState, SimulatedCrazyflie
+from swarmhive.sim.onboard import LinkWatchdog
 
 BASE_PORT = 19850  # cflib udpdriver._BASE_PORT
 logger = logging.getLogger(__name__)
@@ -57,11 +60,15 @@ class CrtpServer:
 
     def __init__(self, world: SimWorld, n_drones: int, host: str = "127.0.0.1",
                  base_port: int = BASE_PORT, step_s: float = 0.01,
-                 vbat_v: float | list[float] = 4.0, t_start: float = 0.0):
+                 vbat_v: float | list[float] = 4.0, t_start: float = 0.0,
+                 firmware: FirmwareSpec | None = None):
         self.world = world
         self.host, self.base_port, self.step_s = host, base_port, step_s
         vbats = vbat_v if isinstance(vbat_v, list) else [vbat_v] * n_drones
-        self.drones = [SimulatedCrazyflie(f"cf{i}", vbat_v=vbats[i]) for i in range(n_drones)]
+        firmware = FirmwareSpec() if firmware is None else firmware
+        self.drones = [SimulatedCrazyflie(f"cf{i}", vbat_v=vbats[i], firmware=firmware)
+                       for i in range(n_drones)]
+        self.watchdog = LinkWatchdog(firmware, n_drones)
         self.uris = [uri_for(i, host, base_port) for i in range(n_drones)]
         self.lock = threading.RLock()
         self._sockets: list[socket.socket | None] = []
@@ -174,6 +181,14 @@ class CrtpServer:
             velocities = np.array([s[2] for s in setpoints], dtype=float)
             accelerations = np.array([s[3] for s in setpoints], dtype=float)
             yaws = np.array([s[4] for s in setpoints], dtype=float)
+            # The onboard watchdog on streamed setpoints, the same model as the simulator's.
+            age = np.array([drone.setpoint_age(t) for drone in self.drones])
+            self.watchdog.heard(age <= self.step_s)
+            status = getattr(self.world, "status", None)
+            resting = (np.zeros(len(age), bool) if status is None
+                       else np.asarray(status) != DroneStatus.FLYING)
+            self.watchdog.apply(t, age, (modes, positions, velocities, accelerations, yaws),
+                                resting)
             self.world.set_setpoints(modes, positions, velocities, accelerations, yaws)
             self.world.step_to(t)
             self._mocap.extend(self.world.pop_mocap())

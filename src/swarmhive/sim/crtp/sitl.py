@@ -53,7 +53,8 @@ class SitlSimulator:
         self.start_positions = np.asarray(start_positions, dtype=float)
         yaws = np.zeros(n) if start_yaws is None else np.asarray(start_yaws, dtype=float)
         self.world = World(scenario, world_rng, self.start_positions, yaws)
-        self.server = CrtpServer(self.world, n, host, base_port, vbat_v=vbat_v)
+        self.server = CrtpServer(self.world, n, host, base_port, vbat_v=vbat_v,
+                                 firmware=scenario.firmware)
         self.frames_rendered = 0
 
     def __enter__(self) -> SitlSimulator:

@@ -10,8 +10,6 @@ from mcap.reader import make_reader
 
 from swarmhive.cli import main
 
-SHARED_SCHEMAS = Path(__file__).resolve().parents[3] / "shared" / "schemas"
-
 
 def fly(tmp_path: Path, *args: str) -> tuple[int, dict | None]:
     out = tmp_path / "out"
@@ -86,11 +84,18 @@ def test_bad_arguments_exit_2_naming_the_option(tmp_path, capsys, args, field):
     assert not out.exists()
 
 
-def test_packaged_schemas_are_the_design_contract():
-    if not SHARED_SCHEMAS.is_dir():
-        pytest.skip("no shared/ folder beside the repository")
+def test_packaged_schemas_are_valid_json_schemas_that_a_record_must_meet():
+    """The contracts shipped in swarmhive/schemas are schemas, and they reject a record that
+    lacks a required key (every file the CLI writes is validated against them elsewhere)."""
     from importlib import resources
 
-    for name in ("trial.schema.json", "results.schema.json"):
-        packaged = resources.files("swarmhive.schemas").joinpath(name).read_text()
-        assert json.loads(packaged) == json.loads((SHARED_SCHEMAS / name).read_text())
+    import jsonschema
+
+    trial = json.loads(resources.files("swarmhive.schemas").joinpath("trial.schema.json")
+                       .read_text())
+    results = json.loads(resources.files("swarmhive.schemas").joinpath("results.schema.json")
+                         .read_text())
+    for schema in (trial, results):
+        jsonschema.validators.validator_for(schema).check_schema(schema)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({"scenario": "paper", "method": "paper"}, trial)

@@ -16,9 +16,28 @@ def _cell(row: dict | None, paper: float | None) -> str:
     return ours if paper is None else f"{ours} ({paper:.2f})"
 
 
+def _success_ci_cell(row: dict) -> str:
+    """`100 % [72, 100]`: the success rate and its Wilson 95 % interval, in percent."""
+    ci = row.get("success_rate_ci95")
+    if ci is None:
+        return "n/a"
+    return f"{100 * row['success_rate']:.0f} % [{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+
+
+def _rmse_ci_cell(row: dict) -> str:
+    """`4.89 [4.1, 5.6]`: the mean row's RMSE and its bootstrap 95 % interval, in cm."""
+    ci = row.get("rmse_ci95_cm")
+    if row["rmse_cm"] is None or ci is None:
+        return "n/a"
+    return f"{row['rmse_cm']:.2f} [{ci[0]:.1f}, {ci[1]:.1f}]"
+
+
 def table_markdown(summary: list[dict], methods: list[str], beside_paper: bool = True) -> str:
     """Table I per method: RMSE per drone and speed, with the paper's value in brackets for the
-    paper's method when `beside_paper` (the paper's own experiment: its scenario)."""
+    paper's method when `beside_paper` (the paper's own experiment: its scenario); then the
+    `mean` row's success rate, collisions, separation, failed trials, and the 95 % intervals
+    of the success rate (Wilson) and of the mean RMSE (bootstrap), `n/a` for a results.json
+    written before summaries carried them."""
     lines = []
     speeds = sorted({r["platform_speed_mps"] for r in summary})
     for method in methods:
@@ -53,6 +72,17 @@ def table_markdown(summary: list[dict], methods: list[str], beside_paper: bool =
                 row = next((r for r in rows if r["drone"] == "mean" and
                             r["platform_speed_mps"] == v), None)
                 cells.append("n/a" if row is None else fmt(row[key]))
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        intervals: list[tuple[str, Callable[[dict], str]]] = [
+            ("success rate, Wilson 95 %", _success_ci_cell),
+            ("mean RMSE, bootstrap 95 % (cm)", _rmse_ci_cell),
+        ]
+        for label, cell in intervals:
+            cells = []
+            for v in speeds:
+                row = next((r for r in rows if r["drone"] == "mean" and
+                            r["platform_speed_mps"] == v), None)
+                cells.append("n/a" if row is None else cell(row))
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)

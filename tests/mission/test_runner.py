@@ -121,3 +121,28 @@ def test_a_flight_whose_phases_end_landed_is_landed_without_truth():
     assert not _resting_on_the_pad(gs, hovering, stopped=False).any()
     on_the_floor = on_pad * [1.0, 1.0, 0.0]  # fell off the pad
     assert not _resting_on_the_pad(gs, on_the_floor, stopped=False).any()
+
+
+def test_the_world_a_scenario_describes_does_not_change_what_its_ground_station_commands():
+    """Two scenarios that differ only in their world (robot path and speed, wind, faults, mocap
+    noise, the start) build equal ground-station configurations, and ground stations built
+    from them command the same setpoints from the same observations."""
+    from tests.mission.kinematic_world import KinematicWorld, start_line
+
+    other = SCENARIO.with_overrides(**{
+        "robot.path.kind": "circle", "robot.path.speed_mps": 1.5, "wind.mean_mps": [3.0, 0, 0],
+        "faults.mocap_dropout_prob": 0.3, "mocap.position_noise_m": 0.01,
+        "start.distance_behind_m": [4.5, 5.0]})
+    assert other.ground_station == SCENARIO.ground_station
+    world = KinematicWorld(SCENARIO, start_line(SCENARIO), robot_speed_mps=0.5)
+    first = GroundStation(SCENARIO.ground_station, "predictive")
+    second = GroundStation(other.ground_station, "predictive")
+    dt = 1.0 / SCENARIO.mission.control_rate_hz
+    for k in range(1, 400):
+        obs = world.advance(k * dt)
+        a, b = first.tick(obs), second.tick(obs)
+        world.send(a)
+        for x, y in zip((a.modes, a.positions, a.velocities, a.yaws),
+                        (b.modes, b.positions, b.velocities, b.yaws), strict=True):
+            np.testing.assert_array_equal(x, y)
+    assert Phase.TRACK in [p.phase for p in first.log.phases]  # it flew to the pad

@@ -150,3 +150,30 @@ def test_a_late_burst_of_detections_is_absorbed(scenario):
 def test_unknown_method_is_refused(scenario):
     with pytest.raises(ValueError, match="unknown method"):
         GroundStation(scenario.ground_station, "magic")
+
+
+def test_a_descent_starts_only_on_a_fresh_decoded_fix_not_on_flow_carried_poses(scenario):
+    """From 1 s to 12 s every pose the leader sends is flow-carried (the decoder found nothing,
+    the optical flow carried the outline): the swarm tracks on them but does not start its
+    descent until decoded fixes come back. Turn the rule off (an age bound of a day) and it
+    descends on the carried poses."""
+    from dataclasses import replace
+
+    from tests.mission.kinematic_world import KinematicWorld
+
+    class FlowOnly(KinematicWorld):
+        def advance(self, until_t):
+            obs = super().advance(until_t)
+            carried = [replace(d, predicted=True) if 1.0 < d.t_capture < 12.0 else d
+                       for d in obs.detections]
+            return replace(obs, detections=carried)
+
+    def first_descent(config) -> float:
+        world = FlowOnly(config, start_line(config))
+        gs = GroundStation(config.ground_station, "paper")
+        fly(world, gs)
+        return next(p.t for p in gs.log.phases if p.phase == Phase.DESCEND)
+
+    assert first_descent(scenario) > 12.0
+    lax = scenario.with_overrides(**{"mission.descent_fix_max_age_s": 86400.0})
+    assert first_descent(lax) < 12.0

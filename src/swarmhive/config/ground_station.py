@@ -201,6 +201,11 @@ class MissionSpec(StrictModel):
     search_yaw_rate_rad_s: PositiveFloat = 0.4
     # A coasting search looks at the prediction this long, then scans.
     search_scan_after_s: NonNegativeFloat = 2.0
+    # A descent starts only while the newest decoded (not flow-carried) fix of the tag is at
+    # most this old (s): the optical flow carries the tag's outline between detections, and
+    # poses it carries drift; a descent begun on them lands where the drift says. 0.25 s is
+    # the Pi's full-frame latency (~45 ms) plus a few frames at 30 fps.
+    descent_fix_max_age_s: PositiveFloat = 0.25
     # Below this over the pad a lost tag no longer aborts the descent: the swarm finishes it.
     commit_height_m: NonNegativeFloat = 0.12
     # A descent (not yet committed) climbs back to TRACK once the estimate's 1-sigma exceeds

@@ -96,6 +96,9 @@ class GroundStation:
         self._slot_velocities: np.ndarray | None = None
         self._last_t: float | None = None
         self._command: SwarmCommand | None = None
+        # Capture time of the newest accepted detection the decoder saw (not flow-carried): a
+        # descent starts only on one this fresh (mission.descent_fix_max_age_s).
+        self.last_decoded_fix_t = -np.inf
         # This tick's detections, each with the measurement it gave (None: rejected).
         self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
@@ -129,6 +132,8 @@ class GroundStation:
         if (self.platform_gate.accept(det.t_capture, position, yaw)
                 and self.estimator.update(measurement)):
             self.log.measurements.append(measurement)
+            if not det.predicted:
+                self.last_decoded_fix_t = max(self.last_decoded_fix_t, det.t_capture)
             return measurement
         self.log.rejected_detections += 1
         return None
@@ -165,8 +170,9 @@ class GroundStation:
         elif self.phase == Phase.TRACK:
             if not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
-            elif self._within(positions, mission.landing_threshold_m) and self._confident(
-                    estimate) and self._settled(t, positions):
+            elif (self._within(positions, mission.landing_threshold_m)
+                  and self._confident(estimate) and self._settled(t, positions)
+                  and t - self.last_decoded_fix_t <= mission.descent_fix_max_age_s):
                 self.descent_start_z = positions[:, 2].copy()
                 self._enter(t, Phase.DESCEND, "swarm within landing threshold")
         elif self.phase == Phase.DESCEND:

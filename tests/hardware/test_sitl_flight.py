@@ -77,8 +77,10 @@ def test_sitl_mission_over_cflib_lands_every_drone_on_its_slot(tmp_path):
     errors = np.linalg.norm(touchdown - slots, axis=1)
     assert np.all(errors < ON_PAD_M), f"landing errors {errors} m"
     assert node.detections_sent > 10, "the tag was tracked through the camera node"
-    assert not any(d.locked for d in sim.server.drones) or all(
-        d.locked for d in sim.server.drones), "touchdown cut all or none"
+    # A normal landing leaves every drone flyable: motors stopped, not emergency-locked (a
+    # lab would otherwise power-cycle the swarm after every trial).
+    assert not any(d.locked for d in sim.server.drones), "touchdown must not lock a drone"
+    assert not any(d.flying for d in sim.server.drones), "every drone's motors stopped"
     written = json.loads((tmp_path / "trial.json").read_text())
     assert written["outcome"] == "landed" and written["backend"] == "cflib"
     jsonschema.validate(written, _schema())

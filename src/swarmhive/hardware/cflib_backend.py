@@ -167,7 +167,11 @@ class CflibBackend:
                     link.arm()
                     link.send_position(command.positions[i], float(command.yaws[i]))
                 elif mode == Mode.CUT:
-                    link.emergency_stop()
+                    # The ground station's touchdown cut: motors off with the stop setpoint, the
+                    # drone left flyable. The supervisor's emergency stop (which locks it until
+                    # a power cycle) is kept for the safety cut (Ctrl-C twice).
+                    if not link.motors_off:
+                        link.stop_motors()
                 elif not link.motors_off:  # IDLE after flight: motors off (touchdown)
                     link.stop_motors()
 

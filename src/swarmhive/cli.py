@@ -7,7 +7,9 @@ error. Options are checked before any output folder is created.
 
 from __future__ import annotations
 
+import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -49,17 +51,18 @@ def _apply_sets(scenario: Scenario, assignments: list[str] | None) -> Scenario:
     """`--set key.path=value` overrides (values read as YAML), validated like the file."""
     if not assignments:
         return scenario
-    import yaml
+    from swarmhive.config.loading import parse_yaml
 
     overrides = {}
     for assignment in assignments:
         key, sep, text = assignment.partition("=")
         if not sep or not key.strip():
             raise BadInput(f"--set: {assignment!r} is not KEY=VALUE (e.g. planner.xi=1.5)")
+        # Read as a scenario file's values are: `2e-8` a number, no aliases, no deep nesting.
         try:
-            overrides[key.strip()] = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise BadInput(f"--set: the value of {key.strip()} is not valid YAML") from None
+            overrides[key.strip()] = parse_yaml(text, f"--set: the value of {key.strip()}")
+        except ScenarioError as err:
+            raise BadInput(str(err)) from None
     try:
         return scenario.with_overrides(**overrides)
     except (KeyError, TypeError):
@@ -72,8 +75,33 @@ SET_HELP = "Override a scenario field, e.g. --set planner.xi=1.5 (repeatable)."
 
 
 def _check_out(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise BadInput(f"--out: {out} exists and is not a folder")
+    """The output folder can be made and written: it is a folder or does not exist yet, and
+    a folder can be made in the nearest folder that exists on its path (tried, and removed
+    at once: permissions alone do not say, e.g. for root on /sys)."""
+    try:
+        if out.exists() and not out.is_dir():
+            raise BadInput(f"--out: {out} exists and is not a folder")
+        existing = out
+        while not existing.exists():
+            if existing.is_symlink():
+                raise BadInput(f"--out: {existing} is a broken link")
+            if existing.parent == existing:
+                break
+            existing = existing.parent
+        if not existing.is_dir():
+            raise BadInput(f"--out: {existing} is a file, not a folder: {out} cannot be made")
+    except OSError as err:  # e.g. a name too long
+        raise BadInput(f"--out: {out}: {err.strerror}") from None
+    try:
+        probe = tempfile.mkdtemp(prefix=".swarmhive-out-check-", dir=existing)
+    except OSError as err:
+        raise BadInput(f"--out: cannot make a folder in {existing} ({err.strerror})") from None
+    os.rmdir(probe)
+
+
+def _check_seed(seed: int) -> None:
+    if seed < 0:
+        raise BadInput(f"--seed: must be 0 or more, got {seed}")
 
 
 def _method(scenario: Scenario, method: str) -> str:
@@ -125,7 +153,12 @@ def _scenario_text(source: str | None) -> str:
         return default_scenario_text()
     if not Path(source).exists() and source in shipped_scenarios():
         return shipped_text(source)
-    return Path(source).read_text()
+    from swarmhive.config.loading import read_scenario_file
+
+    try:
+        return read_scenario_file(Path(source))
+    except ScenarioError as err:  # changed since it loaded
+        raise BadInput(str(err)) from None
 
 
 @scenario_app.command("check")
@@ -155,6 +188,7 @@ def fly(
     set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
 ) -> None:
     """Fly one trial with vision in the loop and report each drone's landing."""
+    _check_seed(seed)
     loaded = _speed_override(_apply_sets(_load(scenario), set_), speed)
     _method(loaded, method)
     _check_out(out)
@@ -194,13 +228,16 @@ def _print_trial(record: dict) -> None:
 
 
 def _parse_list(option: str, text: str, cast) -> list:
+    parts = [part.strip() for part in text.split(",")]
+    if not any(parts):
+        raise BadInput(f"{option}: empty list")
+    if not all(parts):
+        raise BadInput(f"{option}: {text!r} has an empty item (between two commas, or at an "
+                       "end)")
     try:
-        values = [cast(part.strip()) for part in text.split(",") if part.strip()]
+        return [cast(part) for part in parts]
     except ValueError:
         raise BadInput(f"{option}: {text!r} is not a comma-separated list") from None
-    if not values:
-        raise BadInput(f"{option}: empty list")
-    return values
 
 
 @app.command()
@@ -233,6 +270,7 @@ def campaign(
         if out is None:
             raise BadInput("--out: missing (the folder the report is written to)")
         _check_out(out)
+        _check_seed(seed)
         loaded = _apply_sets(_load(scenario), set_)
         speed_list = _parse_list("--speeds", speeds, float)
         if any(not 0 <= v <= 10 for v in speed_list):
@@ -299,6 +337,7 @@ def vision_sweep(
     seed: Annotated[int, typer.Option()] = 0,
 ) -> None:
     """The simulated sensor's datasheet: detection rate and pose error vs distance, angle, blur."""
+    _check_seed(seed)
     _check_out(out)
     from swarmhive.experiments.vision_sweep import run_vision_sweep
 

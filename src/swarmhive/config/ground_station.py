@@ -4,6 +4,7 @@ the simulated world."""
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
@@ -15,6 +16,16 @@ from swarmhive.config.base import (
     Vector3,
 )
 from swarmhive.config.vehicles import DroneSpec, VehicleType
+
+# Bounds of the camera and the control rate (issue 15): outside them a trial crashes the
+# process or flies nonsense.
+MIN_CAMERA_PX = 16
+MIN_CAMERA_FPS = 1.0
+MAX_CAMERA_FPS = 1000.0
+MIN_TAG_PX = 16
+TAG_RESOLVE_RANGE_M = 1.0
+MIN_CONTROL_RATE_HZ = 2.0
+MAX_CONTROL_RATE_HZ = 100.0
 
 # --- the robot, its pad and the tag (swarmhive.sim.robot) ---------------------------------------
 
@@ -58,6 +69,23 @@ class CameraSpec(StrictModel):
     exposure_s: PositiveFloat = 0.008
     noise_std: NonNegativeFloat = 2.0  # sensor noise, grey levels (0-255)
     defocus_sigma_px: NonNegativeFloat = 0.0
+
+    @model_validator(mode="after")
+    def _a_camera(self) -> CameraSpec:
+        # Fewer pixels than this and the renderer cannot draw a frame (1x1: a crash) nor the
+        # detector search one (its smallest region is 16 px); a frame cannot be exposed
+        # longer than it lasts.
+        for name in ("width_px", "height_px"):
+            if getattr(self, name) < MIN_CAMERA_PX:
+                raise ValueError(f"{name}: at least {MIN_CAMERA_PX} px, got "
+                                 f"{getattr(self, name)}")
+        if not MIN_CAMERA_FPS <= self.fps <= MAX_CAMERA_FPS:
+            raise ValueError(f"fps: must be from {MIN_CAMERA_FPS:g} to {MAX_CAMERA_FPS:g}, "
+                             f"got {self.fps:g}")
+        if self.exposure_s > 1.0 / self.fps:
+            raise ValueError(f"exposure_s: {self.exposure_s:g} s is longer than a frame at "
+                             f"{self.fps:g} fps ({1.0 / self.fps:.3g} s)")
+        return self
 
 
 
@@ -233,6 +261,16 @@ class MissionSpec(StrictModel):
     on_pad_height_tolerance_m: PositiveFloat = 0.1
 
     @model_validator(mode="after")
+    def _control_rate(self) -> MissionSpec:
+        # Slower than 2 Hz a stock Crazyflie levels out between two setpoints (its commander
+        # watchdog: 0.5 s); faster than 100 Hz outruns the onboard position loop, which flies
+        # one setpoint per 10 ms, and the slowest simulator (SimSpec.rate_hz, 100 Hz or more).
+        if not MIN_CONTROL_RATE_HZ <= self.control_rate_hz <= MAX_CONTROL_RATE_HZ:
+            raise ValueError(f"mission.control_rate_hz: must be from {MIN_CONTROL_RATE_HZ:g} "
+                             f"to {MAX_CONTROL_RATE_HZ:g} Hz, got {self.control_rate_hz:g}")
+        return self
+
+    @model_validator(mode="after")
     def _look_at_tag_blend(self) -> MissionSpec:
         if self.look_at_tag_far_m <= self.look_at_tag_near_m:
             raise ValueError("mission.look_at_tag_far_m: must be larger than look_at_tag_near_m")
@@ -375,6 +413,28 @@ class GroundStationSections(StrictModel):
         for i, drone in enumerate(self.drones):
             if drone.vehicle not in self.vehicles:
                 raise ValueError(f"drones.{i}.vehicle: unknown vehicle type {drone.vehicle!r}")
+        return self
+
+    @model_validator(mode="after")
+    def _tag_in_sight(self) -> GroundStationSections:
+        # The camera must resolve the tag where the swarm lands on it (the leader's camera is
+        # about 0.5-1 m from the tag over the pad): at 1 m its black square spans at least
+        # MIN_TAG_PX pixels, 2 per cell of its 8; and a lost tag is lost for longer than the
+        # camera takes between two frames.
+        camera = self.camera
+        focal_px = min(camera.width_px / (2 * math.tan(math.radians(camera.hfov_deg) / 2)),
+                       camera.height_px / (2 * math.tan(math.radians(camera.vfov_deg) / 2)))
+        tag_px = self.tag.size_m * focal_px / TAG_RESOLVE_RANGE_M
+        if tag_px < MIN_TAG_PX:
+            raise ValueError(f"camera: the tag spans {tag_px:.1f} px at "
+                             f"{TAG_RESOLVE_RANGE_M:g} m, under the {MIN_TAG_PX} px AprilTag "
+                             "needs (more pixels, a narrower field of view or a larger "
+                             "tag.size_m)")
+        frame_s = 1.0 / camera.fps
+        if frame_s >= self.mission.tag_lost_timeout_s:
+            raise ValueError(f"camera.fps: a frame every {frame_s:.3g} s, not sooner than "
+                             f"mission.tag_lost_timeout_s ({self.mission.tag_lost_timeout_s:g}"
+                             " s): the tag is lost between any two frames")
         return self
 
     @property

@@ -31,6 +31,20 @@ class VehicleType(StrictModel):
     camera_mount_m: Vector3 = (0.0, 0.0, 0.0)  # camera position in the body frame (leader only)
 
     @model_validator(mode="after")
+    def _physical(self) -> VehicleType:
+        # A principal moment of inertia is positive; drag only ever takes energy away; the
+        # rotors' speed range is not empty.
+        if min(self.inertia_kgm2) <= 0:
+            raise ValueError(f"inertia_kgm2: each principal moment must be positive, got "
+                             f"{list(self.inertia_kgm2)}")
+        if min(self.drag_coeff) < 0:
+            raise ValueError(f"drag_coeff: each coefficient must be 0 or more, got "
+                             f"{list(self.drag_coeff)}")
+        if self.rotor_speed_min_rad_s >= self.rotor_speed_max_rad_s:
+            raise ValueError("rotor_speed_min_rad_s: must be below rotor_speed_max_rad_s")
+        return self
+
+    @model_validator(mode="after")
     def _hover_possible(self) -> VehicleType:
         max_thrust = 4 * self.thrust_coeff * self.rotor_speed_max_rad_s**2
         if max_thrust <= self.mass_kg * 9.81:
@@ -62,6 +76,17 @@ class ControllerGains(StrictModel):
     max_yaw_rate_rad_s: PositiveFloat = 3.5  # ~200 deg/s
     pos_integral_limit_m: PositiveFloat = 2.0  # anti-windup, m s
     vel_integral_limit_mps: PositiveFloat = 1.0  # anti-windup, m
+
+    @model_validator(mode="after")
+    def _stable_signs(self) -> ControllerGains:
+        # A negative gain pushes away from the setpoint: every proportional gain is positive,
+        # every integral gain 0 (off) or more.
+        for name in ("kp_pos", "kp_vel", "kp_att", "kp_rate", "ki_pos", "ki_vel"):
+            gains = getattr(self, name)
+            if min(gains) < 0 or (name.startswith("kp") and min(gains) == 0):
+                bound = "positive" if name.startswith("kp") else "0 or more"
+                raise ValueError(f"{name}: each gain must be {bound}, got {list(gains)}")
+        return self
 
 
 class DroneSpec(StrictModel):

@@ -16,6 +16,15 @@ from swarmhive.config.base import (
 )
 from swarmhive.config.vehicles import ControllerGains
 
+# Bounds of the world's rates and of the detector (issue 15): outside them a trial crashes
+# the process or flies nonsense. MIN_SIM_RATE_HZ is the onboard position loop's rate
+# (sim.controller.POSITION_LOOP_HZ) and MissionSpec's top control rate.
+MIN_SIM_RATE_HZ = 100.0
+MAX_SIM_RATE_HZ = 10_000.0
+MIN_MOCAP_RATE_HZ = 10.0
+MAX_QUAD_DECIMATE = 4.0
+MAX_DETECTOR_THREADS = 64
+
 
 class RobotPath(StrictModel):
     kind: Literal["stationary", "line", "arc", "circle", "s_curve", "stop_and_go"] = "line"
@@ -61,6 +70,18 @@ class VisionSpec(StrictModel):
     max_range_m: PositiveFloat = 6.0  # pose gate: detections beyond are rejected
     latency: LatencyModel = LatencyModel()
 
+    @model_validator(mode="after")
+    def _detector_can_run(self) -> VisionSpec:
+        # AprilTag crashes the process (a segmentation fault) on an image decimated below a
+        # few pixels; the tracker's smallest region is 16 px (vision.detector), 4 px at 4.
+        if not 1 <= self.quad_decimate <= MAX_QUAD_DECIMATE:
+            raise ValueError(f"quad_decimate: must be from 1 to {MAX_QUAD_DECIMATE:g}, got "
+                             f"{self.quad_decimate:g}")
+        if self.threads > MAX_DETECTOR_THREADS:
+            raise ValueError(f"threads: at most {MAX_DETECTOR_THREADS} (a Pi 4 has 4 cores), "
+                             f"got {self.threads}")
+        return self
+
 
 # --- sensors and links (swarmhive.sim.mocap, swarmhive.sim.link) --------------------------------
 
@@ -71,6 +92,15 @@ class MocapSpec(StrictModel):
     attitude_noise_rad: NonNegativeFloat = 0.002
     latency_s: NonNegativeFloat = 0.005
     dropout_prob: Probability = 0.0
+
+    @model_validator(mode="after")
+    def _rate(self) -> MocapSpec:
+        # Slower than this, the ground station's 0.3 s staleness gate (HealthSpec) retires
+        # every drone between two frames (0.01 Hz: the trial aborts).
+        if self.rate_hz < MIN_MOCAP_RATE_HZ:
+            raise ValueError(f"rate_hz: must be at least {MIN_MOCAP_RATE_HZ:g} Hz, got "
+                             f"{self.rate_hz:g}")
+        return self
 
 
 class LinkSpec(StrictModel):
@@ -111,6 +141,17 @@ class SimSpec(StrictModel):
     # error gives the paper's static landing RMSE (4.4 cm, Table I). See docs/calibration.md.
     touchdown_scatter_m_per_mps: NonNegativeFloat = 0.024
     pad_friction: PositiveFloat = 0.5  # feet on the pad: a sliding drone stops in v^2 / 2 mu g
+
+    @model_validator(mode="after")
+    def _rate(self) -> SimSpec:
+        # The onboard position loop runs at 100 Hz (sim.controller): a slower simulator runs
+        # it slower and crashes the drones (20 Hz), and the ground station's control rate,
+        # at most 100 Hz (MissionSpec), would outrun the world's clock. A faster one than
+        # this runs for hours a trial of a minute.
+        if not MIN_SIM_RATE_HZ <= self.rate_hz <= MAX_SIM_RATE_HZ:
+            raise ValueError(f"rate_hz: must be from {MIN_SIM_RATE_HZ:g} to "
+                             f"{MAX_SIM_RATE_HZ:g} Hz, got {self.rate_hz:g}")
+        return self
 
 
 class FaultSpec(StrictModel):

@@ -110,16 +110,21 @@ def test_limits_are_checked_on_construction():
         SafetyLimits(fence_min_m=(0, 0, 0), fence_max_m=(1, 1, 0))
 
 
-def test_a_stall_of_the_monitor_itself_is_not_motion_capture_silence():
-    """Checked every 10 ms, then not for 0.4 s (the process froze): motion capture that was
-    streaming until the freeze has not been silent for the monitor's 0.3 s timeout."""
-    monitor = flying_monitor()
-    t = 0.0
-    for _ in range(50):
+def _streaming(monitor: SafetyMonitor, seconds: float, t: float = 0.0) -> float:
+    """Motion capture and the camera arriving at every 10 ms check for `seconds`; the end time."""
+    for _ in range(round(seconds / 0.01)):
         t += 0.01
         monitor.mocap_arrived(t)
         monitor.detection_arrived(t)
         monitor.check(t)
+    return t
+
+
+def test_a_stall_of_the_monitor_itself_is_not_motion_capture_silence():
+    """Checked every 10 ms, then not for 0.4 s (the process froze): motion capture that was
+    streaming until the freeze has not been silent for the monitor's 0.3 s timeout."""
+    monitor = flying_monitor()
+    t = _streaming(monitor, 0.5)
     t += 0.4  # the freeze
     assert monitor.check(t) == SafetyState.NOMINAL
     monitor.mocap_arrived(t)  # frames read once awake again
@@ -128,12 +133,7 @@ def test_a_stall_of_the_monitor_itself_is_not_motion_capture_silence():
 
 def test_motion_capture_silent_while_the_monitor_runs_still_lands_the_swarm():
     monitor = flying_monitor()
-    t = 0.0
-    for _ in range(50):
-        t += 0.01
-        monitor.mocap_arrived(t)
-        monitor.detection_arrived(t)
-        monitor.check(t)
+    t = _streaming(monitor, 0.5)
     t += 0.4  # a freeze, and then motion capture never comes back
     monitor.check(t)
     for _ in range(40):  # 0.4 s of awake checks without a frame

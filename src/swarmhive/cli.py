@@ -36,6 +36,21 @@ app.add_typer(scenario_app, name="scenario")
 console = Console(stderr=True)
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        print(f"swarmhive {version('swarmhive')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(version: Annotated[bool, typer.Option(
+        "--version", callback=_print_version, is_eager=True,
+        help="Print the installed version and exit.")] = False) -> None:
+    """SwarmHive: a drone swarm landing in formation on a moving robot."""
+
+
 class BadInput(Exception):
     """Bad input at the edge: printed as one line, exit code 2."""
 

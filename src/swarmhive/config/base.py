@@ -57,3 +57,21 @@ class StrictModel(BaseModel):
         schema = handler(source)
         _strict_scalars(schema)
         return schema
+
+
+def check_range(name: str, value: float, low: float | None = None, high: float | None = None,
+                unit: str = "", why: str = "") -> None:
+    """Raise ValueError with one line, "NAME: must be from LOW to HIGH UNIT, got VALUE" (or "at
+    least LOW" / "at most HIGH" with one bound), unless low <= value <= high. For a section's
+    validator: the error formatter puts the section in front of NAME."""
+    if (low is None or value >= low) and (high is None or value <= high):
+        return
+    units = f" {unit}" if unit else ""
+    if low is not None and high is not None:
+        bound = f"from {low:g} to {high:g}{units}"
+    elif low is not None:
+        bound = f"at least {low:g}{units}"
+    else:
+        bound = f"at most {high:g}{units}"
+    reason = f" ({why})" if why else ""
+    raise ValueError(f"{name}: must be {bound}{reason}, got {value:g}")

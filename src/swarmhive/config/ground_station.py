@@ -14,6 +14,7 @@ from swarmhive.config.base import (
     PositiveFloat,
     StrictModel,
     Vector3,
+    check_range,
 )
 from swarmhive.config.vehicles import DroneSpec, VehicleType
 
@@ -76,12 +77,8 @@ class CameraSpec(StrictModel):
         # detector search one (its smallest region is 16 px); a frame cannot be exposed
         # longer than it lasts.
         for name in ("width_px", "height_px"):
-            if getattr(self, name) < MIN_CAMERA_PX:
-                raise ValueError(f"{name}: at least {MIN_CAMERA_PX} px, got "
-                                 f"{getattr(self, name)}")
-        if not MIN_CAMERA_FPS <= self.fps <= MAX_CAMERA_FPS:
-            raise ValueError(f"fps: must be from {MIN_CAMERA_FPS:g} to {MAX_CAMERA_FPS:g}, "
-                             f"got {self.fps:g}")
+            check_range(name, getattr(self, name), low=MIN_CAMERA_PX, unit="px")
+        check_range("fps", self.fps, MIN_CAMERA_FPS, MAX_CAMERA_FPS)
         if self.exposure_s > 1.0 / self.fps:
             raise ValueError(f"exposure_s: {self.exposure_s:g} s is longer than a frame at "
                              f"{self.fps:g} fps ({1.0 / self.fps:.3g} s)")
@@ -265,9 +262,8 @@ class MissionSpec(StrictModel):
         # Slower than 2 Hz a stock Crazyflie levels out between two setpoints (its commander
         # watchdog: 0.5 s); faster than 100 Hz outruns the onboard position loop, which flies
         # one setpoint per 10 ms, and the slowest simulator (SimSpec.rate_hz, 100 Hz or more).
-        if not MIN_CONTROL_RATE_HZ <= self.control_rate_hz <= MAX_CONTROL_RATE_HZ:
-            raise ValueError(f"mission.control_rate_hz: must be from {MIN_CONTROL_RATE_HZ:g} "
-                             f"to {MAX_CONTROL_RATE_HZ:g} Hz, got {self.control_rate_hz:g}")
+        check_range("control_rate_hz", self.control_rate_hz, MIN_CONTROL_RATE_HZ,
+                    MAX_CONTROL_RATE_HZ, "Hz")
         return self
 
     @model_validator(mode="after")

@@ -13,6 +13,7 @@ from swarmhive.config.base import (
     Probability,
     StrictModel,
     Vector3,
+    check_range,
 )
 from swarmhive.config.vehicles import ControllerGains
 
@@ -74,12 +75,8 @@ class VisionSpec(StrictModel):
     def _detector_can_run(self) -> VisionSpec:
         # AprilTag crashes the process (a segmentation fault) on an image decimated below a
         # few pixels; the tracker's smallest region is 16 px (vision.detector), 4 px at 4.
-        if not 1 <= self.quad_decimate <= MAX_QUAD_DECIMATE:
-            raise ValueError(f"quad_decimate: must be from 1 to {MAX_QUAD_DECIMATE:g}, got "
-                             f"{self.quad_decimate:g}")
-        if self.threads > MAX_DETECTOR_THREADS:
-            raise ValueError(f"threads: at most {MAX_DETECTOR_THREADS} (a Pi 4 has 4 cores), "
-                             f"got {self.threads}")
+        check_range("quad_decimate", self.quad_decimate, 1, MAX_QUAD_DECIMATE)
+        check_range("threads", self.threads, high=MAX_DETECTOR_THREADS, why="a Pi 4 has 4 cores")
         return self
 
 
@@ -97,9 +94,7 @@ class MocapSpec(StrictModel):
     def _rate(self) -> MocapSpec:
         # Slower than this, the ground station's 0.3 s staleness gate (HealthSpec) retires
         # every drone between two frames (0.01 Hz: the trial aborts).
-        if self.rate_hz < MIN_MOCAP_RATE_HZ:
-            raise ValueError(f"rate_hz: must be at least {MIN_MOCAP_RATE_HZ:g} Hz, got "
-                             f"{self.rate_hz:g}")
+        check_range("rate_hz", self.rate_hz, low=MIN_MOCAP_RATE_HZ, unit="Hz")
         return self
 
 
@@ -148,9 +143,7 @@ class SimSpec(StrictModel):
         # it slower and crashes the drones (20 Hz), and the ground station's control rate,
         # at most 100 Hz (MissionSpec), would outrun the world's clock. A faster one than
         # this runs for hours a trial of a minute.
-        if not MIN_SIM_RATE_HZ <= self.rate_hz <= MAX_SIM_RATE_HZ:
-            raise ValueError(f"rate_hz: must be from {MIN_SIM_RATE_HZ:g} to "
-                             f"{MAX_SIM_RATE_HZ:g} Hz, got {self.rate_hz:g}")
+        check_range("rate_hz", self.rate_hz, MIN_SIM_RATE_HZ, MAX_SIM_RATE_HZ, "Hz")
         return self
 
 

@@ -138,9 +138,11 @@ def test_ground_station_config_holds_no_world():
     assert not set(GroundStationConfig.model_fields) & set(WorldSpec.model_fields)
     assert config.platform.max_speed_mps == 1.5  # the declared prior, not the robot's speed
     assert scenario.world.wind.mean_mps == (-2.6, -1.5, 0.0)
-    # Every scenario field belongs to one half (name and description aside).
+    # Every scenario field belongs to one half (name and description aside), but for
+    # `randomize`: the bands worlds are drawn from before a trial (config.randomize), in
+    # neither half, so a ground station never sees them.
     halves = set(GroundStationConfig.model_fields) | set(WorldSpec.model_fields)
-    assert set(type(scenario).model_fields) - halves == {"description"}
+    assert set(type(scenario).model_fields) - halves == {"description", "randomize"}
 
 
 def test_overlapping_explicit_slots_are_rejected():

@@ -1,8 +1,9 @@
-"""The `swarmhive` command line: fly, campaign, replay, scenario, vision-sweep.
+"""The `swarmhive` command line: fly, campaign, replay, scenario, vision-sweep, sitl.
 
 Exit codes (docs/outputs.md): 0 for a run that completed, whatever the landing outcome;
 2 for bad input, with one line naming what is wrong and nothing written; 1 for an internal
-error. Options are checked before any output folder is created.
+error, with one line naming it and the file its traceback went to; 130 for Ctrl-C, with one
+line saying what was kept. Options are checked before any output folder is created.
 """
 
 from __future__ import annotations
@@ -10,26 +11,27 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+import traceback
+from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 from rich.console import Console
 
 from swarmhive.config import Scenario, ScenarioError, default_scenario_text, load_scenario
+from swarmhive.experiments.campaign import CampaignInputError
+from swarmhive.experiments.journal import JournalError
+from swarmhive.experiments.report_folder import (
+    Interrupted,
+    ReportFolderError,
+    check_out_folder,
+    write_error_log,
+)
 
-# typer re-exports Abort and Exit at every version this project allows (typer>=0.12), but not
-# UsageError, the base of click's command-line errors: newer typer carries its own copy of click
-# (typer._click, where Abort no longer lives), older typer depends on click itself.
-if TYPE_CHECKING:
-    from typer._click.exceptions import UsageError
-else:
-    try:
-        from typer._click.exceptions import UsageError
-    except ImportError:  # pragma: no cover - typer before its vendored click
-        from click.exceptions import UsageError
+MAX_WORKERS = 256  # local worker processes of one campaign
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(no_args_is_help=True,
                   help="SwarmHive: a drone swarm landing in formation on a moving robot.")
 scenario_app = typer.Typer(no_args_is_help=True, help="Show or check scenario files.")
 app.add_typer(scenario_app, name="scenario")
@@ -51,8 +53,38 @@ def _options(version: Annotated[bool, typer.Option(
     """SwarmHive: a drone swarm landing in formation on a moving robot."""
 
 
+class BackendName(StrEnum):
+    sim = "sim"
+    cflib = "cflib"
+
+
+def _complete_method(incomplete: str) -> list[str]:
+    from swarmhive.config.ground_station import default_methods
+
+    return [name for name in default_methods() if name.startswith(incomplete)]
+
+
 class BadInput(Exception):
     """Bad input at the edge: printed as one line, exit code 2."""
+
+
+class _Run:
+    """What `main` reports beside an error: the folder an internal error's traceback goes to
+    (the command's output folder, once its options are checked), whether Ctrl-C was told."""
+
+    error_log_folder: Path | None = None
+    interrupt_told = False
+
+
+def _output_folder(out: Path) -> None:
+    _Run.error_log_folder = out
+
+
+def _interrupted(err: Interrupted) -> typer.Exit:
+    """Say what an interrupted command kept, in one line; the exit for Ctrl-C."""
+    print(f"swarmhive: {err}", file=sys.stderr)
+    _Run.interrupt_told = True
+    return typer.Exit(130)
 
 
 def _load(path: Path | str | None) -> Scenario:
@@ -87,6 +119,7 @@ def _apply_sets(scenario: Scenario, assignments: list[str] | None) -> Scenario:
 
 
 SET_HELP = "Override a scenario field, e.g. --set planner.xi=1.5 (repeatable)."
+FORCE_HELP = "Replace the older report --out holds (its files are removed first)."
 
 
 def _check_out(out: Path) -> None:
@@ -190,42 +223,68 @@ def fly(
     = None,
     speed: Annotated[float | None, typer.Option(help="Robot speed in m/s (overrides the "
                                                      "scenario).")] = None,
-    method: Annotated[str, typer.Option(help="paper or predictive.")] = "paper",
+    method: Annotated[str, typer.Option(help="paper, predictive, or one the scenario defines.",
+                                        autocompletion=_complete_method)] = "paper",
     seed: Annotated[int, typer.Option(help="Trial seed: same seed, same trial.")] = 0,
     quiet: Annotated[bool, typer.Option(help="No progress bar, no table.")] = False,
-    backend: Annotated[str, typer.Option(help="sim, or cflib for real Crazyflies.")] = "sim",
+    backend: Annotated[BackendName, typer.Option(help="sim, or cflib for real Crazyflies.")]
+    = BackendName.sim,
     crazyflies: Annotated[Path | None, typer.Option(help="cflib: the swarm file.")] = None,
-    mocap: Annotated[str | None, typer.Option(help="cflib: TYPE:HOST of motion capture.")]
+    mocap: Annotated[str | None, typer.Option(help="cflib: TYPE:HOST of motion capture, or zmq:tcp://HOST:PORT.")]
     = None,
     camera: Annotated[str | None, typer.Option(help="cflib: ZeroMQ address of the leader's "
                                                     "camera node.")] = None,
     dry_run: Annotated[bool, typer.Option(help="cflib: connect and check, never arm.")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
+    live: Annotated[bool, typer.Option(help="Serve the flight to Foxglove while it flies.")]
+    = False,
+    live_rate: Annotated[float, typer.Option(help="--live, sim: simulated seconds per "
+                                                  "second.")] = 1.0,
+    live_port: Annotated[int, typer.Option(help="--live: WebSocket port.")] = 8765,
+    force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
 ) -> None:
     """Fly one trial with vision in the loop and report each drone's landing."""
     _check_seed(seed)
     loaded = _speed_override(_apply_sets(_load(scenario), set_), speed)
     _method(loaded, method)
+    live_options = _live_options(live, live_rate, live_port)
     _check_out(out)
-    if backend == "cflib":
+    check_out_folder(out, force)
+    _output_folder(out)
+    if backend == BackendName.cflib:
+        from swarmhive.logs.python_logging import log_to_file
+
+        log_to_file(out)
         from swarmhive.hardware.cli import fly_hardware
         from swarmhive.logs.recorder import FlightLogFile
 
         # The flight log of a real flight: what `swarmhive replay` reruns.
-        log_file = FlightLogFile(out, loaded, method)
+        log_file = FlightLogFile(out, loaded, method, live=live_options)
         try:
             fly_hardware(loaded, method, out, crazyflies, mocap, camera, dry_run, quiet,
                          tick_sink=log_file)
         finally:
             log_file.finish()
         return
-    if backend != "sim":
-        raise BadInput(f"--backend: unknown backend {backend!r} (sim or cflib)")
     from swarmhive.experiments.fly import fly_sim
 
-    record = fly_sim(loaded, method, seed, out, quiet=quiet)
+    try:
+        record = fly_sim(loaded, method, seed, out, quiet=quiet, live=live_options)
+    except Interrupted as err:
+        raise _interrupted(err) from None
     if not quiet:
         _print_trial(record)
+
+
+def _live_options(live: bool, rate: float, port: int):
+    if not live:
+        return None
+    from swarmhive.logs.live import LiveOptions
+
+    try:
+        return LiveOptions(port=port, rate=rate)
+    except ValueError as err:
+        raise BadInput(str(err)) from None
 
 
 def _print_trial(record: dict) -> None:
@@ -240,6 +299,10 @@ def _print_trial(record: dict) -> None:
         table.add_row(drone["name"], drone["role"], "yes" if drone["landed"] else "no",
                       "-" if error is None else f"{100 * error:.1f}")
     Console().print(table)
+
+
+DEFAULT_SPEEDS = "0,0.5,1.0,1.5"
+DEFAULT_TRIALS = 10
 
 
 def _parse_list(option: str, text: str, cast) -> list:
@@ -261,45 +324,67 @@ def campaign(
                                                   "figures.")] = None,
     scenario: Annotated[Path | None, typer.Option(help="Scenario YAML; default: the paper's.")]
     = None,
-    speeds: Annotated[str, typer.Option(help="Robot speeds in m/s.")] = "0,0.5,1.0,1.5",
-    trials: Annotated[int, typer.Option(help="Trials per method and speed.")] = 10,
-    methods: Annotated[str, typer.Option(help="Comma-separated methods.")] = "paper",
-    seed: Annotated[int, typer.Option(help="Base seed of the campaign.")] = 0,
+    speeds: Annotated[str | None, typer.Option(help="Robot speeds in m/s [default: "
+                                                    f"{DEFAULT_SPEEDS}].")] = None,
+    trials: Annotated[int | None, typer.Option(help="Trials per method and speed [default: "
+                                                    f"{DEFAULT_TRIALS}].")] = None,
+    methods: Annotated[str | None, typer.Option(help="Comma-separated methods [default: "
+                                                     "paper].")] = None,
+    seed: Annotated[int | None, typer.Option(help="Base seed of the campaign [default: 0].")]
+    = None,
     workers: Annotated[int, typer.Option(help="Local worker processes (default: all cores).")]
     = 0,
     dask: Annotated[str | None, typer.Option(help="Dask scheduler address, or 'local'.")] = None,
     faults: Annotated[str | None, typer.Option(help="A built-in fault profile.")] = None,
     resume: Annotated[Path | None, typer.Option(help="Finish a campaign folder left "
-                                                     "unfinished.")] = None,
+                                                     "unfinished (options given beside it must "
+                                                     "match its campaign.json).")] = None,
     quiet: Annotated[bool, typer.Option(help="No progress bar, no table.")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
+    force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
 ) -> None:
     """Run every (method, speed, trial) with vision in the loop; write the Table I report."""
     from swarmhive.experiments.run_campaign import CampaignRequest, run_campaign_command
 
+    if seed is not None:
+        _check_seed(seed)
+    loaded = (_apply_sets(_load(scenario), set_)
+              if resume is None or scenario is not None or set_ else None)
+    speed_list = _parse_list("--speeds", speeds, float) if speeds is not None else None
+    if speed_list is not None and any(not 0 <= v <= 10 for v in speed_list):
+        raise BadInput("--speeds: each speed must be within 0 to 10 m/s")
+    method_list = _parse_list("--methods", methods, str) if methods is not None else None
+    if trials is not None and trials < 1:
+        raise BadInput(f"--trials: must be at least 1, got {trials}")
+    if not 0 <= workers <= MAX_WORKERS:
+        raise BadInput(f"--workers: must be from 0 (all cores) to {MAX_WORKERS}, got {workers}"
+                       " (more processes than that on one machine is a typo; use --dask)")
     if resume is not None:
         if out is not None and out != resume:
             raise BadInput("--resume: give the campaign folder once, as --resume DIR")
+        if force:
+            raise BadInput("--force: a resume keeps what its folder holds; drop --force")
         request = CampaignRequest.from_folder(resume)
+        request.check_matches({"--scenario": loaded, "--speeds": speed_list,
+                               "--methods": method_list, "--trials": trials, "--seed": seed,
+                               "--faults": faults})
     else:
         if out is None:
             raise BadInput("--out: missing (the folder the report is written to)")
         _check_out(out)
-        _check_seed(seed)
-        loaded = _apply_sets(_load(scenario), set_)
-        speed_list = _parse_list("--speeds", speeds, float)
-        if any(not 0 <= v <= 10 for v in speed_list):
-            raise BadInput("--speeds: each speed must be within 0 to 10 m/s")
-        method_list = _parse_list("--methods", methods, str)
+        assert loaded is not None
+        method_list = method_list or ["paper"]
         for m in method_list:
             _method(loaded, m)
-        if trials < 1:
-            raise BadInput(f"--trials: must be at least 1, got {trials}")
-        if workers < 0:
-            raise BadInput(f"--workers: must be 0 (all cores) or more, got {workers}")
-        request = CampaignRequest(loaded, method_list, speed_list, trials, seed, out,
-                                  workers, dask, faults)
-    run_campaign_command(request, quiet=quiet)
+        request = CampaignRequest(loaded, method_list,
+                                  speed_list or _parse_list("--speeds", DEFAULT_SPEEDS, float),
+                                  trials or DEFAULT_TRIALS, seed or 0, out, workers, dask, faults,
+                                  force=force)
+    _output_folder(request.out)
+    try:
+        run_campaign_command(request, quiet=quiet)
+    except Interrupted as err:
+        raise _interrupted(err) from None
 
 
 @app.command()
@@ -316,6 +401,7 @@ def replay(
     from swarmhive.logs.log_reader import LogError, read_flight_log
 
     _check_out(out)
+    _output_folder(out)
     try:
         flight = read_flight_log(log)
     except LogError as err:
@@ -335,14 +421,21 @@ def report(
     from swarmhive.atomic_files import write_text_atomic
     from swarmhive.experiments.report import results_markdown
 
+    if out is not None and not out.parent.is_dir():
+        raise BadInput(f"--out: the folder {out.parent} does not exist")
+    if out is not None and out.is_dir():
+        raise BadInput(f"--out: {out} is a folder; give a file name")
     try:
         text = results_markdown(folders)
     except ValueError as err:
         raise BadInput(str(err)) from None
     if out is None:
         sys.stdout.write(text)
-    else:
+        return
+    try:
         write_text_atomic(out, text)
+    except OSError as err:
+        raise BadInput(f"--out: cannot write {out}: {err.strerror}") from None
 
 
 @app.command("vision-sweep")
@@ -354,33 +447,106 @@ def vision_sweep(
     """The simulated sensor's datasheet: detection rate and pose error vs distance, angle, blur."""
     _check_seed(seed)
     _check_out(out)
+    _output_folder(out)
     from swarmhive.experiments.vision_sweep import run_vision_sweep
 
     rows = run_vision_sweep(out, quick=quick, seed=seed)
     print(f"{len(rows)} conditions written to {out}")
 
 
+@app.command("camera-node")
+def camera_node(
+    source: Annotated[str, typer.Option(help="picamera2, an OpenCV device index (0), or a "
+                                             "video file to replay.")] = "picamera2",
+    address: Annotated[str, typer.Option(help="ZeroMQ PUB bind address.")] = "tcp://*:5556",
+    scenario: Annotated[Path | None, typer.Option(help="Scenario YAML (camera, tag, "
+                                                       "vision).")] = None,
+    realtime: Annotated[bool, typer.Option(help="Replay a video file at its frame rate "
+                                                "(--no-realtime: as fast as processed).")]
+    = True,
+) -> None:
+    """The leader's camera node (on its Pi): frames -> AprilTag + optical flow -> ZeroMQ."""
+    from swarmhive.hardware.camera_node import CameraError, run_node
+
+    try:
+        node = run_node(_load(scenario), source, address, realtime)
+    except CameraError as err:
+        raise BadInput(str(err)) from None
+    print(f"camera-node: {node.frames_processed} frames, {node.detections_sent} detections")
+
+
+@app.command()
+def sitl(
+    scenario: Annotated[str | None, typer.Option(
+        help="A shipped scenario (e.g. circle) or a file; default: the paper's.")] = None,
+    crazyflies: Annotated[Path | None, typer.Option(
+        help="Write the swarm file (crazyflies.yaml) naming the served drones here.")] = None,
+    camera: Annotated[bool, typer.Option(
+        help="Also run the leader's camera node (detections on ZeroMQ).")] = False,
+    base_port: Annotated[int, typer.Option(help="UDP port of the first drone, then one "
+                                                "port per drone.")] = 19850,
+    host: Annotated[str, typer.Option(help="IPv4 address to serve on.")] = "127.0.0.1",
+    seed: Annotated[int, typer.Option(help="Seed of the world and the start positions.")] = 0,
+    mocap_bridge: Annotated[bool, typer.Option(
+        help="Stream each drone's motion capture to its estimator, as a lab's mocap bridge "
+             "does (off: the client sends extpos itself).")] = True,
+    set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
+) -> None:
+    """Serve the scenario's drones as Crazyflies on udp:// for cflib tools, until Ctrl-C."""
+    _check_seed(seed)
+    loaded = _apply_sets(_load(scenario), set_)
+    from swarmhive.sitl.serve import SitlInputError, serve
+
+    try:
+        serve(loaded, seed, crazyflies, camera, base_port, host, mocap_bridge)
+    except SitlInputError as err:
+        raise BadInput(str(err)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 ok, 1 internal error, 2 bad input)."""
+    """Entry point; returns the exit code (0 ok, 1 internal error, 2 bad input, 130 Ctrl-C)."""
+    from swarmhive.logs.python_logging import configure_logging
+
+    configure_logging()
+    _Run.error_log_folder, _Run.interrupt_told = None, False
     try:
         result = app(args=argv, standalone_mode=False, prog_name="swarmhive")
-    except (BadInput, ScenarioError) as err:
-        print(f"swarmhive: error: {err}", file=sys.stderr)
+    except (BadInput, ScenarioError, ReportFolderError, JournalError,
+            CampaignInputError) as err:
+        print(f"swarmhive: error: {_one_line(str(err))}", file=sys.stderr)
         return 2
-    except UsageError as err:
-        message = err.format_message().replace("\n", " ")
+    except typer.TyperException as err:  # the command line's own errors: usage, types
+        message = _one_line(err.format_message())
         if message:  # empty when the usage (no command given) has just been shown
             print(f"swarmhive: error: {message}", file=sys.stderr)
-        return 2
-    except (typer.Abort, KeyboardInterrupt):
-        print("swarmhive: interrupted", file=sys.stderr)
-        return 130
+        return err.exit_code
     except typer.Exit as err:
         return err.exit_code
-    except Exception as err:  # a bug inside: one line, exit code 1
-        print(f"swarmhive: internal error: {type(err).__name__}: {err}", file=sys.stderr)
+    except (typer.Abort, KeyboardInterrupt) as err:
+        print(f"swarmhive: {err if isinstance(err, Interrupted) else 'interrupted'}",
+              file=sys.stderr)
+        return 130
+    except Exception as err:  # a bug inside: one line, the traceback in a file, exit code 1
+        print(_internal_error(err), file=sys.stderr)
         return 1
+    if result == 130 and not _Run.interrupt_told:  # Ctrl-C that no command reported
+        print("swarmhive: interrupted", file=sys.stderr)
     return result if isinstance(result, int) else 0
+
+
+def _one_line(text: str, limit: int = 300) -> str:
+    line = " ".join(text.split())
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _internal_error(err: Exception) -> str:
+    """The one line of an internal error; its traceback goes to the output folder's
+    swarmhive-error.log (or a temporary file when there is no output folder yet)."""
+    text = "".join(traceback.format_exception(err))
+    path = write_error_log(_Run.error_log_folder, text)
+    where = f"traceback in {path}" if path is not None else "traceback could not be saved"
+    detail = _one_line(f"{type(err).__name__}: {err}", limit=200)
+    return f"swarmhive: internal error: {detail} ({where}; please report it)"
 
 
 if __name__ == "__main__":

@@ -67,3 +67,24 @@ def measurement_stream(truth: Truth, rng: np.random.Generator, duration_s: float
         yaw = truth.yaw(t) + yaw_noise_rad * rng.standard_normal()
         arrivals.append(Arrival(t + latency, PlatformMeasurement(t, position, yaw)))
     return sorted(arrivals, key=lambda a: a.t_arrival)
+
+
+def brake_and_stop(speed_mps: float = 1.5, brake_mps2: float = 2.0,
+                   brake_at_s: float = 4.0) -> Truth:
+    """Along +x at `speed_mps`, braking at `brake_mps2` from `brake_at_s` to a standstill."""
+    stop_s = speed_mps / brake_mps2
+    start = np.array([0.0, 0.0, PAD_HEIGHT_M])
+
+    def distance(t: float) -> float:
+        if t <= brake_at_s:
+            return speed_mps * t
+        b = min(t - brake_at_s, stop_s)
+        return speed_mps * brake_at_s + speed_mps * b - 0.5 * brake_mps2 * b * b
+
+    def speed(t: float) -> float:
+        if t <= brake_at_s:
+            return speed_mps
+        return max(speed_mps - brake_mps2 * (t - brake_at_s), 0.0)
+
+    return Truth(lambda t: start + np.array([distance(t), 0.0, 0.0]),
+                 lambda t: np.array([speed(t), 0.0, 0.0]), lambda t: 0.0)

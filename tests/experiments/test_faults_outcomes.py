@@ -148,10 +148,11 @@ def test_blind_landing_moves_out_of_the_robot_disc_then_descends_and_cuts():
     late = health.override(SwarmCommand(20.0, hover.modes, hover.positions, hover.velocities,
                                         hover.accelerations, hover.yaws), np.zeros(3))
     assert list(late.modes) == [Mode.FULL_STATE, Mode.CUT, Mode.CUT]
-    assert health.all_down(20.0, np.zeros(3))
+    assert health.all_down(20.0, np.zeros(3), positions)
     health.update(20.0, np.full(3, 20.0), positions, np.array([False, True, True]),
                   np.array([True, False, False]))
-    assert not health.all_down(20.0, np.zeros(3))  # the leader cannot hear its commands yet
+    # the leader cannot hear its commands yet
+    assert not health.all_down(20.0, np.zeros(3), positions)
 
 
 def test_follower_radio_loss_in_a_tight_formation_touches_no_neighbour():

@@ -35,3 +35,13 @@ def test_report_on_a_folder_without_results_is_one_line_exit_2(tmp_path, capsys)
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "results.json" in err
+
+
+def test_report_out_in_a_missing_folder_or_on_a_folder_is_one_line_exit_2(tmp_path, capsys):
+    _results(tmp_path / "a", "paper", [0.0], 4.25)
+    for out, problem in ((tmp_path / "nope" / "tables.md", "does not exist"),
+                         (tmp_path / "a", "is a folder")):
+        assert main(["report", str(tmp_path / "a"), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--out" in err and problem in err, err
+    assert not (tmp_path / "nope").exists()

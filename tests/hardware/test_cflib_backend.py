@@ -213,3 +213,57 @@ def test_dry_run_reports_links_batteries_mocap_and_camera_without_arming(sitl):
     finally:
         backend.close()
         backend.detections.close()
+
+
+def test_toc_cache_is_written_on_first_connection_and_used_on_the_next(sitl, tmp_path,
+                                                                       monkeypatch):
+    """The tables cflib downloads from each drone land in the cache folder; a second
+    connection finds them there (cflib reads a cached table instead of fetching it)."""
+    from swarmhive.hardware.link import default_toc_cache
+
+    monkeypatch.setenv("SWARMHIVE_TOC_CACHE", str(tmp_path / "toc"))
+    cache = default_toc_cache()
+    assert cache == str(tmp_path / "toc") and (tmp_path / "toc").is_dir()
+    swarm = parse_swarm(sitl.crazyflies_document())
+
+    def connect_once() -> int:
+        backend = CflibBackend(swarm, sitl.pose_source(), None, install_sigint=False,
+                               t0_monotonic=sitl.clock_origin_monotonic, rw_cache=cache)
+        try:
+            backend.prepare(timeout_s=5.0)
+        finally:
+            backend.close()
+        return sum(d.packets_received for d in sitl.server.drones)
+
+    first = connect_once()
+    cached = sorted(p.name for p in (tmp_path / "toc").iterdir())
+    assert cached and all(name.endswith(".json") for name in cached), cached
+    second = connect_once() - first
+    assert second < first, f"the second connection fetched as much ({second} >= {first} packets)"
+
+
+def test_a_battery_under_voltage_critical_for_the_hold_time_is_reported_flat(sitl):
+    """pm.vbat under the swarm file's voltage_critical (3.7 V) without a break for
+    battery_critical_hold_s: that drone, and only it, is reported flat to the ground station
+    (which lands it); a brief sag is not."""
+    backend = make_backend(sitl)
+    try:
+        backend.prepare(timeout_s=5.0)
+        hold_s = backend.limits.battery_critical_hold_s
+        sitl.server.drones[2].vbat_v = 3.6
+        t_low = backend.now()
+        first_flat = None
+        while backend.now() < t_low + hold_s + 0.6:
+            obs = backend.advance(backend.now() + 0.05)
+            assert not obs.battery_critical[:2].any()
+            if obs.battery_critical[2] and first_flat is None:
+                first_flat = obs.t
+        assert first_flat is not None, "a flat battery was never reported"
+        assert first_flat - t_low >= hold_s, "reported before the hold time"
+        sitl.server.drones[2].vbat_v = 4.0  # a sag that ends: the report clears
+        end = backend.now() + 0.5
+        while backend.now() < end:
+            obs = backend.advance(backend.now() + 0.05)
+        assert not obs.battery_critical.any()
+    finally:
+        backend.close()

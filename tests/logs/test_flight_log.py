@@ -17,13 +17,20 @@ TICK_S = 0.02  # 50 Hz ground station
 TICKS = 50
 CAMERA_FRAMES = 30  # 30 fps for 1 s
 T0 = 12.5  # s: a flight that does not start at zero, to tell sim time from file offsets
+WALL_NS = 1_750_000_000_123_456_789  # the wall clock at the flight's start (June 2025)
+
+
+def log_time_ns(t: float) -> int:
+    """Where backend time t lands on the log's timeline: anchored at the flight's start."""
+    return WALL_NS + round(t * 1e9) - round(T0 * 1e9)
 
 
 def write_synthetic_flight(path: Path, camera_every_n: int = 3) -> None:
     """One second of a three-drone flight over a platform driving +x at 1 m/s."""
     rng = np.random.default_rng(3)
     with FlightLog(path, DRONES, camera_every_n=camera_every_n,
-                   metadata={"scenario": "paper", "seed": "3"}) as log:
+                   metadata={"scenario": "paper", "seed": "3"}, wall_start_ns=WALL_NS,
+                   backend_start_s=T0) as log:
         log.log_phase(T0, "takeoff", "armed")
         for k in range(TICKS):
             t = T0 + k * TICK_S
@@ -85,6 +92,8 @@ def test_flight_log_has_expected_topics_and_schemas(flight) -> None:
         assert topics[topic].message_encoding == encoding, topic
     assert json.loads(schemas["/vision/detections"].data)["properties"]["latency_s"]
     assert metadata["swarmhive"] == {"scenario": "paper", "seed": "3"}
+    assert metadata["swarmhive.clock"] == {"wall_start_ns": str(WALL_NS),
+                                           "backend_start_s": repr(T0)}
 
 
 def test_flight_log_message_counts(flight) -> None:
@@ -98,15 +107,19 @@ def test_flight_log_message_counts(flight) -> None:
     assert counts["/camera/image"] == CAMERA_FRAMES // 3  # every third frame kept
 
 
-def test_flight_log_times_are_sim_times(flight) -> None:
+def test_flight_log_times_start_at_the_wall_clock_and_keep_sim_time(flight) -> None:
     _, _, _, messages, _ = flight
-    setpoint_times = [m.log_time for topic, m, _ in messages if topic == "/setpoints"]
-    expected_ns = [round((T0 + k * TICK_S) * 1e9) for k in range(TICKS)]
-    assert sorted(setpoint_times) == expected_ns
+    setpoints = [(m.log_time, json.loads(m.data)) for topic, m, _ in messages
+                 if topic == "/setpoints"]
+    expected_ns = [log_time_ns(T0 + k * TICK_S) for k in range(TICKS)]
+    assert sorted(log_time for log_time, _ in setpoints) == expected_ns
+    assert min(log_time for log_time, _ in setpoints) == WALL_NS  # the flight's first tick
+    for log_time, body in setpoints:  # the message keeps the backend's own time
+        assert log_time == log_time_ns(body["t"])
     detections = [(m.log_time, json.loads(m.data)) for topic, m, _ in messages
                   if topic == "/vision/detections"]
     for log_time, body in detections:
-        assert log_time == round(body["t_arrival"] * 1e9)  # logged when it arrived
+        assert log_time == log_time_ns(body["t_arrival"])  # logged when it arrived
         assert body["latency_s"] == pytest.approx(0.045, abs=1e-9)
     assert sum(body["predicted"] for _, body in detections) == 2
     camera_times = sorted(m.log_time for topic, m, _ in messages if topic == "/camera/image")

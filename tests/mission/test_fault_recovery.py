@@ -1,13 +1,14 @@
 """Where the ground station lands a drone it has given up (mission.health), and where it has
-the others avoid it: a deaf drone straight below its last setpoint (its own failsafe), a drone
-retired over a moving pad only once the robot has passed."""
+the others avoid it: a deaf drone where motion capture sees it (whatever its firmware does),
+or, unseen, straight below its last setpoint; a drone retired over a moving pad only once the
+robot has passed."""
 
 import numpy as np
 import pytest
 
 from swarmhive.config import HealthSpec
 from swarmhive.mission.health import SwarmHealth
-from swarmhive.mission.interface import Mode, SwarmCommand
+from swarmhive.mission.interface import MocapFrame, Mode, SwarmCommand
 
 SPEC = HealthSpec()
 BLIND_DESCENT_MPS = SPEC.blind_descent_mps
@@ -32,6 +33,47 @@ def test_link_lost_drone_is_avoided_straight_below_its_last_setpoint():
     assert np.allclose(retirement.spot, positions[2, :2])
     later = health.believed_positions(LINK_FAILSAFE_S + 1.0, positions)[2]
     assert later == pytest.approx([0.45, -0.2, 1.0 - BLIND_DESCENT_MPS], abs=1e-9)
+
+
+def test_deaf_drone_seen_by_motion_capture_is_avoided_where_it_is_and_down_once_resting():
+    """A stock Crazyflie without its link levels out and coasts, then its motors stop and it
+    falls. The ground station assumes none of that: it watches. The drone is an obstacle where
+    motion capture puts it (not on a modelled descent), it is not down while it hovers still
+    in the air, and it is down once it has rested on the floor for blind_settle_s."""
+    health = SwarmHealth(3, SPEC, keep_out_m=0.8, pad_safe_m=0.2, surfaces_z=(0.7,))
+    link = np.array([True, True, False])
+    quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (3, 1))
+    floor = np.zeros(3)
+
+    def tick(t: float, positions: np.ndarray) -> None:
+        health.screen(MocapFrame(t, positions, quaternions, np.ones(3, bool)))
+        health.update(t, np.full(3, t), positions, link, np.ones(3, bool))
+
+    def where(t: float) -> np.ndarray:
+        """Drone 2 drifts at 0.3 m/s at 1 m until 2.5 s, hovers still until 3.5 s, falls (1 m
+        in 0.45 s) and rests on the floor."""
+        x = -1.0 + 0.3 * min(t, 2.5)
+        z = 1.0 if t < 3.5 else max(0.0, 1.0 - 0.5 * 9.81 * (t - 3.5) ** 2)
+        return np.array([[0.0, 0.0, 1.0], [0.0, 0.3, 1.0], [x, -0.5, z]])
+
+    ts = np.arange(0.0, 7.0, 0.01)
+    for t in ts[ts < LINK_FAILSAFE_S + 0.005]:
+        tick(float(t), where(float(t)))
+    assert 2 in health.retirements and health.retirements[2].reason == "radio link lost"
+    for t in ts[ts >= LINK_FAILSAFE_S + 0.005]:
+        t = float(t)
+        positions = where(t)
+        tick(t, positions)
+        believed = health.believed_positions(t, positions)
+        assert np.allclose(believed[2], positions[2]), f"t={t:.2f}: not where it is seen"
+        down = health.all_down(t, floor, positions)
+        if t < 3.5 + 0.45 + SPEC.blind_settle_s - 0.05:
+            assert not down, f"t={t:.2f}: down while still in the air or just landed"
+    assert down, "resting on the floor for blind_settle_s: down"
+    # Lost by motion capture too: the blind model stands in (its last setpoint, descending).
+    late = 7.0 + SPEC.mocap_stale_s + 0.1
+    health.update(late, np.full(3, 7.0), where(7.0), link, np.ones(3, bool))
+    assert not np.allclose(health.believed_positions(late, where(7.0))[2], where(7.0)[2])
 
 
 def test_retired_drone_over_a_moving_pad_hovers_until_the_robot_has_passed():

@@ -6,7 +6,7 @@ import pytest
 
 from swarmhive.config import load_scenario
 from swarmhive.mission.ground_station import GroundStation
-from swarmhive.mission.interface import check_backend
+from swarmhive.mission.interface import Mode, check_backend
 from swarmhive.mission.phases import Phase
 from tests.mission.kinematic_world import KinematicWorld, start_line
 
@@ -177,3 +177,30 @@ def test_a_descent_starts_only_on_a_fresh_decoded_fix_not_on_flow_carried_poses(
     assert first_descent(scenario) > 12.0
     lax = scenario.with_overrides(**{"mission.descent_fix_max_age_s": 86400.0})
     assert first_descent(lax) < 12.0
+
+
+def test_a_flat_battery_in_flight_lands_that_drone_and_the_others_land_on_the_pad(scenario):
+    """The backend reports follower_3R's battery flat 3 s into the flight (a cflib backend
+    does once pm.vbat has stayed under voltage_critical for battery_critical_hold_s): it is
+    retired, landed blind and cut; the mission goes on for the others, who land on their
+    slots."""
+    from dataclasses import replace
+
+    world = KinematicWorld(scenario, start_line(scenario))
+    gs = GroundStation(scenario.ground_station, "paper")
+    flat = [d.name for d in scenario.drones].index("follower_3R")
+    dt = 1.0 / gs.config.mission.control_rate_hz
+    t = 0.0
+    while not gs.finished and t < 90.0:
+        t += dt
+        obs = world.advance(t)
+        critical = np.zeros(world.n, dtype=bool)
+        critical[flat] = t >= 3.0 - 1e-9
+        world.send(gs.tick(replace(obs, battery_critical=critical)))
+    retirement = gs.health.retirements[flat]
+    assert retirement.reason == "battery critical" and retirement.t == pytest.approx(3.0, abs=dt)
+    assert gs.phase == Phase.LANDED and gs.finished
+    assert world.modes[flat] == Mode.CUT
+    assert world.positions[flat, 2] < 0.05, "landed (blind) on the floor, motors cut"
+    others = np.arange(world.n) != flat
+    assert landing_errors(world, gs)[others].max() < 0.05

@@ -112,8 +112,8 @@ def test_full_state_setpoint_reaches_the_onboard_controller_in_si_units(served_w
         np.testing.assert_allclose(velocity, [0.1, -0.2, 0.3], atol=1e-3)
         assert yaw_sp == pytest.approx(yaw, abs=5e-3)  # 9-bit quaternion compression
         scf.cf.commander.send_position_setpoint(-3.4, 0.4, 0.6, 90.0)  # yaw in degrees
-        assert _wait_until(lambda: server.drones[1].low_mode == Mode.POSITION, 1.0)
-        assert server.drones[1].low_setpoint[3] == pytest.approx(np.pi / 2, abs=1e-6)
+        assert _wait_until(lambda: server.drones[1].low.mode == Mode.POSITION, 1.0)
+        assert server.drones[1].low.yaw == pytest.approx(np.pi / 2, abs=1e-6)
         assert _wait_until(lambda: world.positions[1, 2] > 0.3, 3.0)
         scf.cf.supervisor.send_emergency_stop()
         assert _wait_until(lambda: server.drones[1].locked, 1.0)

@@ -36,7 +36,7 @@ def _project(renderer, position, quat, tag_points, pad=PAD, platform_yaw=0.0):
 @pytest.mark.parametrize(("range_m", "azimuth_deg", "platform_yaw"),
                          [(0.8, 0.0, 0.0), (1.5, 35.0, 0.4), (2.5, -20.0, -1.0)])
 def test_detected_corners_match_the_projected_tag_corners(range_m, azimuth_deg, platform_yaw):
-    renderer = _renderer(**{"camera.noise_std": 0.0})
+    renderer = _renderer(**{"camera_sensor.noise_std": 0.0})
     pad = np.array([0.7, -0.3, 0.7])
     frame, position, quat = _render(renderer, range_m, azimuth_deg, pad=pad,
                                     platform_yaw=platform_yaw)
@@ -49,7 +49,7 @@ def test_detected_corners_match_the_projected_tag_corners(range_m, azimuth_deg, 
 
 
 def test_every_cell_is_drawn_where_the_camera_model_puts_it():
-    renderer = _renderer(**{"camera.noise_std": 0.0})
+    renderer = _renderer(**{"camera_sensor.noise_std": 0.0})
     frame, position, quat = _render(renderer, 0.7, 15.0)
     cell = 0.166 / 8
     u, v = np.meshgrid(np.arange(10), np.arange(10))
@@ -76,7 +76,7 @@ def test_motion_blur_length_is_the_pixel_motion_during_the_exposure():
 
 
 def test_motion_blur_smears_the_tag_edges():
-    renderer = _renderer(**{"camera.noise_std": 0.0})
+    renderer = _renderer(**{"camera_sensor.noise_std": 0.0})
     sharp, position, quat = _render(renderer, 1.5)
     rate = 10.0 / (renderer.camera.fx * renderer.scenario.camera.exposure_s)  # 10 px
     blurred, *_ = _render(renderer, 1.5, yaw_rate=rate)
@@ -92,26 +92,26 @@ def test_motion_blur_smears_the_tag_edges():
 
 
 def test_sensor_noise_has_the_configured_spread_and_follows_the_seed():
-    clean = _render(_renderer(**{"camera.noise_std": 0.0}), 2.0)[0].astype(float)
-    renderer = _renderer(**{"camera.noise_std": 4.0})
+    clean = _render(_renderer(**{"camera_sensor.noise_std": 0.0}), 2.0)[0].astype(float)
+    renderer = _renderer(**{"camera_sensor.noise_std": 4.0})
     noisy = _render(renderer, 2.0, seed=5)[0].astype(float)
     inner = (noisy - clean)[5:-5, 5:-5]
     unclipped = (clean[5:-5, 5:-5] > 20) & (clean[5:-5, 5:-5] < 235)
     assert abs(inner[unclipped].std() - 4.0) < 0.3
-    again = _render(_renderer(**{"camera.noise_std": 4.0}), 2.0, seed=5)[0].astype(float)
+    again = _render(_renderer(**{"camera_sensor.noise_std": 4.0}), 2.0, seed=5)[0].astype(float)
     np.testing.assert_array_equal(noisy, again)
 
 
 def test_longer_exposure_brightens_the_frame():
-    short = _render(_renderer(**{"camera.noise_std": 0.0}), 2.0)[0].astype(float)
-    long = _render(_renderer(**{"camera.noise_std": 0.0, "camera.exposure_s": 0.012}),
+    short = _render(_renderer(**{"camera_sensor.noise_std": 0.0}), 2.0)[0].astype(float)
+    long = _render(_renderer(**{"camera_sensor.noise_std": 0.0, "camera.exposure_s": 0.012}),
                    2.0)[0].astype(float)
     lit = (short > 10) & (short < 160)
     np.testing.assert_allclose(np.median(long[lit] / short[lit]), 1.5, atol=0.05)
 
 
 def test_distorted_camera_draws_where_the_distorted_projection_says():
-    renderer = _renderer(**{"camera.noise_std": 0.0,
+    renderer = _renderer(**{"camera_sensor.noise_std": 0.0,
                             "camera.distortion": (0.15, -0.2, 0.0, 0.0, 0.0)})
     position, quat = leader_pose_viewing_tag(renderer, PAD, 0.0, 1.2)
     position = position + [0.0, 0.25, 0.1]  # the tag off-axis, where distortion acts
@@ -130,7 +130,7 @@ def test_distorted_camera_draws_where_the_distorted_projection_says():
 
 
 def test_robot_and_pad_are_drawn_below_the_tag():
-    renderer = _renderer(**{"camera.noise_std": 0.0})
+    renderer = _renderer(**{"camera_sensor.noise_std": 0.0})
     frame, position, quat = _render(renderer, 2.0)
     # Points on the pad's front rim and the robot's side, projected, show their shades.
     rim = renderer.tag_corners_cam(position, quat, PAD, 0.0, np.zeros((1, 3)))  # tag centre

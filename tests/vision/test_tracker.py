@@ -61,3 +61,49 @@ def test_tracker_falls_back_to_the_full_frame_after_the_prediction_budget(scene)
     assert results[4] is None and results[5] is None  # lost: searched whole, not found
     assert not tracker.tracking or results[6] is not None
     assert results[6] is not None and results[6].mode == "full" and not results[6].predicted
+
+
+def _bounded_tracker(scene, spec=None):
+    from swarmhive.config import load_scenario
+    from swarmhive.vision import FlowMotionBound
+
+    bound = FlowMotionBound.from_sections(load_scenario())
+    return LeaderTracker(scene.camera, TagDetector(scene.camera), spec or VisionSpec(),
+                         motion_bound=bound)
+
+
+def test_a_flow_track_drifting_70_cm_in_five_frames_is_dropped(scene):
+    # The tag is occluded for five frames while its range falls 70 cm (4.2 m/s, faster than
+    # the declared platform and the leader together): the flow follows it, the gate must not.
+    ranges = np.concatenate([[2.6, 2.6, 2.6], np.linspace(2.6, 1.9, 6)[1:]])
+    tracker = _bounded_tracker(scene)
+    results = [tracker.process(frame, t) for t, frame, _ in _approach(
+        scene, ranges, occluded={3, 4, 5, 6, 7})]
+    carried = [r is not None and r.predicted for r in results[3:8]]
+    # Carried while the change is still one a real closing could make, then dropped for good.
+    assert tracker.drift_drops >= 1
+    assert carried.index(False) <= 3 and not any(carried[carried.index(False):])
+    kept = [r for r in results[3:8] if r is not None and r.predicted]
+    bound = tracker.motion_bound
+    for i, result in enumerate(kept, start=1):
+        change = abs(np.linalg.norm(result.position_m) - 2.6)
+        assert change <= bound.max_range_change_m(i / 30.0, 2.6) + 0.05
+    # Without the gate the same frames do give flow-carried poses (the test can fail).
+    ungated = LeaderTracker(scene.camera, TagDetector(scene.camera), VisionSpec())
+    carried = [ungated.process(frame, t) for t, frame, _ in _approach(
+        scene, ranges, occluded={3, 4, 5, 6, 7})]
+    assert sum(r is not None and r.predicted for r in carried) >= 3
+
+
+def test_a_real_closing_motion_keeps_its_flow_track(scene):
+    # 2.6 m/s closing speed (a 1.5 m/s robot and the leader closing on it): physically possible.
+    ranges = np.linspace(2.6, 2.6 - 8 * 2.6 / 30.0, 9)
+    tracker = _bounded_tracker(scene)
+    results, truths = [], []
+    for t, frame, truth in _approach(scene, ranges, occluded={3, 4, 5, 6, 7}):
+        results.append(tracker.process(frame, t))
+        truths.append(truth)
+    assert [r is not None and r.predicted for r in results[3:8]] == [True] * 5
+    assert tracker.drift_drops == 0
+    for result, truth in zip(results[3:8], truths[3:8], strict=True):
+        assert np.linalg.norm(result.position_m - truth) < 0.1

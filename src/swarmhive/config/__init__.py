@@ -29,6 +29,7 @@ from swarmhive.config.ground_station import (
     EstimatorSpec,
     GroundStationConfig,
     HealthSpec,
+    ImmSpec,
     MethodSpec,
     MissionSpec,
     PadSpec,
@@ -45,9 +46,11 @@ from swarmhive.config.loading import (
     shipped_scenarios,
     shipped_text,
 )
+from swarmhive.config.randomize import RandomizeSpec
 from swarmhive.config.scenario import Scenario
 from swarmhive.config.vehicles import ControllerGains, DroneSpec, VehicleType
 from swarmhive.config.world import (
+    CameraSensorSpec,
     FaultSpec,
     FirmwareSpec,
     LatencyModel,
@@ -63,11 +66,12 @@ from swarmhive.config.world import (
 )
 
 __all__ = [
-    "CameraSpec", "ControllerGains", "DroneSpec", "EstimatorSpec", "FaultSpec", "FirmwareSpec",
-    "GroundStationConfig", "HealthSpec", "LatencyModel", "LinkSpec", "MethodSpec", "MissionSpec",
+    "CameraSensorSpec", "CameraSpec", "ControllerGains", "DroneSpec", "EstimatorSpec",
+    "FaultSpec", "FirmwareSpec", "GroundStationConfig", "HealthSpec", "ImmSpec",
+    "LatencyModel", "LinkSpec", "MethodSpec", "MissionSpec",
     "MocapSpec", "NonNegativeFloat", "PadSpec", "PlannerSpec", "PlatformPrior", "PositiveFloat",
-    "Probability", "RobotPath", "RobotSpec", "Scenario", "ScenarioError", "SimSpec",
-    "StrictModel", "SwarmStart", "TagSpec", "Vector3", "VehicleType", "VisionSpec", "WindSpec",
-    "WorldSpec", "default_scenario_text", "load_scenario", "merge", "parse_scenario",
+    "Probability", "RandomizeSpec", "RobotPath", "RobotSpec", "Scenario", "ScenarioError",
+    "SimSpec", "StrictModel", "SwarmStart", "TagSpec", "Vector3", "VehicleType", "VisionSpec",
+    "WindSpec", "WorldSpec", "default_scenario_text", "load_scenario", "merge", "parse_scenario",
     "resolve_document", "shipped_scenarios", "shipped_text",
 ]

@@ -67,9 +67,7 @@ class CameraSpec(StrictModel):
     vfov_deg: Annotated[float, Field(gt=0, lt=180)] = 48.8
     distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
     pitch_down_deg: float = 10.0  # optical axis below the body's forward axis
-    exposure_s: PositiveFloat = 0.008
-    noise_std: NonNegativeFloat = 2.0  # sensor noise, grey levels (0-255)
-    defocus_sigma_px: NonNegativeFloat = 0.0
+    exposure_s: PositiveFloat = 0.008  # set on the camera: frames are stamped mid-exposure
 
     @model_validator(mode="after")
     def _a_camera(self) -> CameraSpec:
@@ -273,10 +271,33 @@ class MissionSpec(StrictModel):
         return self
 
 
+class ImmSpec(StrictModel):
+    """The interacting-multiple-model platform estimator's modes (swarmhive.estimation.imm):
+    constant velocity, constant acceleration, coordinated turn and stationary, on the
+    horizontal position; the height and the heading are filtered as in the Kalman estimator."""
+
+    # Constant-velocity and coordinated-turn modes: white acceleration (m/s^2 per sqrt(Hz)),
+    # as EstimatorSpec.process_accel_std_mps2: noise on a steady drive, not its manoeuvres.
+    cv_accel_std_mps2: PositiveFloat = 0.2
+    # Constant-acceleration mode: white jerk (m/s^3 per sqrt(Hz)). A differential drive reaches
+    # its 2-2.5 m/s^2 brake within a few tenths of a second (jerk of order 5-10 m/s^3).
+    ca_jerk_std_mps3: PositiveFloat = 3.0
+    # Stationary mode: a parked robot's pad wanders only by the tag's pose noise; this random
+    # walk (m per sqrt(s)) keeps the mode from being certain to the millimetre.
+    stationary_walk_m_per_sqrt_s: PositiveFloat = 0.005
+    # Mean time the robot stays in one mode (s): the Markov switching probability over dt is
+    # 1 - exp(-dt / sojourn), shared evenly among the other modes.
+    mode_sojourn_s: PositiveFloat = 3.0
+    # The reported estimate (and its prediction to touchdown) mixes only the modes at least
+    # this probable: a mode the fixes have ruled out should not widen the covariance.
+    min_mode_probability: Annotated[float, Field(ge=0, lt=0.25)] = 0.02
+
+
 class MethodSpec(StrictModel):
     """How the ground station turns tag detections into the swarm's goals (swarmhive.mission)."""
 
-    estimator: Literal["hold_last", "kalman"] = "hold_last"
+    estimator: Literal["hold_last", "kalman", "imm"] = "hold_last"
+    imm: ImmSpec = ImmSpec()  # the IMM estimator's modes, when `estimator` is "imm"
     # Velocity the planner is told the goal moves at: none, from differences of consecutive
     # tag-derived poses (no extrapolation of the position), or the estimator's state.
     goal_velocity: Literal["none", "finite_difference", "estimate"] = "finite_difference"
@@ -286,6 +307,11 @@ class MethodSpec(StrictModel):
     lead_s: NonNegativeFloat = 0.0
     descend_when_confident: bool = False  # also require the estimator's covariance under bound
     confidence_std_m: PositiveFloat = 0.05
+    # Judge that covariance at the predicted touchdown, not now: the estimate predicted over
+    # the part of the descent flown on the prediction alone (below mission.commit_height_m, a
+    # lost tag no longer aborts, then the fall after the cut), so a filter unsure which
+    # manoeuvre the robot is in (the IMM's spread of modes) does not descend, or climbs back.
+    confidence_at_touchdown: bool = False
     # The leader yaws toward the tag while far from its slot (the platform's heading near it):
     # on curves the heading does not point from the approaching leader to the pad.
     look_at_tag: bool = False
@@ -322,6 +348,13 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
                                  # coordinated-turn prediction still has it within ~0.3 m
                                  coast_when_lost_s=5.0, approach_spread=1.0),
+        # predictive with the IMM estimator, its confidence judged at touchdown
+        # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
+        "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
+                          descend_when_confident=True, confidence_at_touchdown=True,
+                          confidence_std_m=0.10,
+                          look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
+                          coast_when_lost_s=5.0, approach_spread=1.0),
     }
 
 
@@ -347,10 +380,15 @@ class HealthSpec(StrictModel):
     # A gap between two ground-station ticks longer than this is the ground station's own stall
     # (a frozen process): it counts as this long only when judging silence (mission.awake_clock).
     max_tick_gap_s: PositiveFloat = 0.1
-    # A drone's radio silent this long: its onboard failsafe lands it in place (firmware
-    # FirmwareSpec), and the ground station gives it up. The Crazyflie's commander watchdog
-    # levels out after 0.5 s without setpoints and stops the motors after 2 s (commander.c).
+    # A drone's radio silent this long is given up: its own firmware decides what it does
+    # (a stock Crazyflie's commander watchdog levels out after 0.5 s without setpoints and
+    # stops the motors after 2 s, commander.c).
     link_failsafe_s: PositiveFloat = 1.0
+    # A drone given up that motion capture still sees is watched, not modelled: the others
+    # avoid it where it is, and it is down once it has rested (slower than resting_speed_mps
+    # for blind_settle_s) within resting_height_m of the floor or the pad's surface.
+    resting_speed_mps: PositiveFloat = 0.1
+    resting_height_m: PositiveFloat = 0.05
     # Motion-capture jump gate: no drone here flies faster than this (m/s) or accelerates by
     # more than this (m/s^2: a Crazyflie's thrust margin (T/W - 1) g; its tilt limit allows
     # 3.6 m/s^2 sideways). A sample outside both, plus the margin, is another body or a glitch.

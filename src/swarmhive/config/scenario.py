@@ -13,6 +13,7 @@ from pydantic import model_validator
 
 from swarmhive.config.ground_station import GroundStationConfig, GroundStationSections
 from swarmhive.config.pad_layout import slots_for
+from swarmhive.config.randomize import RandomizeSpec, draw_fragment
 from swarmhive.config.vehicles import ControllerGains
 from swarmhive.config.world import WorldSections, WorldSpec
 
@@ -21,6 +22,7 @@ class Scenario(WorldSections, GroundStationSections):
     """One trial's whole configuration: the ground station's sections and the world's."""
 
     description: str = ""
+    randomize: RandomizeSpec | None = None  # world sections drawn per trial (config.randomize)
 
     @model_validator(mode="after")
     def _physically_possible(self) -> Scenario:
@@ -34,6 +36,11 @@ class Scenario(WorldSections, GroundStationSections):
         if speed > top:
             raise ValueError(f"robot.path.speed_mps: {speed:g} m/s is faster than the drones "
                              f"can follow (planner.max_velocity_mps {top:g} m/s)")
+        bands = self.randomize.robot if self.randomize is not None else None
+        if bands is not None and bands.speed_mps[1] > top:
+            raise ValueError(f"randomize.robot.speed_mps: up to {bands.speed_mps[1]:g} m/s is "
+                             f"faster than the drones can follow (planner.max_velocity_mps "
+                             f"{top:g} m/s)")
         n, faults = len(self.drones), self.faults
         for name in ("mocap_dropout_drone", "mocap_freeze_drone", "follower_link_loss_drone",
                      "weak_motor_drone"):
@@ -56,6 +63,17 @@ class Scenario(WorldSections, GroundStationSections):
     def world(self) -> WorldSpec:
         """The simulated world this scenario flies in (only the simulator reads it)."""
         return WorldSpec(**{name: getattr(self, name) for name in WorldSpec.model_fields})
+
+    def drawn(self, seed: int) -> tuple[Scenario, dict]:
+        """The concrete scenario of the trial of `seed` and the fragment drawn for it (the
+        `drawn` of trial.json); a scenario without `randomize:` is its own draw, fragment {}."""
+        if self.randomize is None:
+            return self, {}
+        from swarmhive.config.loading import merge, parse_scenario
+
+        document = self.model_dump(mode="python")
+        fragment = draw_fragment(self.randomize, seed, document)
+        return parse_scenario(merge(document, fragment)), fragment
 
     def controller_for(self, vehicle: str) -> ControllerGains:
         return self.controllers.get(vehicle, ControllerGains())

@@ -3,11 +3,13 @@ the start, the simulator's settings and the injected faults. Only the simulator 
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
 from swarmhive.config.base import (
+    FiniteFloat,
     NonNegativeFloat,
     PositiveFloat,
     Probability,
@@ -115,11 +117,21 @@ class WindSpec(StrictModel):
 
 
 class SwarmStart(StrictModel):
-    """Where the swarm sits at t=0, on the floor behind the robot."""
+    """Where the swarm sits at t=0, on the floor, in a line across the direction to the robot.
+
+    `bearing_rad` is where the line's centre lies seen from the robot, from its heading (+x at
+    t=0), counter-clockwise: pi is behind it (the paper), +-pi/2 beside it, 0 ahead of it.
+    The distance from the robot is drawn per trial from `distance_behind_m`."""
 
     distance_behind_m: tuple[float, float] = (2.0, 4.0)  # drawn per trial (paper: up to 4 m)
     lateral_jitter_m: NonNegativeFloat = 0.3
     spacing_m: PositiveFloat = 0.5
+    bearing_rad: FiniteFloat = math.pi
+
+    @model_validator(mode="after")
+    def _bearing(self) -> SwarmStart:
+        check_range("bearing_rad", self.bearing_rad, -math.pi, math.pi, "rad")
+        return self
 
 
 class SimSpec(StrictModel):
@@ -213,6 +225,14 @@ class FaultSpec(StrictModel):
 
 
 
+class CameraSensorSpec(StrictModel):
+    """How the leader's camera sensor degrades a frame (the renderer's model; the ground
+    station knows the camera's geometry and exposure, never its noise)."""
+
+    noise_std: NonNegativeFloat = 2.0  # sensor noise, grey levels (0-255)
+    defocus_sigma_px: NonNegativeFloat = 0.0  # Gaussian blur of an out-of-focus lens, px
+
+
 class FirmwareSpec(StrictModel):
     """What the simulated drones' onboard software does when setpoints stop arriving: one model
     for the simulator (sim.backend) and the CRTP emulator (sim.crtp), in sim.onboard.
@@ -255,6 +275,7 @@ class WorldSections(StrictModel):
     sim: SimSpec = SimSpec()
     faults: FaultSpec = FaultSpec()
     vision: VisionSpec = VisionSpec()
+    camera_sensor: CameraSensorSpec = CameraSensorSpec()
     firmware: FirmwareSpec = FirmwareSpec()
     controllers: dict[str, ControllerGains] = {}
 

@@ -1,7 +1,9 @@
 """swarmhive.estimation: platform-state estimators on tag-derived platform poses.
 
 `HoldLastEstimator` is the paper's method (the last pose, no prediction); the
-`KalmanPlatformEstimator` predicts the platform to the present with a coordinated-turn model.
+`KalmanPlatformEstimator` predicts the platform to the present with a coordinated-turn model;
+the `ImmPlatformEstimator` mixes constant-velocity, constant-acceleration, turn and stationary
+modes, for a robot that brakes and stops.
 `make_estimator` builds the one a method names (`MethodSpec.estimator` in the scenario).
 """
 
@@ -10,13 +12,16 @@ from __future__ import annotations
 from typing import Literal
 
 from swarmhive.config import EstimatorSpec
+from swarmhive.config.ground_station import ImmSpec
 from swarmhive.estimation.base import PlatformEstimate, PlatformEstimator, PlatformMeasurement
 from swarmhive.estimation.hold_last import HoldLastEstimator
+from swarmhive.estimation.imm import ImmPlatformEstimator
 from swarmhive.estimation.kalman import KalmanPlatformEstimator
 
 __all__ = [
     "EstimatorSpec",
     "HoldLastEstimator",
+    "ImmPlatformEstimator",
     "KalmanPlatformEstimator",
     "PlatformEstimate",
     "PlatformEstimator",
@@ -25,11 +30,16 @@ __all__ = [
 ]
 
 
-def make_estimator(kind: Literal["hold_last", "kalman"], spec: EstimatorSpec | None = None,
-                   finite_difference_velocity: bool = False) -> PlatformEstimator:
-    """The estimator `kind` names. `finite_difference_velocity` applies to hold_last only."""
+def make_estimator(kind: Literal["hold_last", "kalman", "imm"],
+                   spec: EstimatorSpec | None = None,
+                   finite_difference_velocity: bool = False,
+                   imm: ImmSpec | None = None) -> PlatformEstimator:
+    """The estimator `kind` names. `finite_difference_velocity` applies to hold_last only,
+    `imm` (the modes' settings) to imm only."""
     if kind == "hold_last":
         return HoldLastEstimator(spec, finite_difference_velocity=finite_difference_velocity)
     if kind == "kalman":
         return KalmanPlatformEstimator(spec)
-    raise ValueError(f"unknown estimator {kind!r} (expected 'hold_last' or 'kalman')")
+    if kind == "imm":
+        return ImmPlatformEstimator(spec, imm)
+    raise ValueError(f"unknown estimator {kind!r} (expected 'hold_last', 'kalman' or 'imm')")

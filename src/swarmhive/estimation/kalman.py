@@ -22,10 +22,8 @@ Noise. Each fix's position and yaw noise grow with the tag's range when the miss
 centre). With one constant noise the gate either rejects the far, noisy fixes of the approach
 (losing the track as the robot pulls away) or trusts them as much as the near ones at touchdown.
 
-Time. Each measurement is applied at its capture time. The filter keeps the measurements of the
-last `lag_buffer_s` with the state after each; a measurement that arrives late and out of order
-is inserted where it belongs and the later ones are re-applied on top of it (a rewind, exact,
-where PX4 keeps a fixed lag). `estimate(t_now)` predicts the newest state to `t_now`: the
+Time. Each measurement is applied at its capture time, late ones by a rewind of the lag buffer
+(estimation.lag_buffer). `estimate(t_now)` predicts the newest state to `t_now`: the
 latency compensation.
 
 Outliers. A measurement whose normalised innovation squared (NIS) on position exceeds the
@@ -39,7 +37,6 @@ Frames: world, z up. Units SI. Pure and deterministic: numpy only, no I/O, no ra
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -47,12 +44,12 @@ import numpy as np
 from swarmhive.config import EstimatorSpec
 from swarmhive.estimation.base import (
     PlatformEstimate,
-    PlatformEstimator,
     PlatformMeasurement,
     invalid_estimate,
     measurement_std,
     measurement_yaw_std,
 )
+from swarmhive.estimation.lag_buffer import LagBufferEstimator
 from swarmhive.geometry import wrap_angle
 
 _H = np.hstack([np.eye(3), np.zeros((3, 3))])  # position is measured, velocity is not
@@ -73,13 +70,6 @@ class _FilterState:
     Ph: np.ndarray
     consecutive_rejections: int
     t_last_fix: float
-
-
-@dataclass(frozen=True)
-class _Entry:
-    measurement: PlatformMeasurement
-    state_after: _FilterState
-    accepted: bool
 
 
 def _turn_transition(dt: float, yaw_rate: float) -> np.ndarray:
@@ -124,7 +114,54 @@ def _cv_matrices(dt: float, accel_psd: float, n_axes: int) -> tuple[np.ndarray, 
     return F, Q
 
 
-class KalmanPlatformEstimator(PlatformEstimator):
+class HeadingFilter:
+    """The heading / yaw-rate filter the predictive estimators share: a constant-rate model on
+    (yaw, yaw rate) fed by the tags' yaw and, above a speed, by the direction of motion."""
+
+    spec: EstimatorSpec
+
+    def _predict_yaw(self, h: np.ndarray, Ph: np.ndarray, dt: float):
+        F, Q = _cv_matrices(dt, self.spec.process_yaw_accel_std_rad_s2**2, 1)
+        return F @ h, F @ Ph @ F.T + Q
+
+    def _heading_from_velocity(self, x: np.ndarray, P: np.ndarray, h: np.ndarray,
+                               Ph: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The non-holonomic constraint as a heading measurement: a robot moving faster than
+        `heading_from_velocity_min_speed_mps` points along its velocity (or against it, when
+        that is nearer the filtered heading: driving backwards). Its noise is the velocity's
+        error across its direction over the speed (inflated, see below)."""
+        min_speed = self.spec.heading_from_velocity_min_speed_mps
+        vx, vy = float(x[3]), float(x[4])
+        speed = float(np.hypot(vx, vy))
+        if min_speed is None or speed < min_speed:
+            return h, Ph
+        across = np.array([-vy, vx]) / speed
+        across_std = float(np.sqrt(across @ P[3:5, 3:5] @ across))
+        if speed < 5.0 * across_std:
+            return h, Ph  # the direction is not known well enough to say anything
+        # The same velocity error enters every fix's pseudo-measurement (it is not white):
+        # inflated threefold, at least 0.03 rad, it steadies the heading without overruling it.
+        std = max(3.0 * across_std / speed, 0.03)
+        direction = float(np.arctan2(vy, vx))
+        if abs(wrap_angle(direction - h[0])) > np.pi / 2:
+            direction = float(wrap_angle(direction + np.pi))
+        return self._update_yaw(h, Ph, direction, std)
+
+    def _update_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float, yaw_std: float):
+        """Heading update with the innovation wrapped to (-pi, pi]; gated on its own so a bad yaw
+        from an otherwise good tag pose does not spin the formation."""
+        innovation = float(wrap_angle(yaw - h[0]))
+        s = Ph[0, 0] + yaw_std**2
+        if innovation**2 / s > self.spec.gate_nis_yaw:
+            return h, Ph
+        k = Ph[:, 0] / s
+        h = h + k * innovation
+        h[0] = wrap_angle(h[0])
+        Ph = Ph - np.outer(k, Ph[0, :])
+        return h, 0.5 * (Ph + Ph.T)
+
+
+class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
     """Constant-velocity Kalman filter with a rewind buffer, NIS gate and yaw-rate filter."""
 
     def __init__(self, spec: EstimatorSpec | None = None) -> None:
@@ -133,37 +170,8 @@ class KalmanPlatformEstimator(PlatformEstimator):
 
     # --- public interface ------------------------------------------------------------------
 
-    def reset(self) -> None:
-        self._base: _FilterState | None = None  # state before the first buffered measurement
-        self._entries: list[_Entry] = []
-        self._pruned_rejections = 0
-        self.too_late = 0  # measurements older than the lag buffer, dropped unapplied
-
-    @property
-    def rejections(self) -> int:
-        """Measurements the innovation gate rejected (their final verdict after any rewind)."""
-        return self._pruned_rejections + sum(not e.accepted for e in self._entries)
-
-    def update(self, measurement: PlatformMeasurement) -> bool:
-        t = measurement.t_capture
-        newest = self.newest_time()
-        if t < newest - self.spec.lag_buffer_s or (self._base is not None and t < self._base.t):
-            self.too_late += 1
-            return False
-        times = [e.measurement.t_capture for e in self._entries]
-        index = bisect.bisect_right(times, t)
-        state = self._entries[index - 1].state_after if index > 0 else self._base
-        replay = [measurement] + [e.measurement for e in self._entries[index:]]
-        del self._entries[index:]
-        for m in replay:
-            state, accepted = self._apply(state, m)
-            self._entries.append(_Entry(m, state, accepted))
-        verdict = self._entries[index].accepted
-        self._prune()
-        return verdict
-
     def estimate(self, t_now: float) -> PlatformEstimate:
-        state = self._entries[-1].state_after if self._entries else self._base
+        state = self._newest_state()
         if state is None:
             return invalid_estimate(t_now)
         dt = float(t_now) - state.t
@@ -177,18 +185,6 @@ class KalmanPlatformEstimator(PlatformEstimator):
         )
 
     # --- the filter --------------------------------------------------------------------------
-
-    def newest_time(self) -> float:
-        if self._entries:
-            return self._entries[-1].measurement.t_capture
-        return self._base.t if self._base is not None else -np.inf
-
-    def _prune(self) -> None:
-        horizon = self.newest_time() - self.spec.lag_buffer_s
-        while len(self._entries) > 1 and self._entries[0].measurement.t_capture < horizon:
-            entry = self._entries.pop(0)
-            self._base = entry.state_after
-            self._pruned_rejections += not entry.accepted
 
     def _measurement_std(self, m: PlatformMeasurement) -> float:
         return measurement_std(m, self.spec)
@@ -215,10 +211,6 @@ class KalmanPlatformEstimator(PlatformEstimator):
             Q[5, :] = Q[:, 5] = Q[2, :] = Q[:, 2] = 0.0
             Q[2, 2] = self.spec.process_height_psd_m2_s * abs(dt)
         return F @ x, F @ P @ F.T + Q
-
-    def _predict_yaw(self, h: np.ndarray, Ph: np.ndarray, dt: float):
-        F, Q = _cv_matrices(dt, self.spec.process_yaw_accel_std_rad_s2**2, 1)
-        return F @ h, F @ Ph @ F.T + Q
 
     def _apply(self, state: _FilterState | None,
                m: PlatformMeasurement) -> tuple[_FilterState, bool]:
@@ -251,29 +243,6 @@ class KalmanPlatformEstimator(PlatformEstimator):
         h_new, Ph_new = self._heading_from_velocity(x, P, h_new, Ph_new)
         return _FilterState(m.t_capture, x, P, h_new, Ph_new, 0, m.t_capture), True
 
-    def _heading_from_velocity(self, x: np.ndarray, P: np.ndarray, h: np.ndarray,
-                               Ph: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The non-holonomic constraint as a heading measurement: a robot moving faster than
-        `heading_from_velocity_min_speed_mps` points along its velocity (or against it, when
-        that is nearer the filtered heading: driving backwards). Its noise is the velocity's
-        error across its direction over the speed (inflated, see below)."""
-        min_speed = self.spec.heading_from_velocity_min_speed_mps
-        vx, vy = float(x[3]), float(x[4])
-        speed = float(np.hypot(vx, vy))
-        if min_speed is None or speed < min_speed:
-            return h, Ph
-        across = np.array([-vy, vx]) / speed
-        across_std = float(np.sqrt(across @ P[3:5, 3:5] @ across))
-        if speed < 5.0 * across_std:
-            return h, Ph  # the direction is not known well enough to say anything
-        # The same velocity error enters every fix's pseudo-measurement (it is not white):
-        # inflated threefold, at least 0.03 rad, it steadies the heading without overruling it.
-        std = max(3.0 * across_std / speed, 0.03)
-        direction = float(np.arctan2(vy, vx))
-        if abs(wrap_angle(direction - h[0])) > np.pi / 2:
-            direction = float(wrap_angle(direction + np.pi))
-        return self._update_yaw(h, Ph, direction, std)
-
     def _restart_position(self, m: PlatformMeasurement, x: np.ndarray, P: np.ndarray,
                           h: np.ndarray, Ph: np.ndarray) -> _FilterState:
         """Restart on `m` after a run of rejections: the position from the fix, uncorrelated;
@@ -286,16 +255,3 @@ class KalmanPlatformEstimator(PlatformEstimator):
         h, Ph = self._update_yaw(h, Ph, m.yaw, measurement_yaw_std(m, self.spec))
         return _FilterState(m.t_capture, np.concatenate([_rebased(m, float(h[0])), x[3:]]),
                             restarted, h, Ph, 0, m.t_capture)
-
-    def _update_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float, yaw_std: float):
-        """Heading update with the innovation wrapped to (-pi, pi]; gated on its own so a bad yaw
-        from an otherwise good tag pose does not spin the formation."""
-        innovation = float(wrap_angle(yaw - h[0]))
-        s = Ph[0, 0] + yaw_std**2
-        if innovation**2 / s > self.spec.gate_nis_yaw:
-            return h, Ph
-        k = Ph[:, 0] / s
-        h = h + k * innovation
-        h[0] = wrap_angle(h[0])
-        Ph = Ph - np.outer(k, Ph[0, :])
-        return h, 0.5 * (Ph + Ph.T)

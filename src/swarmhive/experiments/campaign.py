@@ -10,7 +10,6 @@ so it is the same whichever executor ran it and in whatever order trials finishe
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import traceback
 from collections.abc import Callable, Iterable
@@ -21,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from swarmhive.config import Scenario, parse_scenario
+from swarmhive.experiments.journal import TRIALS_FILE, cut_torn_tail, read_trials
 
-TRIALS_FILE = "trials.jsonl"
 WORKER_TASKS = 100  # trials a worker process runs before it is replaced
 
 
@@ -50,11 +49,15 @@ def plan_jobs(methods: list[str], speeds: list[float], trials: int, seed: int,
 
 
 def scenario_for_speed(scenario: Scenario, speed: float) -> Scenario:
-    """The scenario with the robot at `speed`; speed 0 is the paper's static platform."""
+    """The scenario with the robot at `speed`; speed 0 is the paper's static platform. A
+    scenario that draws the robot's path flies every path at this speed: the speed band is
+    pinned to it (a campaign's speeds are its conditions)."""
     path = scenario.robot.path
     kind = "stationary" if speed == 0 else ("line" if path.kind == "stationary" else path.kind)
-    return scenario.with_overrides(**{"robot.path.speed_mps": float(speed),
-                                      "robot.path.kind": kind})
+    pinned: dict[str, object] = {"robot.path.speed_mps": float(speed), "robot.path.kind": kind}
+    if scenario.randomize is not None and scenario.randomize.robot is not None:
+        pinned["randomize.robot.speed_mps"] = (float(speed), float(speed))
+    return scenario.with_overrides(**pinned)
 
 
 def error_record(scenario: Scenario, job: TrialJob, message: str) -> dict:
@@ -101,6 +104,13 @@ def run_job(scenario_doc: dict, job: TrialJob, record_trajectory: bool = False) 
         detail = "".join(traceback.format_exception_only(type(err), err)).strip()
         record = error_record(scenario, job, detail)
         record["trial_index"] = job.index
+        try:  # what was drawn, so the trial that raised can be re-flown alone
+            from swarmhive.experiments.trial import drawn_record_fields
+
+            record.update(drawn_record_fields(scenario_for_speed(scenario, job.speed_mps),
+                                              job.seed))
+        except Exception:  # noqa: BLE001, S110 - the error record stands without them
+            pass
         record["exception"] = detail
         record["drones_left_flying"] = 0  # the trial raised before or after flight
         if job.faults is not None:
@@ -170,29 +180,59 @@ def run_local(scenario_doc: dict, jobs: list[TrialJob], on_done: Callable[[dict]
     Workers are recycled: the jobs run in rounds of `workers x tasks_per_worker`, each on a
     fresh pool, which keeps a long campaign's native memory flat (each trial leaves ~0.1 MiB
     in a worker). Not with `max_tasks_per_child`: on CPython 3.11 a pool whose workers all
-    reach it together spawns no replacements and the campaign hangs (it did at 200 trials)."""
+    reach it together spawns no replacements and the campaign hangs (it did at 200 trials).
+    Workers exit with the campaign, whatever ends it (experiments.workers)."""
     if workers <= 1:
         for job in jobs:
             on_done(run_job(scenario_doc, job, job.key in trajectory_keys))
         return
-    # forkserver, not fork: a process forked from one that runs threads (a Dask client, a
-    # progress bar, OpenCV's pool) can inherit a held lock and hang.
-    context = multiprocessing.get_context("forkserver")
+    from swarmhive.experiments.workers import campaign_lifeline, forkserver_context, watch_campaign
+
+    context = forkserver_context()
     per_round = workers * max(1, int(tasks_per_worker))
-    for start in range(0, len(jobs), per_round):
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            pending = {pool.submit(run_job, scenario_doc, job, job.key in trajectory_keys)
-                       for job in jobs[start:start + per_round]}
-            try:
-                while pending:
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        on_done(future.result())
-            except BaseException:
-                for future in pending:
-                    future.cancel()
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+    lifeline_read, lifeline_write = campaign_lifeline(context)
+    try:
+        for start in range(0, len(jobs), per_round):
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                     initializer=watch_campaign,
+                                     initargs=(lifeline_read,)) as pool:
+                pending = {pool.submit(run_job, scenario_doc, job, job.key in trajectory_keys)
+                           for job in jobs[start:start + per_round]}
+                try:
+                    while pending:
+                        done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                        for future in done:
+                            on_done(future.result())
+                except BaseException:
+                    # Closing the lifeline stops every worker now, mid-trial: the pool's
+                    # shutdown then has nothing to wait for.
+                    lifeline_write.close()
+                    for future in pending:
+                        future.cancel()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
+    finally:
+        lifeline_write.close()
+        lifeline_read.close()
+
+
+class CampaignInputError(ValueError):
+    """A campaign request that cannot run (the CLI prints it as one line, exit 2)."""
+
+
+def check_scheduler(address: str) -> None:
+    """CampaignInputError unless a Dask scheduler answers at `address`."""
+    _dask_client(address).close()
+
+
+def _dask_client(address: str):
+    from distributed import Client
+
+    try:
+        return Client(address)
+    except OSError as err:  # no scheduler there: the address is the user's input
+        raise CampaignInputError(f"--dask: cannot reach a scheduler at {address}: "
+                                 f"{err}") from None
 
 
 def run_dask(scenario_doc: dict, jobs: list[TrialJob], on_done: Callable[[dict], None],
@@ -204,12 +244,12 @@ def run_dask(scenario_doc: dict, jobs: list[TrialJob], on_done: Callable[[dict],
         raise RuntimeError("--dask needs the cluster extra: pip install 'swarmhive[cluster]'"
                            ) from err
     cluster = None
-    if address == "local":
+    if address != "local":
+        client = _dask_client(address)
+    else:
         cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
                                dashboard_address=None)
         client = Client(cluster)
-    else:
-        client = Client(address)
     try:
         futures = [client.submit(run_job, scenario_doc, job, job.key in trajectory_keys,
                                  pure=False) for job in jobs]
@@ -230,7 +270,10 @@ def run_campaign(scenario: Scenario, methods: list[str], speeds: list[float], tr
 
     out_dir.mkdir(parents=True, exist_ok=True)
     jobs = plan_jobs(methods, speeds, trials, seed, faults)
-    finished = load_finished(out_dir) if resume else []
+    finished: list[dict] = []
+    if resume:  # checked by the caller (run_campaign.CampaignRequest.check_folder)
+        finished, whole_bytes = read_trials(out_dir)
+        cut_torn_tail(out_dir, whole_bytes)  # the next record must start its own line
     if not resume and (out_dir / TRIALS_FILE).exists():
         (out_dir / TRIALS_FILE).unlink()
     done_keys = {job_key(r) for r in finished}

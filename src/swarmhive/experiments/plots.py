@@ -60,7 +60,8 @@ def plot_touchdowns(ax, record: dict, pad_radius_m: float) -> None:
     ax.set_xlabel("platform x (m, forward)")
     ax.set_ylabel("platform y (m, left)")
     ax.set_title("touchdown on the pad (+ slot, 15 cm circle)")
-    ax.legend(fontsize=7, loc="lower left")
+    if any(drone["touchdown_xy"] is not None for drone in record["drones"]):
+        ax.legend(fontsize=7, loc="lower left")  # no touchdown: no legend (and no warning)
 
 
 def plot_trial(recording, record: dict, scenario, out_path: Path) -> None:

@@ -2,11 +2,14 @@
 
 `run_trial` returns the trial record (the `trial.json` contract, swarmhive/schemas) and, when
 asked, the recorded trajectories for plots and the MCAP flight log. The flight itself is the
-one flight loop (mission.runner.fly), scored with the simulator's truth.
+one flight loop (mission.runner.fly), scored with the simulator's truth. A randomized
+scenario's world (config.randomize) is drawn here, from the trial's own seed, so the draw is
+the same whichever process or executor flies the trial.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,9 +40,10 @@ class TrialRecording:
 
 
 def start_positions(scenario: Scenario, rng: np.random.Generator):
-    """Where the swarm rests at t=0: on the floor, behind the robot, in a line across it.
+    """Where the swarm rests at t=0: on the floor, in a line across the direction to the robot,
+    at the start's bearing from it (behind it by default).
 
-    The leader sits in the middle of the line; the distance behind the robot is drawn per trial
+    The leader sits in the middle of the line; the distance from the robot is drawn per trial
     (the paper: up to 4 m), with a lateral jitter of the whole line.
     """
     start = scenario.start
@@ -56,7 +60,9 @@ def start_positions(scenario: Scenario, rng: np.random.Generator):
         rank = k // 2 + 1
         offsets[i] = rank * start.spacing_m * (1 if k % 2 == 0 else -1)
         k += 1
-    positions = np.column_stack([np.full(n, -distance), lateral + offsets, np.zeros(n)])
+    behind = np.column_stack([np.full(n, -distance), lateral + offsets, np.zeros(n)])
+    # The line laid out behind the robot, turned about it to the start's bearing.
+    positions = behind @ rot_z(start.bearing_rad - np.pi).T
     return positions, np.zeros(n)
 
 
@@ -76,13 +82,18 @@ class _Recorder:
 
 
 def run_trial(scenario: Scenario, method: str, seed: int, *, flight_log=None,
-              recording: TrialRecording | None = None, progress=None) -> dict:
+              recording: TrialRecording | None = None, progress=None,
+              extra_sinks: Sequence[FlightSink] = ()) -> dict:
     """Fly one trial. `flight_log` (logs.FlightLog) and `recording` are filled when given;
-    `progress(fraction)` is called as the mission advances."""
+    `progress(fraction)` is called as the mission advances; `extra_sinks` see every tick
+    after the log (e.g. logs.live.RealTimePacer)."""
+    scenario, drawn = scenario.drawn(seed)  # a randomized scenario's world, from the seed
     rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
     positions0, yaws0 = start_positions(scenario, rng)
     frame_sink = flight_log.log_camera_frame if flight_log is not None else None
-    backend = SimBackend(scenario, seed, positions0, yaws0, frame_sink=frame_sink)
+    track_sink = flight_log.log_camera_track if flight_log is not None else None
+    backend = SimBackend(scenario, seed, positions0, yaws0, frame_sink=frame_sink,
+                         track_sink=track_sink)
     gs = GroundStation(scenario.ground_station, method)
     sinks: list[FlightSink] = []
     if recording is not None:
@@ -90,11 +101,45 @@ def run_trial(scenario: Scenario, method: str, seed: int, *, flight_log=None,
     if flight_log is not None:
         sinks.append(GroundStationRecorder(flight_log, scenario, method,
                                            world_poses=lambda: _world_poses(backend.world)))
+    sinks.extend(extra_sinks)
     result = fly(backend, gs, sinks=sinks, truth=backend, settle_s=SETTLE_S, progress=progress)
     record = result.record(scenario.name, method, seed, scenario.robot.path.speed_mps)
     record["frames_rendered"] = backend.frames_rendered
     record["frames_detected"] = backend.frames_detected
+    record.update(_drawn_fields(scenario, drawn))
     return record
+
+
+def drawn_record_fields(scenario: Scenario, seed: int) -> dict:
+    """The `classes` (and, drawn, `drawn`) fields of the trial of `seed` on `scenario`, as
+    run_trial writes them: for the record of a trial that raised, so it can be re-flown."""
+    concrete, drawn = scenario.drawn(seed)
+    return _drawn_fields(concrete, drawn)
+
+
+def _drawn_fields(concrete: Scenario, drawn: dict) -> dict:
+    fields: dict = {"classes": trial_classes(concrete)}
+    if drawn:
+        fields["drawn"] = drawn
+    return fields
+
+
+# Path kinds by class, for tables grouped by the kind of motion the swarm lands on.
+_PATH_CLASSES = {"stationary": "stationary", "line": "line", "arc": "curve", "circle": "curve",
+                 "s_curve": "curve", "stop_and_go": "stop_and_go"}
+
+
+def trial_classes(scenario: Scenario) -> dict:
+    """The classes of a concrete scenario's trial: its path kind, the path's class (a robot at
+    0 m/s is stationary, whatever its path), whether the robot stops for good, and where the
+    swarm starts: behind the robot (bearing within 45 degrees of its tail), ahead of it (within
+    45 degrees of its nose) or beside it."""
+    path, start = scenario.robot.path, scenario.start
+    path_class = "stationary" if path.speed_mps == 0 else _PATH_CLASSES[path.kind]
+    bearing = abs(float(np.angle(np.exp(1j * start.bearing_rad))))  # |wrapped|, 0 to pi
+    where = "ahead" if bearing <= np.pi / 4 else "behind" if bearing >= 3 * np.pi / 4 else "beside"
+    return {"path_kind": path.kind, "path": path_class, "start": where,
+            "stops_for_good": scenario.faults.robot_brake_at_s is not None}
 
 
 def _world_poses(world):

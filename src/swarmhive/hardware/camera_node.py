@@ -26,6 +26,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
+from swarmhive.hardware.zmq_inbox import drain
 from swarmhive.mission.interface import TagDetection
 
 DEFAULT_ADDRESS = "tcp://*:5556"
@@ -135,14 +136,15 @@ class CameraNode:
     @classmethod
     def from_scenario(cls, scenario, frames, address: str = DEFAULT_ADDRESS) -> CameraNode:
         """The paper's pipeline (AprilTag 3 + optical flow) configured from a Scenario."""
-        from swarmhive.vision import Camera, LeaderTracker, TagDetector
+        from swarmhive.vision import Camera, FlowMotionBound, LeaderTracker, TagDetector
 
         camera = Camera.from_spec(scenario.camera)
         detector = TagDetector(camera, tag_size_m=scenario.tag.size_m,
                                tag_ids=(scenario.tag.tag_id,), family=scenario.tag.family,
                                quad_decimate=scenario.vision.quad_decimate,
                                threads=scenario.vision.threads)
-        return cls(frames, LeaderTracker(camera, detector, scenario.vision), address)
+        return cls(frames, LeaderTracker(camera, detector, scenario.vision,
+                                     motion_bound=FlowMotionBound.from_sections(scenario)), address)
 
 
 class DetectionReceiver:
@@ -170,16 +172,11 @@ class DetectionReceiver:
     def poll(self) -> list[TagDetection]:
         """Detections received since the last call (heartbeats only update `last_message_t`)."""
         detections: list[TagDetection] = []
-        while True:
-            try:
-                raw = self.socket.recv(self._zmq.NOBLOCK)
-            except self._zmq.Again:
-                return detections
-            t_arrival = self.clock()
-            offset = self.wall_clock() - t_arrival  # wall time minus backend time, now
+        for raw, t_arrival, to_backend in drain(self.socket, self._zmq, self.clock,
+                                                self.wall_clock):
             try:
                 message = json.loads(raw)
-                t_capture = min(float(message["t_capture"]) - offset, t_arrival)
+                t_capture = to_backend(float(message["t_capture"]))
             except (ValueError, KeyError, TypeError):
                 self.bad_messages += 1
                 continue
@@ -193,6 +190,7 @@ class DetectionReceiver:
                     corners_px=np.asarray(message["corners_px"], float),
                     predicted=bool(message["predicted"]),
                     decision_margin=float(message["decision_margin"])))
+        return detections
 
     def bind_clock(self, clock: Callable[[], float]) -> None:
         """Stamp arrivals with `clock` (s) from now on: the backend binds its own clock."""
@@ -202,40 +200,20 @@ class DetectionReceiver:
         self.socket.close()
 
 
-def main(argv: list[str] | None = None) -> int:
-    """`python -m swarmhive.hardware.camera_node`: run the node on the leader's Pi."""
-    import argparse
-    import sys
-
-    from swarmhive.config import ScenarioError, load_scenario
-
-    parser = argparse.ArgumentParser(prog="python -m swarmhive.hardware.camera_node",
-                                     description="The leader's camera node: frames -> AprilTag "
-                                                 "+ optical flow -> ZeroMQ PUB.")
-    parser.add_argument("--source", default="picamera2",
-                        help="picamera2, an OpenCV device index (0), or a video file to replay")
-    parser.add_argument("--address", default=DEFAULT_ADDRESS, help="ZeroMQ PUB bind address")
-    parser.add_argument("--scenario", default=None, help="scenario YAML (camera, tag, vision)")
-    parser.add_argument("--no-realtime", action="store_true",
-                        help="replay a video file as fast as it is processed")
-    args = parser.parse_args(argv)
+def run_node(scenario, source: str = "picamera2", address: str = DEFAULT_ADDRESS,
+             realtime: bool = True) -> CameraNode:
+    """`swarmhive camera-node`: run the node on the leader's Pi until the frames end (a video
+    file) or Ctrl-C; returns the node, with its counts. `source`: picamera2, an OpenCV device
+    index ("0") or a video file (paced at its frame rate unless not `realtime`)."""
+    if source == "picamera2":
+        frames = picamera2_frames(scenario.camera.width_px, scenario.camera.height_px)
+    else:
+        frames = opencv_frames(int(source) if source.isdigit() else source, realtime=realtime)
+    node = CameraNode.from_scenario(scenario, frames, address)
     try:
-        scenario = load_scenario(args.scenario)
-        if args.source == "picamera2":
-            frames = picamera2_frames(scenario.camera.width_px, scenario.camera.height_px)
-        else:
-            source = int(args.source) if args.source.isdigit() else args.source
-            frames = opencv_frames(source, realtime=not args.no_realtime)
-        node = CameraNode.from_scenario(scenario, frames, args.address)
         node.run()
-    except (ScenarioError, CameraError) as err:
-        print(f"camera_node: error: {err}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
-        return 0
-    print(f"camera_node: {node.frames_processed} frames, {node.detections_sent} detections")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+        pass
+    finally:
+        node.close()
+    return node

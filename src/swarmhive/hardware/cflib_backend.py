@@ -80,6 +80,7 @@ class CflibBackend:
         self.ground_z = np.array([d.initial_position[2] for d in swarm.drones])
         self._frames: deque[MocapFrame] = deque(maxlen=5000)
         self._last_pose: MocapFrame | None = None
+        self._last_sent_pose_t = -np.inf  # capture time of the last pose sent as extpose
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._safety_done = False
@@ -137,6 +138,7 @@ class CflibBackend:
     def advance(self, until_t: float) -> Observations:
         while self.now() < until_t:
             time.sleep(min(0.005, max(0.0, until_t - self.now())))
+        self._take_poses()
         with self._lock:
             frames = list(self._frames)
             self._frames.clear()
@@ -144,8 +146,10 @@ class CflibBackend:
         t = self.now()
         if self._safety_done:
             raise SafetyStop(self.safety.reason)
+        critical = np.array([link.battery_critical(t, self.limits.battery_critical_hold_s)
+                             for link in self.links])
         return Observations(t, frames, [d for d in detections if d.t_arrival <= t],
-                            self.link_ok(t))
+                            self.link_ok(t), critical)
 
     def send(self, command: SwarmCommand) -> None:
         t = self.now()
@@ -230,21 +234,35 @@ class CflibBackend:
                 logger.exception("pump tick failed")
                 self.pump_error = err
 
-    def _pump_once(self) -> None:
-        t = self.now()
-        frames = self.poses.poll() if self.poses is not None else []
-        with self._lock:
-            self._frames.extend(frames)
+    def _take_poses(self) -> None:
+        """Drain the pose source into the mission's queue. Both the pump and the flight loop
+        do: a loop whose process starves the pump thread of the interpreter still sees every
+        frame that arrived, rather than a motion-capture outage that never happened."""
+        if self.poses is None:
+            return
+        with self._lock:  # poll and queue as one: two drainers must not reorder frames
+            frames = self.poses.poll()
             if frames:
+                self._frames.extend(frames)
                 self._last_pose = frames[-1]
                 self.safety.mocap_arrived(frames[-1].t_capture)
+
+    def _pump_once(self) -> None:
+        t = self.now()
+        self._take_poses()
+        with self._lock:
+            newest = self._last_pose
+            if newest is not None and newest.t_capture > self._last_sent_pose_t:
+                self._last_sent_pose_t = newest.t_capture
+            else:
+                newest = None  # already sent (or none yet)
             if self.detections is not None and self.detections.last_message_t is not None:
                 self.safety.detection_arrived(self.detections.last_message_t)
             self.safety.links(t, self.link_ok(t))
-        for frame in frames[-1:]:  # the newest pose is what the estimator needs
-            for i in np.flatnonzero(frame.valid):
-                quaternion = frame.quaternions[i] if self.use_extpose else None
-                self.links[i].send_pose(frame.positions[i], quaternion)
+        if newest is not None:  # the newest pose is what the estimator needs
+            for i in np.flatnonzero(newest.valid):
+                quaternion = newest.quaternions[i] if self.use_extpose else None
+                self.links[i].send_pose(newest.positions[i], quaternion)
         with self._lock:
             positions = self._last_pose.positions if self._last_pose is not None else None
             state = self.safety.check(t, positions)

@@ -21,8 +21,9 @@ from swarmhive.config import Scenario, ScenarioError
 from swarmhive.hardware.camera_node import CameraError, DetectionReceiver
 from swarmhive.hardware.cflib_backend import CflibBackend
 from swarmhive.hardware.dry_run import dry_run
-from swarmhive.hardware.link import LinkError
-from swarmhive.hardware.mocap import MocapError, MotionCaptureSource
+from swarmhive.hardware.link import LinkError, default_toc_cache
+from swarmhive.hardware.mocap import MocapError, MotionCaptureSource, PoseSource
+from swarmhive.hardware.mocap_zmq import ZmqPoseSource
 from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.runner import FlightSink, fly
@@ -45,9 +46,9 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
     poses = receiver = None
     try:
         swarm = _match_scenario(load_swarm_file(crazyflies), scenario)
-        poses = MotionCaptureSource.from_spec(mocap, [d.rigid_body for d in swarm.drones])
+        poses = pose_source_from_spec(mocap, [d.rigid_body for d in swarm.drones])
         receiver = DetectionReceiver(camera) if camera else None
-        backend = CflibBackend(swarm, poses, receiver)
+        backend = CflibBackend(swarm, poses, receiver, rw_cache=default_toc_cache())
     except (SwarmFileError, MocapError, LinkError, CameraError) as err:
         for source in (poses, receiver):
             if source is not None:
@@ -72,6 +73,14 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
         backend.close()
         raise HardwareInputError(str(err)) from None
     return run_hardware_trial(backend, scenario, method, out, tick_sink=tick_sink)
+
+
+def pose_source_from_spec(spec: str, body_names: list[str]) -> PoseSource:
+    """`--mocap`: 'zmq:tcp://HOST:PORT' (a motion-capture bridge, or `swarmhive sitl`) or a
+    motioncapture library system, TYPE:HOST."""
+    if spec.startswith("zmq:"):
+        return ZmqPoseSource(spec.removeprefix("zmq:"), body_names)
+    return MotionCaptureSource.from_spec(spec, body_names)
 
 
 def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:

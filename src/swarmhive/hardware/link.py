@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -26,6 +28,21 @@ LOG_PERIOD_MS = 100  # state and battery log: also the link's heartbeat
 VARIANCE_WINDOW = 10
 VARIANCE_SPREAD_M2 = 1e-3
 
+
+
+def default_toc_cache() -> str | None:
+    """The folder cflib keeps the drones' log and parameter tables in (keyed by the tables' CRC,
+    so a firmware update is never served stale tables): `$SWARMHIVE_TOC_CACHE`, else
+    `$XDG_CACHE_HOME/swarmhive/cflib-toc` (`~/.cache/...`). Without it every connection
+    downloads the full tables, seconds per drone. None when it cannot be made."""
+    folder = os.environ.get("SWARMHIVE_TOC_CACHE") or str(
+        Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "swarmhive"
+        / "cflib-toc")
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return folder
 
 class LinkError(RuntimeError):
     """A Crazyflie could not be reached or set up (one line naming it)."""
@@ -47,6 +64,7 @@ class CrazyflieLink:
         self.last_log_t: float | None = None
         self.position = np.full(3, np.nan)  # onboard estimate, m
         self.vbat_v = math.nan
+        self.vbat_low_since: float | None = None  # clock time it fell under voltage_critical
         self.variances: deque[np.ndarray] = deque(maxlen=VARIANCE_WINDOW)
         self.supervisor_info = 0
         self.armed_sent = False
@@ -93,6 +111,16 @@ class CrazyflieLink:
                                       data["stateEstimate.z"]])
             self.vbat_v = float(data["pm.vbat"])
             self.last_log_t = self.clock()
+            if not self.vbat_v < self.entry.voltage_critical_v:
+                self.vbat_low_since = None
+            elif self.vbat_low_since is None:
+                self.vbat_low_since = self.last_log_t
+
+    def battery_critical(self, t: float, hold_s: float) -> bool:
+        """Under its critical voltage for `hold_s` without a break (a sag under a burst of
+        thrust is brief; a flat battery stays low)."""
+        with self._lock:
+            return self.vbat_low_since is not None and t - self.vbat_low_since >= hold_s
 
     def _on_kalman(self, timestamp, data, config) -> None:
         with self._lock:

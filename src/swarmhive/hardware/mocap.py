@@ -41,7 +41,8 @@ def parse_mocap_spec(spec: str) -> tuple[str, str]:
     """'vicon:192.168.1.10' -> ('vicon', '192.168.1.10'); a bare 'mock' has no host."""
     kind, _, host = spec.partition(":")
     if kind not in MOCAP_TYPES:
-        raise MocapError(f"mocap type {kind!r} unknown; expected one of {', '.join(MOCAP_TYPES)}")
+        raise MocapError(f"mocap type {kind!r} unknown; expected one of "
+                         f"{', '.join(MOCAP_TYPES)}, or zmq:tcp://HOST:PORT")
     return kind, host
 
 

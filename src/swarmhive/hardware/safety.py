@@ -49,6 +49,9 @@ class SafetyLimits:
     link_timeout_s: float = 0.5
     land_speed_mps: float = 0.3  # descent speed of the safety landing
     landed_height_m: float = 0.08  # below this (above the floor), a drone counts as down
+    # A battery under its voltage_critical this long without a break is flat (a sag under a
+    # burst of thrust lasts a fraction of a second): that drone is landed.
+    battery_critical_hold_s: float = 1.0
     # A gap between two checks longer than this is the monitor's own stall (its process frozen
     # or starved): it counts this long only toward a stream's silence (mission.awake_clock).
     max_check_gap_s: float = 0.1

@@ -21,7 +21,7 @@ from mcap.records import Channel, Footer, Message
 from mcap.stream_reader import StreamReader
 
 from swarmhive.config import Scenario, ScenarioError, parse_scenario
-from swarmhive.logs.flight_log import (
+from swarmhive.logs.topics import (
     CONFIG_TOPIC,
     OBSERVATIONS_TOPIC,
     PHASE_TOPIC,

@@ -27,6 +27,8 @@ from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
 from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
 
+_GRAVITY_MPS2 = 9.81  # a cut drone's fall onto the pad
+
 
 @dataclass
 class MissionLog:
@@ -68,7 +70,8 @@ class GroundStation:
         self.planner = ApfPlanner(config.planner, self.radii, yield_weights=weights)
         self.estimator = make_estimator(
             self.method.estimator, config.estimator,
-            finite_difference_velocity=self.method.goal_velocity == "finite_difference")
+            finite_difference_velocity=self.method.goal_velocity == "finite_difference",
+            imm=self.method.imm)
         self.mocap = MocapHistory(self.n)
         self.log = MissionLog()
         # Drones that cannot be flown any more, and the tag's plausibility (mission.health).
@@ -77,7 +80,8 @@ class GroundStation:
                                   + max(config.platform.body_radius_m, config.pad.radius_m)
                                   + float(self.radii.max()),
                                   pad_safe_m=config.pad.radius_m - config.pad.edge_margin_m
-                                  - float(self.radii.max()))
+                                  - float(self.radii.max()),
+                                  surfaces_z=(config.pad.height_m,))
         self.platform_gate = PlatformGate(health, config.platform)
         self.phase = Phase.TAKEOFF
         self.phase_since = 0.0
@@ -171,7 +175,8 @@ class GroundStation:
             if not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
             elif (self._within(positions, mission.landing_threshold_m)
-                  and self._confident(estimate) and self._settled(t, positions)
+                  and self._confident(estimate, 1.0, t, positions)
+                  and self._settled(t, positions)
                   and t - self.last_decoded_fix_t <= mission.descent_fix_max_age_s):
                 self.descent_start_z = positions[:, 2].copy()
                 self._enter(t, Phase.DESCEND, "swarm within landing threshold")
@@ -184,7 +189,8 @@ class GroundStation:
                 self._lose_tag(t, positions)
             elif not committed and not self._within(positions, mission.abort_threshold_m):
                 self._enter(t, Phase.TRACK, "swarm out of threshold: climbing back")
-            elif not committed and not self._confident(estimate, mission.unsure_factor):
+            elif not committed and not self._confident(estimate, mission.unsure_factor, t,
+                                                       positions):
                 self._enter(t, Phase.TRACK, "platform estimate too uncertain: climbing back")
             elif self.cut.all():
                 self._enter(t, Phase.LANDED, "all motors off on the pad")
@@ -247,15 +253,34 @@ class GroundStation:
             return None
         return np.array([(b[0] - a[0]) / mission.velocity_baseline_s for a, b in known])
 
-    def _confident(self, estimate: PlatformEstimate | None, factor: float = 1.0) -> bool:
+    def _confident(self, estimate: PlatformEstimate | None, factor: float = 1.0,
+                   t: float | None = None, positions: np.ndarray | None = None) -> bool:
         """The estimate the swarm aims at now (predicted from the newest fix, its covariance
         grown by the prediction) within the method's confidence bound times `factor`: a track
         whose last fixes are 0.4 s old is not confident, however tight it was then. The phase
-        machine asks only with a fresh estimate."""
+        machine asks only with a fresh estimate. With the method's `confidence_at_touchdown`
+        (and `t`, `positions` given) the estimate judged is the one predicted over the part of
+        the descent no fix will correct (`_time_to_touchdown`)."""
         if not self.method.descend_when_confident:
             return True
         assert estimate is not None
+        if self.method.confidence_at_touchdown and t is not None and positions is not None:
+            estimate = self.estimator.estimate(t + self._time_to_touchdown(positions, estimate))
         return bool(estimate.confident(factor * self.method.confidence_std_m))
+
+    def _time_to_touchdown(self, positions: np.ndarray, estimate: PlatformEstimate) -> float:
+        """Seconds the swarm will fly on a prediction no fix corrects: from the commit height
+        (or the highest live drone, when lower) down to the cut at mission.descent_rate_mps,
+        then the free fall onto the pad. Above the commit height fresh fixes keep correcting
+        the goals, and a lost tag or a manoeuvre there climbs the swarm back."""
+        mission = self.config.mission
+        live = ~self.cut
+        if not live.any():
+            return 0.0
+        above = min(float(np.max(positions[live, 2])) - self._pad_z(estimate),
+                    mission.commit_height_m)
+        descent = max(above - mission.touchdown_height_m, 0.0) / mission.descent_rate_mps
+        return descent + float(np.sqrt(2.0 * mission.touchdown_height_m / _GRAVITY_MPS2))
 
     # --- goals -----------------------------------------------------------------------------
 
@@ -331,7 +356,7 @@ class GroundStation:
         platform_xy = None if e is None else e.position[:2]
         platform_v = None if e is None or e.velocity is None else e.velocity[:2]
         newly = self.health.update(t, self.mocap.last_seen, positions, obs.link_ok, ~self.cut,
-                                   platform_xy, platform_v)
+                                   platform_xy, platform_v, obs.battery_critical)
         if not newly:
             return
         self.cut[newly] = True
@@ -535,4 +560,4 @@ class GroundStation:
         if self.home is None:
             return True
         assert self._last_t is not None  # tick() sets it before home
-        return self.health.all_down(self._last_t, self.home[:, 2])
+        return self.health.all_down(self._last_t, self.home[:, 2], self.mocap.positions)

@@ -8,8 +8,9 @@ Three gates, each on what reaches the ground station only:
   is marked invalid; so is a pose repeated bit for bit for `frozen_frames` frames (a frozen
   stream re-sent as new: a real system's noise never repeats a pose) while the drone is told to
   be elsewhere (with a declared noiseless mocap, more than `frozen_setpoint_gap_m` away).
-- Staleness and links (`update`): a drone whose last valid pose is older than `mocap_stale_s`,
-  or whose radio link has been down for `link_failsafe_s`, is retired for good; so is a drone whose
+- Staleness, links and batteries (`update`): a drone whose last valid pose is older than
+  `mocap_stale_s`, whose radio link has been down for `link_failsafe_s`, or whose battery the
+  backend reports flat, is retired for good; so is a drone whose
   pose failed the plausibility gate (after a swap, the time-scaled bound would soon accept the
   other body's track: once mocap has lied about a drone, its identity is not trusted again).
 - Tag plausibility (`PlatformGate`): a platform measurement that jumps farther, or turns more,
@@ -23,11 +24,13 @@ disc (`keep_out_m` from the pad's last estimate) at its height; then a setpoint 
 at `blind_descent_mps`, and its motors are cut once that descent has had time to reach the
 floor. The mission is not over while a drone that is not retired cannot hear its commands (a
 cut sent during a short link loss).
-A drone whose link is lost cannot hear any of this: its onboard watchdog holds it at its last
-position setpoint, and its failsafe lands it straight down from there after `link_failsafe_s`
-(the firmware the simulator models, config.FirmwareSpec); the others avoid it there. A drone retired
-over a moving pad hovers until the robot has passed (predicted from the pad's estimate), then
-descends: landing in place, it came down on the rim of a pad sliding away.
+A drone whose link is lost cannot hear any of this: its own firmware decides what it does (a
+stock Crazyflie levels out, coasts and stops its motors after 2 s; other firmware may land it).
+While motion capture still sees it, nothing about that firmware is assumed: the others avoid
+it where it is tracked, and it is down once it has rested on the floor or the pad's surface.
+Unseen, the blind-landing model above stands in for it. A drone retired over a moving pad
+hovers until the robot has passed (predicted from the pad's estimate), then descends: landing
+in place, it came down on the rim of a pad sliding away.
 
 Every threshold is a field of `config.HealthSpec`, in the ground station's configuration.
 """
@@ -61,6 +64,7 @@ class SwarmHealth:
     spec: HealthSpec
     keep_out_m: float = 0.0  # radius around the pad's centre where no drone lands blind
     pad_safe_m: float = 0.0  # ... except within this of the centre: over the pad, it lands there
+    surfaces_z: tuple[float, ...] = ()  # heights (m) a drone can rest on besides its floor
     retired: np.ndarray = field(init=False)
     retirements: dict[int, Retirement] = field(init=False, default_factory=dict)
     mocap_rejected: int = 0
@@ -79,6 +83,7 @@ class SwarmHealth:
         self._awake = AwakeClock(self.spec.max_tick_gap_s)
         self._last_seen = np.full(self.n, -np.inf)
         self._frozen_at_seen = np.zeros(self.n)
+        self._resting_since = np.full(self.n, np.nan)  # slower than resting_speed_mps since
 
     # --- gates ------------------------------------------------------------------------------
 
@@ -130,9 +135,11 @@ class SwarmHealth:
     def update(self, t: float, last_seen: np.ndarray, positions: np.ndarray,
                link_ok: np.ndarray | None, watch: np.ndarray,
                platform_xy: np.ndarray | None = None,
-               platform_velocity_xy: np.ndarray | None = None) -> list[int]:
-        """Retire watched drones whose pose is stale or implausible or whose link is lost;
-        returns the newly retired indices. `last_seen` (N,) capture times, `positions` (N, 3)
+               platform_velocity_xy: np.ndarray | None = None,
+               battery_critical: np.ndarray | None = None) -> list[int]:
+        """Retire watched drones whose pose is stale or implausible, whose link is lost or
+        whose battery is flat (`battery_critical` (N,) bool, None: not known); returns the
+        newly retired indices. `last_seen` (N,) capture times, `positions` (N, 3)
         last known, `platform_xy` (2,) the pad's last estimated centre (None: unknown) and
         `platform_velocity_xy` (2,) m/s its estimated velocity (None: static)."""
         if link_ok is None:
@@ -143,6 +150,9 @@ class SwarmHealth:
                                                         self._link_lost_since), np.nan)
         spec = self.spec
         self._awake.tick(t)
+        resting = np.linalg.norm(self._accepted_v, axis=1) < spec.resting_speed_mps
+        self._resting_since = np.where(resting, np.where(np.isnan(self._resting_since), t,
+                                                         self._resting_since), np.nan)
         seen_anew = last_seen > self._last_seen
         self._frozen_at_seen[seen_anew] = self._awake.frozen_s
         self._last_seen = np.maximum(self._last_seen, last_seen)
@@ -151,11 +161,14 @@ class SwarmHealth:
         stale = ((t - last_seen > spec.mocap_stale_s)
                  & (self._awake.silence(t, last_seen, self._frozen_at_seen) > spec.mocap_stale_s))
         silent = lost & (t - self._link_lost_since >= spec.link_failsafe_s)
-        newly = watch & ~self.retired & (stale | silent | self._jumped | self._frozen)
+        flat = (np.zeros(self.n, dtype=bool) if battery_critical is None
+                else np.asarray(battery_critical, bool))
+        newly = watch & ~self.retired & (stale | silent | self._jumped | self._frozen | flat)
         for i in np.flatnonzero(newly):
             reason = ("motion capture jump" if self._jumped[i] else
                       "motion capture frozen" if self._frozen[i] else
-                      "motion capture stale" if stale[i] else "radio link lost")
+                      "motion capture stale" if stale[i] else
+                      "radio link lost" if silent[i] else "battery critical")
             # Where it was told to be, not where mocap last put it: the drone is tracking that
             # setpoint, and a frozen or swapped pose may be off by the planner's lead.
             last = positions[i] if self._setpoints is None else self._setpoints[i]
@@ -207,24 +220,41 @@ class SwarmHealth:
         down = elapsed > (r.position[2] - floor_z) / rate + self.spec.blind_settle_s
         return z, down
 
+    def _watched(self, i: int, t: float) -> bool:
+        """Retired for its link only, and still seen by motion capture we trust."""
+        return (self.retirements[i].reason == "radio link lost"
+                and not (self._jumped[i] or self._frozen[i])
+                and t - self._last_seen[i] <= self.spec.mocap_stale_s)
+
+    def _rested(self, i: int, t: float, z: float, floor_z: float) -> bool:
+        heights = np.array([floor_z, *self.surfaces_z])
+        return (float(np.min(np.abs(z - heights))) <= self.spec.resting_height_m
+                and t - self._resting_since[i] >= self.spec.blind_settle_s)
+
     def believed_positions(self, t: float, positions: np.ndarray) -> np.ndarray:
         """`positions` (N, 3) with each retired drone where its blind landing puts it now: the
-        obstacle the others avoid (its mocap is lost, stale, frozen or another body's)."""
+        obstacle the others avoid (its mocap is lost, stale, frozen or another body's). A deaf
+        drone motion capture still sees stays where it is seen."""
         if not self.retirements:
             return positions
         believed = positions.copy()
         for i, r in self.retirements.items():
+            if self._watched(i, t):
+                continue
             share = min(1.0, (t - r.t) / r.move_s) if r.move_s > 0 else 1.0
             believed[i, :2] = r.position[:2] + share * (r.spot - r.position[:2])
             believed[i, 2] = max(0.0, r.position[2]
                                  - self.spec.blind_descent_mps * max(0.0, t - r.t - r.move_s))
         return believed
 
-    def all_down(self, t: float, floor_z: np.ndarray) -> bool:
-        """Every retired drone down and cut, and every other one within reach of its commands."""
+    def all_down(self, t: float, floor_z: np.ndarray, positions: np.ndarray) -> bool:
+        """Every retired drone down and cut, and every other one within reach of its commands.
+        `positions` (N, 3): where motion capture last saw each drone."""
         if (self.unreachable & ~self.retired).any():
             return False
-        return all(self._descent(i, t, float(floor_z[i]))[1] for i in self.retirements)
+        return all(self._rested(i, t, float(positions[i, 2]), float(floor_z[i]))
+                   if self._watched(i, t) else self._descent(i, t, float(floor_z[i]))[1]
+                   for i in self.retirements)
 
     def override(self, command: SwarmCommand, floor_z: np.ndarray) -> SwarmCommand:
         """The command with every retired drone landing blind in place, then cut."""

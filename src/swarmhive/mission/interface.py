@@ -70,6 +70,8 @@ class Observations:
     mocap: list[MocapFrame] = field(default_factory=list)
     detections: list[TagDetection] = field(default_factory=list)
     link_ok: np.ndarray | None = None  # (N,) bool: radio link to each drone alive
+    # (N,) bool: the drone's battery has stayed under its critical voltage (None: not known)
+    battery_critical: np.ndarray | None = None
 
 
 class Mode(IntEnum):
@@ -83,6 +85,13 @@ class Mode(IntEnum):
     # commander watchdog does after 0.5 s without a setpoint (commander.c). No ground station
     # sends it; the simulated firmware does (sim.onboard).
     LEVEL = 4
+    # Setpoints of a stock Crazyflie's generic commander that no SwarmHive ground station
+    # sends, flown by the simulated firmware (sim.crtp.commander) for other tools' scripts:
+    VELOCITY = 5  # track the velocity (world frame) on all three axes, and yaw
+    HOVER = 6  # track the horizontal velocity (world frame), hold the height at z, and yaw
+    # Tilt given as the horizontal acceleration it makes in hover (the acceleration's x, y),
+    # height held at z, and yaw: the firmware's roll / pitch angle setpoints (zDistance).
+    ATTITUDE = 7
 
 
 @dataclass(frozen=True)

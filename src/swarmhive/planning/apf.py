@@ -25,7 +25,8 @@ and eta shrinks with it as (d0_ij / d0)^4, which makes the pair's field a scaled
 paper's with the same stiffness at the zone's edge: without it a 1 mm drift into a 3 cm zone
 would command over 2 m/s. Safety near such a pair is the braking cap's job (ApfPlanner).
 
-Pairs: all i < j (filtered by distance) up to `DENSE_PAIR_LIMIT` agents, else a cKDTree query
+Pairs: all i < j (filtered by distance) up to `DENSE_PAIR_LIMIT` agents (a plain loop up to
+`SMALL_PAIR_LIMIT`, numpy above), else a cKDTree query
 within the cut-off; farther pairs contribute exactly nothing: O(N) for a sparse swarm.
 """
 
@@ -41,6 +42,7 @@ from swarmhive.config import PlannerSpec
 from swarmhive.planning import failure_modes as fm
 
 DENSE_PAIR_LIMIT = 50  # agents; measured cross-over of triu pairs vs a KD-tree (bench_planning)
+SMALL_PAIR_LIMIT = 8  # agents; up to here a plain loop over the pairs beats numpy's call costs
 # Clearances below this (m) are treated as this: bodies already touching get the largest push
 # the field can give instead of a division by zero.
 RHO_FLOOR_M = 1e-3
@@ -69,22 +71,47 @@ def _dense_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
 def candidate_pairs(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     """Index pairs (i, j), i < j, that may lie within `cutoff_m` in the stretched metric."""
     n = len(points)
+    if n <= SMALL_PAIR_LIMIT:
+        return _near_pairs_loop(points, cutoff_m, scale)
     if n <= DENSE_PAIR_LIMIT:
-        i, j = _dense_pairs(n)
-        # Keep only pairs that can interact, so everything downstream is O(close pairs).
-        near = np.einsum("pk,pk->p", *(2 * [(points[i] - points[j]) * scale])) <= cutoff_m**2
-        return i[near], j[near]
+        return _near_pairs_dense(points, cutoff_m, scale)
     found = cKDTree(points * scale).query_pairs(cutoff_m, output_type="ndarray")
     if len(found) == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
     return found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
 
 
+def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
+    i, j = _dense_pairs(len(points))
+    # Keep only pairs that can interact, so everything downstream is O(close pairs).
+    offset = (points.take(i, axis=0) - points.take(j, axis=0)) * scale
+    near = np.einsum("pk,pk->p", offset, offset) <= cutoff_m**2
+    return i[near], j[near]
+
+
+def _near_pairs_loop(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
+    """_near_pairs_dense in plain arithmetic, for the few agents where numpy's fixed cost per
+    call is most of the work: the same products and sums in the same order, the same pairs."""
+    rows = np.asarray(points, dtype=float).tolist()
+    sx, sy, sz = np.asarray(scale, dtype=float).tolist()
+    limit = cutoff_m**2
+    near_i, near_j = [], []
+    for a, (xa, ya, za) in enumerate(rows):
+        for b in range(a + 1, len(rows)):
+            xb, yb, zb = rows[b]
+            dx, dy, dz = (xa - xb) * sx, (ya - yb) * sy, (za - zb) * sz
+            if dx * dx + dy * dy + dz * dz <= limit:
+                near_i.append(a)
+                near_j.append(b)
+    return np.array(near_i, dtype=np.intp), np.array(near_j, dtype=np.intp)
+
+
 def pair_geometry(
     positions: np.ndarray, radii: np.ndarray, pairs: tuple, scale: np.ndarray
 ) -> PairGeometry:
     i, j = pairs
-    offset = positions[i] - positions[j]
+    # ndarray.take: the same rows as positions[i], at a fraction of fancy indexing's cost.
+    offset = positions.take(i, axis=0) - positions.take(j, axis=0)
     scaled = offset * scale
     distance = fm.row_norm(scaled)
     # Coincident centres have no direction: push i along +x, deterministic and symmetric.

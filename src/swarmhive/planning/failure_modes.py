@@ -31,6 +31,7 @@ _SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dea
 # cannot, stalls near 1), and never beyond _MAX_PASSES in all.
 _PASS_CONTRACTION = 0.9
 _MAX_PASSES = 64
+_AXES = np.arange(3)
 
 
 def row_norm(vectors: np.ndarray) -> np.ndarray:
@@ -151,11 +152,18 @@ def cap_closing_speed(
     # pair that touches no changed agent keeps the velocities it was checked with.
     speed = row_norm(v)
     work = np.flatnonzero((movable[i] | movable[j]) & (speed[i] + speed[j] > limit))
+    if not len(work):
+        return v
+    # Per pair and fixed over the passes: each pass only gathers them (elementwise, so the
+    # same numbers as computing them for the violated pairs of each pass).
+    grad_sq_all = np.maximum(np.einsum("pk,pk->p", grad, grad), _TINY)
+    share_i_all, share_j_all = yield_shares(i, j, movable, yield_weights)
     changed_any = np.zeros(n, dtype=bool)
     largest = []  # the largest excess before each pass (pairs outside `work` are within limit)
     for pass_ in range(max(iterations, _MAX_PASSES)):
         wi, wj = i[work], j[work]
-        excess = -np.einsum("pk,pk->p", grad[work], v[wi] - v[wj]) - limit[work]
+        excess = (-np.einsum("pk,pk->p", grad.take(work, axis=0),
+                             v.take(wi, axis=0) - v.take(wj, axis=0)) - limit[work])
         violated = excess > 1e-12
         if not violated.any():
             break
@@ -165,11 +173,9 @@ def cap_closing_speed(
             break  # close enough for the check below, or a squeeze: the fallback's
         k = work[violated]
         ki, kj = i[k], j[k]
-        grad_sq = np.maximum(np.einsum("pk,pk->p", grad[k], grad[k]), _TINY)
-        push = (excess[violated] / grad_sq)[:, None] * grad[k]
-        share_i, share_j = yield_shares(ki, kj, movable, yield_weights)
-        v += scatter_rows(ki, push * share_i[:, None], n)
-        v -= scatter_rows(kj, push * share_j[:, None], n)
+        push = (excess[violated] / grad_sq_all[k])[:, None] * grad.take(k, axis=0)
+        v += scatter_rows(ki, push * share_i_all[k, None], n)
+        v -= scatter_rows(kj, push * share_j_all[k, None], n)
         changed = np.zeros(n, dtype=bool)
         changed[ki] = changed[kj] = True
         changed_any |= changed
@@ -189,7 +195,8 @@ def cap_closing_speed(
     members = None
     for round_ in range(n + _SLIDE_ROUNDS):
         ci, cj = i[check], j[check]
-        closing = -np.einsum("pk,pk->p", grad[check], v[ci] - v[cj])
+        closing = -np.einsum("pk,pk->p", grad.take(check, axis=0),
+                             v.take(ci, axis=0) - v.take(cj, axis=0))
         bad = check[closing > limit[check] + _CLOSING_TOLERANCE_MPS]
         bad = bad[movable[i[bad]] | movable[j[bad]]]
         if not len(bad):
@@ -274,5 +281,5 @@ def escape_direction(attraction: np.ndarray) -> np.ndarray:
 
 def scatter_rows(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
     """Sum rows of values (P,3) into (n,3) by index (P,): np.add.at, but with bincount's speed."""
-    flat = (3 * index[:, None] + np.arange(3)).ravel()
+    flat = (3 * index[:, None] + _AXES).ravel()
     return np.bincount(flat, weights=values.ravel(), minlength=3 * n).reshape(n, 3)

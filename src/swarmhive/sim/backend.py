@@ -28,9 +28,12 @@ from swarmhive.sim.faults import FaultInjector
 from swarmhive.sim.onboard import LinkWatchdog
 from swarmhive.sim.render import FrameRenderer, LeaderState
 from swarmhive.sim.world import World
-from swarmhive.vision import Camera, LeaderTracker, PiLatencyModel, TagDetector
+from swarmhive.vision import Camera, FlowMotionBound, LeaderTracker, PiLatencyModel, TagDetector
+from swarmhive.vision.tracker import TrackResult
 
 FrameSink = Callable[[float, np.ndarray], None]
+# (capture time s, the tracker's result or None, the region searched or None: whole frame)
+TrackSink = Callable[[float, TrackResult | None, tuple[int, int, int, int] | None], None]
 TIME_EPS = 1e-9  # s, as World.step_to
 
 
@@ -38,7 +41,8 @@ class SimBackend:
     """The simulated world behind the Backend interface. Reproducible from `seed`."""
 
     def __init__(self, scenario: Scenario, seed: int, start_positions: np.ndarray,
-                 start_yaws: np.ndarray, frame_sink: FrameSink | None = None):
+                 start_yaws: np.ndarray, frame_sink: FrameSink | None = None,
+                 track_sink: TrackSink | None = None):
         self.scenario = scenario
         streams = np.random.SeedSequence(seed).spawn(5)
         world_rng, render_rng, latency_rng, fault_rng, link_rng = (
@@ -52,7 +56,8 @@ class SimBackend:
                                tag_ids=(scenario.tag.tag_id,), family=scenario.tag.family,
                                quad_decimate=scenario.vision.quad_decimate,
                                threads=scenario.vision.threads)
-        self.tracker = LeaderTracker(camera, detector, scenario.vision)
+        self.tracker = LeaderTracker(camera, detector, scenario.vision,
+                                     motion_bound=FlowMotionBound.from_sections(scenario))
         self.latency = PiLatencyModel(scenario.vision.latency, latency_rng)
         self.faults = FaultInjector(scenario.faults, fault_rng, len(self.drone_names),
                                     self.leader)
@@ -66,6 +71,7 @@ class SimBackend:
         self._sequence = 0
         self._held: list[np.ndarray] | None = None
         self.frame_sink = frame_sink
+        self.track_sink = track_sink
         self.frames_rendered = 0
         self.frames_detected = 0
         self._last_reached = np.zeros(len(self.drone_names))  # last setpoint received, s
@@ -149,6 +155,8 @@ class SimBackend:
             self.frame_sink(t_capture, image)
         tracking = self.tracker.tracking  # the mode this frame is processed in
         result = self.tracker.process(image, t_capture)
+        if self.track_sink is not None:
+            self.track_sink(t_capture, result, self.tracker.last_roi)
         compute_s = self.latency.sample_compute(tracking) + self.faults.latency_spike()
         self._pi_busy_until = ready_t + compute_s
         if result is None:

@@ -13,6 +13,10 @@ Setpoints (as the ground station streams them, `mission.interface.Mode`): FULL_S
 position, velocity and acceleration feed-forward and yaw; POSITION tracks position and yaw;
 IDLE is disarmed (motors stopped, integrators reset); CUT stops the motors at once and latches
 until the drone is sent IDLE (the firmware's emergency stop also needs a reset).
+The generic commander's other setpoints (sim.crtp.commander): VELOCITY tracks the velocity on
+all three axes and HOVER on x and y with the height held, as the firmware's `modeVelocity`
+axes do (the position error does not act on them, the velocity loop tracks the setpoint);
+ATTITUDE tilts the thrust as a roll / pitch setpoint does, with the height held.
 """
 
 from __future__ import annotations
@@ -91,6 +95,10 @@ class OnboardController:
         self.modes = np.full(n, int(Mode.IDLE))
         self._level = np.zeros(n, dtype=bool)
         self._any_level = False
+        self._velocity_axes = np.zeros((3, n), dtype=bool)  # axes whose velocity is tracked
+        self._any_velocity = False
+        self._attitude = np.zeros(n, dtype=bool)
+        self._any_attitude = False
         self.cut_latched = np.zeros(n, dtype=bool)
         self.disabled = np.zeros(n, dtype=bool)  # broken (crashed): motors never run again
         self.armed = np.zeros(n, dtype=bool)
@@ -130,23 +138,41 @@ class OnboardController:
 
     def set_setpoints(self, modes: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
                       accelerations: np.ndarray, yaws: np.ndarray) -> None:
-        """Hold these setpoints until the next call. POSITION ignores velocity/acceleration."""
+        """Hold these setpoints until the next call. POSITION ignores velocity/acceleration;
+        VELOCITY and HOVER use the velocity (and HOVER the position's z); ATTITUDE the
+        acceleration's x, y (the tilt) and the position's z."""
         modes = np.asarray(modes, dtype=int)
         self.cut_latched |= modes == Mode.CUT
         self.cut_latched &= modes != Mode.IDLE
         full = modes == Mode.FULL_STATE
+        velocity = (modes == Mode.VELOCITY) | (modes == Mode.HOVER)
+        attitude = modes == Mode.ATTITUDE
         self._target_p[...] = np.asarray(positions, dtype=float).T
-        self._target_v[...] = np.where(full, np.asarray(velocities, dtype=float).T, 0.0)
-        self._target_a[...] = np.where(full, np.asarray(accelerations, dtype=float).T, 0.0)
+        self._target_v[...] = np.where(full | velocity, np.asarray(velocities, dtype=float).T,
+                                       0.0)
+        self._target_a[...] = np.where(full | attitude,
+                                       np.asarray(accelerations, dtype=float).T, 0.0)
         self._target_yaw[...] = yaws
         self._level = modes == Mode.LEVEL
         self._any_level = bool(self._level.any())
+        self._velocity_axes[0:2] = velocity
+        self._velocity_axes[2] = modes == Mode.VELOCITY
+        self._any_velocity = bool(velocity.any())
+        self._attitude = attitude
+        self._any_attitude = bool(attitude.any())
         armed = ((modes == Mode.FULL_STATE) | (modes == Mode.POSITION) | self._level)
+        armed |= velocity | attitude
         armed &= ~self.cut_latched
         armed &= ~self.disabled
         newly = armed & ~self.armed
         self.pos_integral[:, newly] = 0.0
         self.vel_integral[:, newly] = 0.0
+        if self._any_velocity or self._any_attitude:
+            # No position integral where the position does not act, and no horizontal
+            # velocity integral under a tilt setpoint: none winds up for the next setpoint.
+            self.pos_integral[self._velocity_axes] = 0.0
+            self.pos_integral[0:2, attitude] = 0.0
+            self.vel_integral[0:2, attitude] = 0.0
         self.armed = armed
         self._rotor_max_sq_armed = np.where(armed, self.rotor_max_sq, 0.0)
         self.modes = modes
@@ -165,9 +191,13 @@ class OnboardController:
         dt, v_cmd, f, work = self.position_dt, self._v_cmd, self._f, self._work
         error = np.subtract(self._target_p, positions, out=self._pos_error)
         np.multiply(self.kp_pos, error, out=v_cmd)
+        if self._any_velocity:  # velocity-tracked axes: the setpoint is the velocity command
+            v_cmd[self._velocity_axes] = 0.0
         v_cmd += self._target_v
         if self._use_pos_integral:
             self.pos_integral += error * dt
+            if self._any_velocity:
+                self.pos_integral[self._velocity_axes] = 0.0
             np.minimum(self.pos_integral, self.pos_integral_limit, out=self.pos_integral)
             np.maximum(self.pos_integral, -self.pos_integral_limit, out=self.pos_integral)
             v_cmd += self.ki_pos * self.pos_integral
@@ -191,6 +221,9 @@ class OnboardController:
         f_xy, f_z = self._f_xy, self._f_z
         f_z += GRAVITY
         np.maximum(f_z, 0.2 * GRAVITY, out=f_z)
+        if self._any_attitude:  # the tilt asked for, whatever the height loop's thrust
+            att = self._attitude
+            f[0:2, att] = self._target_a[0:2, att] * (f_z[att] / GRAVITY)
         # Tilt limit: shorten the horizontal part so the thrust stays within max tilt.
         np.hypot(f[0], f[1], out=limit)
         np.maximum(limit, 1e-9, out=limit)

@@ -18,6 +18,7 @@ camera frame as OpenCV; the tag's pose on the platform from `swarmhive.vision.ta
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -79,6 +80,26 @@ def _tileable_texture(rng: np.random.Generator, shape: tuple[int, int], mean: fl
     return np.clip(mean + std * field, 0, 255).astype(np.uint8)
 
 
+@lru_cache(maxsize=4)
+def _scene_textures(width: int, height: int, fx: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """(floor texture, background panorama, panorama width px) for a camera of this size and
+    focal length (px). Scene assets are fixed, not random draws of a trial: a fixed seed makes
+    them the same in every trial, so they take nothing from the trial's generator, and a
+    process that flies many trials (a campaign worker) builds them once. Read-only arrays."""
+    assets = np.random.default_rng(20240611)
+    floor = _tileable_texture(assets, (_FLOOR_TEXELS, _FLOOR_TEXELS), 105.0, 28.0, 0.08)
+    # Background: a cylindrical panorama, one turn of yaw wide, 3 frames high, drawn at a
+    # quarter of the resolution (it is smooth) and wrapped by one frame width.
+    pan_width = 4 * int(np.ceil(2 * np.pi * fx / 4))
+    coarse = _tileable_texture(assets, (3 * height // 4, pan_width // 4), 140.0, 25.0, 0.08)
+    panorama = cv2.resize(coarse, (pan_width, 3 * height // 4 * 4),
+                          interpolation=cv2.INTER_LINEAR)
+    panorama = np.hstack([panorama, panorama[:, :width]])
+    floor.flags.writeable = False
+    panorama.flags.writeable = False
+    return floor, panorama, pan_width
+
+
 def _clip_near(polygon: np.ndarray) -> np.ndarray:
     """Sutherland-Hodgman clip of a camera-frame polygon (n, 3) to z >= near."""
     inside = polygon[:, 2] >= _NEAR_M
@@ -127,19 +148,8 @@ class FrameRenderer:
         self.gain = scenario.camera.exposure_s / _REFERENCE_EXPOSURE_S
         cam = self.camera
         self._size = (cam.width, cam.height)
-        # Scene assets are fixed, not random draws of a trial: a fixed seed makes them the
-        # same in every trial, so they take nothing from the trial's generator.
-        assets = np.random.default_rng(20240611)
-        self._floor = _tileable_texture(assets, (_FLOOR_TEXELS, _FLOOR_TEXELS), 105.0, 28.0,
-                                        0.08)
-        # Background: a cylindrical panorama, one turn of yaw wide, 3 frames high, drawn at a
-        # quarter of the resolution (it is smooth) and wrapped by one frame width.
-        pan_width = 4 * int(np.ceil(2 * np.pi * cam.fx / 4))
-        coarse = _tileable_texture(assets, (3 * cam.height // 4, pan_width // 4), 140.0, 25.0,
-                                   0.08)
-        panorama = cv2.resize(coarse, (pan_width, 3 * cam.height // 4 * 4),
-                              interpolation=cv2.INTER_LINEAR)
-        self._panorama = np.hstack([panorama, panorama[:, : cam.width]])
+        self._floor, self._panorama, pan_width = _scene_textures(cam.width, cam.height,
+                                                                 float(cam.fx))
         self._pan_width = pan_width
         self._floor_from_texel = np.array(
             [[_FLOOR_TEXEL_M, 0, -0.5 * _FLOOR_TEXELS * _FLOOR_TEXEL_M],
@@ -187,7 +197,7 @@ class FrameRenderer:
         if self._noise_pos is not None:
             return
         shape = (self.camera.height + _NOISE_MARGIN, self.camera.width + _NOISE_MARGIN)
-        noise = np.rint(rng.normal(0.0, self.scenario.camera.noise_std, shape))
+        noise = np.rint(rng.normal(0.0, self.scenario.camera_sensor.noise_std, shape))
         self._noise_pos = np.clip(noise, 0, 255).astype(np.uint8)
         self._noise_neg = np.clip(-noise, 0, 255).astype(np.uint8)
 
@@ -400,11 +410,11 @@ class FrameRenderer:
                                         platform_velocity, platform_yaw_rate,
                                         self.scenario.camera.exposure_s)
             self._blur_region(frame, box, motion)
-        if self.scenario.camera.defocus_sigma_px > 0:
-            cv2.GaussianBlur(frame, (0, 0), self.scenario.camera.defocus_sigma_px, dst=frame)
+        if self.scenario.camera_sensor.defocus_sigma_px > 0:
+            cv2.GaussianBlur(frame, (0, 0), self.scenario.camera_sensor.defocus_sigma_px, dst=frame)
         if self.gain != 1.0:
             cv2.convertScaleAbs(frame, dst=frame, alpha=self.gain)
-        if self.scenario.camera.noise_std > 0:
+        if self.scenario.camera_sensor.noise_std > 0:
             # One offset for both halves of the same signed table: frame + noise, saturated.
             dx, dy = rng.integers(0, _NOISE_MARGIN, size=2)
             h, w = frame.shape

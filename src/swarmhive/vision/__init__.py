@@ -18,7 +18,7 @@ from swarmhive.vision.detector import Detection, TagDetector
 from swarmhive.vision.latency import PiLatencyModel
 from swarmhive.vision.platform import platform_from_detection
 from swarmhive.vision.tags import tag_in_platform
-from swarmhive.vision.tracker import LeaderTracker, TrackResult
+from swarmhive.vision.tracker import FlowMotionBound, LeaderTracker, TrackResult
 
-__all__ = ["Camera", "Detection", "LeaderTracker", "PiLatencyModel", "TagDetector",
-           "TrackResult", "platform_from_detection", "tag_in_platform"]
+__all__ = ["Camera", "Detection", "FlowMotionBound", "LeaderTracker", "PiLatencyModel",
+           "TagDetector", "TrackResult", "platform_from_detection", "tag_in_platform"]

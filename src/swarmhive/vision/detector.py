@@ -2,12 +2,15 @@
 
 Pose: the tag frame as AprilTag (vision/tags.py: x right, y down as seen, z into the tag) in
 the OpenCV camera frame. pupil-apriltags puts pixel centres at half-integers (a corner it
-reports at 100.5 is OpenCV's 100.0); we convert its corners to OpenCV's convention and pass it
-intrinsics in its own convention, so poses and corners agree with `Camera.project`.
+reports at 100.5 is OpenCV's 100.0); we convert its corners to OpenCV's convention, so poses
+and corners agree with `Camera.project`. The pose is always OpenCV's (solvePnP, IPPE for a
+square, refined by Levenberg-Marquardt), never the library's own estimate: that one prints
+"Error, more than one new minima found." on stderr for some views, and the
+detections (ids, corners, margins) do not depend on it.
 
 A detection in a region of interest is expressed in full-frame pixels and its pose computed
-with the full frame's intrinsics (the principal point shifted into the crop), so it is the
-same pose the full frame would give.
+from those corners with the full frame's intrinsics, so it is the same pose the full frame
+would give.
 """
 
 from __future__ import annotations
@@ -121,15 +124,7 @@ class TagDetector:
             if x1 - x0 < 16 or y1 - y0 < 16:
                 return []
             image = np.ascontiguousarray(gray[y0:y1, x0:x1])
-        cam = self.camera
-        # Intrinsics of the crop in AprilTag's pixel convention: same focal lengths, principal
-        # point moved by the crop's offset. Distortion is handled below with solvePnP instead.
-        params = (cam.fx, cam.fy, cam.cx - x0 + _APRILTAG_PIXEL_OFFSET,
-                  cam.cy - y0 + _APRILTAG_PIXEL_OFFSET)
-        use_apriltag_pose = not cam.has_distortion
-        raw = self._detector.detect(image, estimate_tag_pose=use_apriltag_pose,
-                                    camera_params=params if use_apriltag_pose else None,
-                                    tag_size=self.tag_size_m if use_apriltag_pose else None)
+        raw = self._detector.detect(image, estimate_tag_pose=False)
         detections = []
         for found in raw:
             if found.tag_id not in self.tag_ids or found.hamming > self.max_hamming:
@@ -137,11 +132,9 @@ class TagDetector:
             corners = np.asarray(found.corners, dtype=float) - _APRILTAG_PIXEL_OFFSET + [x0, y0]
             if not self._quad_ok(corners):
                 continue
-            if use_apriltag_pose:
-                rotation = np.asarray(found.pose_R, dtype=float)
-                position = np.asarray(found.pose_t, dtype=float).reshape(3)
-            else:
-                rotation, position = self.pose_from_corners(corners)
+            # Full-frame corners with the full frame's intrinsics: the same pose as the full
+            # frame would give, whatever the region of interest.
+            rotation, position = self.pose_from_corners(corners)
             if not self._pose_ok(position, rotation):
                 continue
             detections.append(Detection(int(found.tag_id), corners, position, rotation,

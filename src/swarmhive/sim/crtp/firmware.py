@@ -6,8 +6,13 @@ simulated controller (a `mission.interface.Mode` and a full-state setpoint); `lo
 the log data due. It touches no socket and no world, so it is testable packet by packet.
 
 Modelled as the firmware does (commander.c, crtp_commander_high_level.c, supervisor.c):
-- low-level setpoints (stop, position, full state) take over from the high-level commander;
-  `notify_setpoint_stop` hands control back to it, holding the last setpoint;
+- streamed setpoints (every generic-commander type a stock firmware flies: stop, velocity
+  world, hover, zDistance, position, full state, their legacy forms; see sim.crtp.commander)
+  take over from the high-level commander; `notify_setpoint_stop` hands control back to it,
+  holding where the drone was sent; a yaw rate moves the desired yaw while the setpoint is
+  fresh; raw-thrust setpoints (cppmEmu, altHold, manual, attitude / thrust on port 3), unknown
+  types and malformed packets stop the motors, are counted in `refused` and said once per
+  kind on the drone's console (cflib `cf.console`) and in the log;
 - the commander watchdog on streamed setpoints: the one onboard model of every simulated
   drone (sim.onboard, config.FirmwareSpec), applied by the server over the whole swarm; here
   only the commander's own state follows it (a stock drone's low-level source is off once the
@@ -23,8 +28,10 @@ the Kalman position variances (a scalar Kalman update per axis), which is what c
 
 from __future__ import annotations
 
+import logging
 import math
 import struct
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,8 +39,10 @@ import numpy as np
 from swarmhive.config import FirmwareSpec
 from swarmhive.geometry import wrap_angle
 from swarmhive.mission.interface import Mode
-from swarmhive.sim.crtp import tables, wire
+from swarmhive.sim.crtp import commander, tables, wire
 from swarmhive.sim.high_level import Segment
+
+logger = logging.getLogger(__name__)
 
 INITIAL_POSITION_VARIANCE = (1e4, 1e4, 1.0)  # m^2: stdDevInitialPosition_xy = 100, _z = 1
 ESTOP_WATCHDOG_S = 1.0  # locSrv emergency-stop watchdog timeout (crtp_localization_service.c)
@@ -69,9 +78,11 @@ class SimulatedCrazyflie:
         self.locked = False  # emergency-stopped
         # commander: "off" motors stopped, "low" streamed setpoints, "high" HL commander
         self.source = "off"
-        self.low_mode = Mode.IDLE
-        self.low_setpoint = (np.zeros(3), np.zeros(3), np.zeros(3), 0.0)
+        self.low: commander.Streamed | None = None
         self.last_low_t = -math.inf
+        self.yaw_target = 0.0  # rad: the desired yaw a yaw-rate setpoint moves
+        self._yaw_t = 0.0
+        self.refused: Counter[str] = Counter()  # setpoints not flown, by packet type
         self.segment: Segment | None = None
         self.hold = (np.zeros(3), 0.0)  # HL hold position and yaw when no segment runs
         self.estop_deadline = math.inf  # armed by the first emergency-stop-watchdog packet
@@ -96,9 +107,17 @@ class SimulatedCrazyflie:
         zero = np.zeros(3)
         if self.locked:
             return Mode.CUT, self.state.position.copy(), zero, zero, 0.0
-        if self.source == "low":
-            position, velocity, acceleration, yaw = self.low_setpoint
-            return self.low_mode, position, velocity, acceleration, yaw
+        if self.source == "low" and self.low is not None:
+            if self.low.yaw is None:
+                # The firmware's stabilizer zeroes a stale setpoint's yaw rate (the commander
+                # watchdog's level phase): the yaw stops moving with it.
+                if t - self.last_low_t <= self.firmware.watchdog_level_s:
+                    self.yaw_target = wrap_angle(self.yaw_target
+                                                 + self.low.yaw_rate * (t - self._yaw_t))
+                self._yaw_t = t
+            mode, position, velocity, acceleration, yaw = commander.flown(
+                self.low, self.state.position, self._yaw_now(), self.yaw_target)
+            return mode, position, velocity, acceleration, yaw
         if self.source == "high":
             if self.segment is not None:
                 position, velocity, acceleration, yaw = self.segment.evaluate(t)
@@ -111,6 +130,17 @@ class SimulatedCrazyflie:
     def setpoint_age(self, t: float) -> float:
         """Seconds since the last streamed setpoint while they drive the drone; 0 otherwise."""
         return t - self.last_low_t if self.source == "low" and not self.locked else 0.0
+
+    def _yaw_now(self) -> float:
+        return wire.yaw_from_quaternion(*self.state.quaternion)
+
+    def _commanded_yaw(self, t: float) -> float:
+        """The yaw (rad) the drone is being held to: where a yaw rate starts from."""
+        if self.source == "low" and self.low is not None:
+            return self.yaw_target if self.low.yaw is None else self.low.yaw
+        if self.source == "high":
+            return self.segment.evaluate(t)[3] if self.segment is not None else self.hold[1]
+        return self._yaw_now()
 
     @property
     def flying(self) -> bool:
@@ -263,43 +293,53 @@ class SimulatedCrazyflie:
             self.source = "off"
 
     # --- commanders ---------------------------------------------------------------------------
-    def _accept_low(self, mode: Mode,
-                    setpoint: tuple[np.ndarray, np.ndarray, np.ndarray, float],
-                    t: float) -> None:
+    def _accept_low(self, setpoint: commander.Streamed, t: float) -> None:
         if self.params["stabilizer.stop"]:
             return
-        self.low_mode, self.low_setpoint, self.last_low_t = mode, setpoint, t
+        if setpoint.yaw is None and (self.source != "low" or self.low is None
+                                     or self.low.yaw is not None):
+            self.yaw_target, self._yaw_t = self._commanded_yaw(t), t
+        self.low, self.last_low_t = setpoint, t
         self.source = "low"
         self.segment = None
 
     def _generic(self, channel, payload, t):
-        zero = np.zeros(3)
         if channel == wire.GENERIC_CH_META:
             if payload[0] == wire.META_NOTIFY_SETPOINT_STOP and self.source == "low":
-                position, _, _, yaw = self.low_setpoint
+                _, position, _, _, yaw = self.setpoint(t)
                 self.hold, self.source = (position.copy(), yaw), "high"
             return []
-        kind = payload[0]
-        if kind == wire.SETPOINT_STOP:
+        if channel != wire.GENERIC_CH_SETPOINT:
+            return []  # the firmware's generic port has no other channel
+        decoded = commander.decode(payload)
+        if isinstance(decoded, commander.Refused):
+            return self._refuse(decoded)
+        if decoded.mode == Mode.IDLE:  # the stop setpoint
             self.source, self.segment = "off", None
-        elif kind == wire.SETPOINT_POSITION and len(payload) >= 17:
-            x, y, z, yaw_deg = struct.unpack_from("<ffff", payload, 1)
-            self._accept_low(Mode.POSITION, (np.array([x, y, z]), zero, zero,
-                                             math.radians(yaw_deg)), t)
-        elif kind == wire.SETPOINT_FULL_STATE and len(payload) >= 29:
-            fields = struct.unpack_from("<hhhhhhhhhIhhh", payload, 1)
-            mm = np.array(fields[:9], dtype=float) / 1000.0  # mm, mm/s, mm/s^2 on the wire
-            quaternion = wire.decompress_quaternion(fields[9])
-            self._accept_low(Mode.FULL_STATE, (mm[0:3], mm[3:6], mm[6:9],
-                                               wire.yaw_from_quaternion(*quaternion)), t)
+        else:
+            self._accept_low(decoded, t)
         return []
 
     def _rpyt(self, channel, payload, t):
-        # Attitude / thrust setpoints: only the all-zero one cflib sends on close_link (and as
-        # an unlock) is meaningful here; it stops the motors.
+        # Attitude / thrust setpoints (crtp_commander_rpyt.c): the all-zero one cflib sends on
+        # close_link (and as an unlock) stops the motors, as zero thrust does; raw thrust is not
+        # simulated.
         if len(payload) >= 14 and not any(payload):
             self.source = "off" if self.source == "low" else self.source
-        return []
+            return []
+        return self._refuse(commander.Refused(
+            "rpyt", "roll/pitch/yaw-rate/thrust setpoints are not simulated: motors stopped"))
+
+    def _refuse(self, refused: commander.Refused) -> list[bytes]:
+        """Stop the motors on a setpoint this drone does not fly; say so the first time."""
+        self.source, self.segment = "off", None
+        self.refused[refused.kind] += 1
+        if self.refused[refused.kind] > 1:
+            return []
+        logger.warning("%s: %s", self.name, refused.reason)
+        text = f"SIM: {refused.reason}\n".encode()
+        return [wire.packet(wire.PORT_CONSOLE, 0, text[i:i + 30])
+                for i in range(0, len(text), 30)]
 
     def _start_segment(self, kind, target, yaw, duration_s, t):
         if self.params["stabilizer.stop"] or not self.params["commander.enHighLevel"]:
@@ -342,19 +382,20 @@ class SimulatedCrazyflie:
 
     def _localization(self, channel, payload, t):
         if channel == wire.LOC_CH_POSITION and len(payload) >= 12:
-            self._extpos(np.array(struct.unpack_from("<fff", payload)), t)
+            self.external_position(np.array(struct.unpack_from("<fff", payload)), t)
         elif channel == wire.LOC_CH_GENERIC:
             kind = payload[0]
             if kind == wire.LOC_EXT_POSE and len(payload) >= 29:
                 values = struct.unpack_from("<fffffff", payload, 1)
-                self._extpos(np.array(values[:3]), t)
+                self.external_position(np.array(values[:3]), t)
             elif kind == wire.LOC_EMERGENCY_STOP:
                 self._emergency_stop()
             elif kind == wire.LOC_EMERGENCY_STOP_WATCHDOG:
                 self.estop_deadline = t + ESTOP_WATCHDOG_S
         return []
 
-    def _extpos(self, position: np.ndarray, t: float) -> None:
+    def external_position(self, position: np.ndarray, t: float) -> None:
+        """A position measurement (m, world) at t (s): what extpos / extpose carry."""
         r = float(self.params["locSrv.extPosStdDev"]) ** 2
         self.variance = self.variance * r / (self.variance + r)  # scalar Kalman update
         self.last_extpos, self.last_extpos_t = position, t

@@ -4,8 +4,11 @@ One UDP socket per drone at `host:base_port + i` (cflib's UDP driver and CrazySi
 and up). One background thread owns the world: it waits on every socket until the next
 control tick, answers each datagram through that drone's `SimulatedCrazyflie`, and at every
 tick hands the onboard setpoints to the world, steps it to the current wall-clock time and
-sends the log data due. The simulator clock is `time.monotonic() - t0`, so the world runs at
-real time (if a step takes longer than a tick, the next `step_to` catches up).
+sends the log data due. With `mocap_bridge` the server also feeds each drone's estimator the
+world's motion capture, as a lab's mocap bridge streams extpos (valid frames only), so a
+client with no motion capture of its own sees the estimator converge. The simulator clock is
+`time.monotonic() - t0`, so the world runs at real time (if a step takes longer than a tick,
+the next `step_to` catches up).
 
 The world is anything with the `SimWorld` methods below (swarmhive.sim.world.World is one).
 """
@@ -18,6 +21,7 @@ import socket
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from typing import Protocol, cast
 
 import numpy as np
@@ -61,8 +65,9 @@ class CrtpServer:
     def __init__(self, world: SimWorld, n_drones: int, host: str = "127.0.0.1",
                  base_port: int = BASE_PORT, step_s: float = 0.01,
                  vbat_v: float | list[float] = 4.0, t_start: float = 0.0,
-                 firmware: FirmwareSpec | None = None):
+                 firmware: FirmwareSpec | None = None, mocap_bridge: bool = False):
         self.world = world
+        self.mocap_bridge = mocap_bridge
         self.host, self.base_port, self.step_s = host, base_port, step_s
         vbats = vbat_v if isinstance(vbat_v, list) else [vbat_v] * n_drones
         firmware = FirmwareSpec() if firmware is None else firmware
@@ -80,7 +85,11 @@ class CrtpServer:
         self.t_sim_start = t_start
         self.monotonic_at_start = 0.0  # time.monotonic() when the sim clock read t_start
         self.ticks = 0
+        self.max_tick_gap_s = 0.0  # the longest wall time between two ticks (a starved loop)
         self.error: BaseException | None = None
+        # Called on the server thread at the end of every tick, under `lock`, with the sim
+        # time: where a harness publishes the world's motion capture and state.
+        self.tick_listener: Callable[[float], None] | None = None
 
     # --- lifecycle -------------------------------------------------------------------------
     def __enter__(self) -> CrtpServer:
@@ -131,20 +140,26 @@ class CrtpServer:
     def pop_mocap(self) -> list[MocapFrame]:
         """Motion-capture frames the world produced since the last call (sim clock)."""
         frames = []
-        while self._mocap:
-            frames.append(self._mocap.popleft())
-        return frames
+        while True:  # popleft alone is atomic: safe with more than one reader
+            try:
+                frames.append(self._mocap.popleft())
+            except IndexError:
+                return frames
 
     # --- the loop --------------------------------------------------------------------------
     def _run(self) -> None:
-        next_tick = self.sim_time()
+        next_tick = last_tick = self.sim_time()
         try:
             while not self._stop.is_set():
                 timeout = max(0.0, next_tick - self.sim_time())
                 for key, _ in self._selector.select(timeout):  # only sockets are registered
                     self._receive(cast(socket.socket, key.fileobj), key.data)
                 if self.sim_time() >= next_tick:
-                    self._tick(self.sim_time())
+                    now = self.sim_time()
+                    if self.ticks:
+                        self.max_tick_gap_s = max(self.max_tick_gap_s, now - last_tick)
+                    last_tick = now
+                    self._tick(now)
                     next_tick += self.step_s
                     if next_tick < self.sim_time():  # fell behind: skip, don't spin
                         next_tick = self.sim_time() + self.step_s
@@ -191,9 +206,16 @@ class CrtpServer:
                                 resting)
             self.world.set_setpoints(modes, positions, velocities, accelerations, yaws)
             self.world.step_to(t)
-            self._mocap.extend(self.world.pop_mocap())
+            frames = self.world.pop_mocap()
+            if self.mocap_bridge:
+                for frame in frames:
+                    for i in np.flatnonzero(frame.valid):
+                        self.drones[i].external_position(frame.positions[i], frame.t_capture)
+            self._mocap.extend(frames)
             self._sync_states(t)
             self.ticks += 1
+            if self.tick_listener is not None:
+                self.tick_listener(t)
             outgoing = [(i, p) for i, drone in enumerate(self.drones) for p in drone.log_packets(t)]
         for index, datagram in outgoing:
             self._send(index, datagram)

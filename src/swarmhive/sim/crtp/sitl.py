@@ -27,6 +27,21 @@ from swarmhive.sim.crtp.server import BASE_PORT, CrtpServer
 from swarmhive.sim.world import World
 
 
+def crazyflies_document(scenario: Scenario, uris: list[str], start_positions: np.ndarray
+                        ) -> dict:
+    """A crazyflies.yaml document (as parsed YAML) for `scenario`'s drones served on `uris`."""
+    robots = {}
+    for i, drone in enumerate(scenario.drones):
+        robots[drone.name] = {
+            "enabled": True, "uri": uris[i], "type": drone.vehicle, "role": drone.role,
+            "initial_position": np.asarray(start_positions[i], dtype=float).tolist()}
+    types = {d.vehicle: {"vehicle": d.vehicle} for d in scenario.drones}
+    # No walls in the simulator: a fence around everywhere a trial can go (the robot drives
+    # at most a few tens of metres), with a lab's ceiling.
+    safety = {"fence_min_m": [-60.0, -60.0, -0.1], "fence_max_m": [60.0, 60.0, 3.0]}
+    return {"robots": robots, "robot_types": types, "safety": safety}
+
+
 class _SimPoses:
     """The world's motion-capture frames, as a hardware pose source (poll / close)."""
 
@@ -41,11 +56,13 @@ class _SimPoses:
 
 
 class SitlSimulator:
-    """`scenario`'s swarm, resting at `start_positions` (N, 3) m, served on `base_port` + i."""
+    """`scenario`'s swarm, resting at `start_positions` (N, 3) m, served on `base_port` + i;
+    `mocap_bridge` feeds each drone's estimator the world's motion capture itself."""
 
     def __init__(self, scenario: Scenario, seed: int, start_positions: np.ndarray,
                  start_yaws: np.ndarray | None = None, host: str = "127.0.0.1",
-                 base_port: int = BASE_PORT, vbat_v: float | list[float] = 4.0):
+                 base_port: int = BASE_PORT, vbat_v: float | list[float] = 4.0,
+                 mocap_bridge: bool = False):
         n = len(scenario.drones)
         world_rng, self._render_rng = (np.random.default_rng(s) for s in
                                        np.random.SeedSequence(seed).spawn(2))
@@ -54,7 +71,7 @@ class SitlSimulator:
         yaws = np.zeros(n) if start_yaws is None else np.asarray(start_yaws, dtype=float)
         self.world = World(scenario, world_rng, self.start_positions, yaws)
         self.server = CrtpServer(self.world, n, host, base_port, vbat_v=vbat_v,
-                                 firmware=scenario.firmware)
+                                 firmware=scenario.firmware, mocap_bridge=mocap_bridge)
         self.frames_rendered = 0
 
     def __enter__(self) -> SitlSimulator:
@@ -71,16 +88,7 @@ class SitlSimulator:
 
     def crazyflies_document(self) -> dict:
         """A crazyflies.yaml document (as parsed YAML) naming the simulated drones' UDP URIs."""
-        robots = {}
-        for i, drone in enumerate(self.scenario.drones):
-            robots[drone.name] = {
-                "enabled": True, "uri": self.server.uris[i], "type": drone.vehicle,
-                "role": drone.role, "initial_position": self.start_positions[i].tolist()}
-        types = {d.vehicle: {"vehicle": d.vehicle} for d in self.scenario.drones}
-        # No walls in the simulator: a fence around everywhere a trial can go (the robot
-        # drives at most a few tens of metres), with a lab's ceiling.
-        safety = {"fence_min_m": [-60.0, -60.0, -0.1], "fence_max_m": [60.0, 60.0, 3.0]}
-        return {"robots": robots, "robot_types": types, "safety": safety}
+        return crazyflies_document(self.scenario, self.server.uris, self.start_positions)
 
     def pose_source(self) -> _SimPoses:
         return _SimPoses(self.server)

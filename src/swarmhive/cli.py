@@ -324,14 +324,14 @@ def campaign(
                                                   "figures.")] = None,
     scenario: Annotated[Path | None, typer.Option(help="Scenario YAML; default: the paper's.")]
     = None,
-    speeds: Annotated[str | None, typer.Option(help="Robot speeds in m/s [default: "
-                                                    f"{DEFAULT_SPEEDS}].")] = None,
-    trials: Annotated[int | None, typer.Option(help="Trials per method and speed [default: "
-                                                    f"{DEFAULT_TRIALS}].")] = None,
-    methods: Annotated[str | None, typer.Option(help="Comma-separated methods [default: "
-                                                     "paper].")] = None,
-    seed: Annotated[int | None, typer.Option(help="Base seed of the campaign [default: 0].")]
-    = None,
+    speeds: Annotated[str | None, typer.Option(
+        help=rf"Robot speeds in m/s \[default: {DEFAULT_SPEEDS}].")] = None,
+    trials: Annotated[int | None, typer.Option(
+        help=rf"Trials per method and speed \[default: {DEFAULT_TRIALS}].")] = None,
+    methods: Annotated[str | None, typer.Option(
+        help=r"Comma-separated methods \[default: paper].")] = None,
+    seed: Annotated[int | None, typer.Option(
+        help=r"Base seed of the campaign \[default: 0].")] = None,
     workers: Annotated[int, typer.Option(help="Local worker processes (default: all cores).")]
     = 0,
     dask: Annotated[str | None, typer.Option(help="Dask scheduler address, or 'local'.")] = None,

@@ -30,6 +30,9 @@ from swarmhive.experiments.report_folder import (
 )
 
 MAX_WORKERS = 256  # local worker processes of one campaign
+# Trials per (method, speed), and speeds per campaign: a trial's seed is base * 10^6 +
+# speed index * 1000 + trial index (experiments.campaign.trial_seed), distinct up to 1000 each.
+MAX_TRIALS = 1000
 
 app = typer.Typer(no_args_is_help=True,
                   help="SwarmHive: a drone swarm landing in formation on a moving robot.")
@@ -354,8 +357,11 @@ def campaign(
     if speed_list is not None and any(not 0 <= v <= 10 for v in speed_list):
         raise BadInput("--speeds: each speed must be within 0 to 10 m/s")
     method_list = _parse_list("--methods", methods, str) if methods is not None else None
-    if trials is not None and trials < 1:
-        raise BadInput(f"--trials: must be at least 1, got {trials}")
+    if trials is not None and not 1 <= trials <= MAX_TRIALS:
+        raise BadInput(f"--trials: must be from 1 to {MAX_TRIALS}, got {trials} (more would "
+                       "reuse seeds; run another campaign with another --seed)")
+    if speed_list is not None and len(speed_list) > MAX_TRIALS:
+        raise BadInput(f"--speeds: at most {MAX_TRIALS} speeds, got {len(speed_list)}")
     if not 0 <= workers <= MAX_WORKERS:
         raise BadInput(f"--workers: must be from 0 (all cores) to {MAX_WORKERS}, got {workers}"
                        " (more processes than that on one machine is a typo; use --dask)")

@@ -82,10 +82,21 @@ def test_seeds_are_shared_by_methods_and_differ_by_speed_and_trial():
     assert len({s for (m, _, _), s in seeds.items() if m == "paper"}) == 6
 
 
+def test_every_trial_seed_of_the_largest_campaign_allowed_is_distinct():
+    from swarmhive.cli import MAX_TRIALS
+
+    speeds = [0.0, 0.5, 1.0, 1.5]
+    jobs = campaign_module.plan_jobs(["paper"], speeds, MAX_TRIALS, 3)
+    assert len({j.seed for j in jobs}) == len(speeds) * MAX_TRIALS
+    other_base = campaign_module.plan_jobs(["paper"], speeds, MAX_TRIALS, 4)
+    assert not {j.seed for j in jobs} & {j.seed for j in other_base}
+
+
 @pytest.mark.parametrize("args, field", [
     (["--speeds", "0,fast"], "--speeds"),
     (["--speeds", "-1"], "--speeds"),
     (["--trials", "0"], "--trials"),
+    (["--trials", "1001"], "--trials"),
     (["--methods", "paper,magic"], "--method"),
     (["--workers", "-3"], "--workers"),
 ])

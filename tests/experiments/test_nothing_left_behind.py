@@ -30,17 +30,17 @@ def _start(out: Path, *extra: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def _descendants_once_workers_run(process: subprocess.Popen, timeout_s: float = 120.0
-                                  ) -> list[psutil.Process]:
-    """The campaign's descendants (forkserver, resource tracker, workers) once both workers
-    have started flying."""
+def _descendants_once_workers_run(process: subprocess.Popen, timeout_s: float = 120.0,
+                                  count: int = 4) -> list[psutil.Process]:
+    """The campaign's descendants once both workers have started flying: forkserver, resource
+    tracker and 2 workers for the local pool (`count` 4); resource tracker and 2 worker
+    processes for a Dask LocalCluster, whose nannies live in the campaign process (3)."""
     parent = psutil.Process(process.pid)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         assert process.poll() is None, process.stderr.read() if process.stderr else ""
         children = parent.children(recursive=True)
-        # forkserver + resource tracker + 2 workers; the workers run a trial for seconds.
-        if len(children) >= 4:
+        if len(children) >= count:  # the workers then run a trial for seconds
             time.sleep(1.0)  # into the first trials
             return parent.children(recursive=True)
         time.sleep(0.05)
@@ -70,11 +70,13 @@ def _kill_leftovers(processes: list[psutil.Process]) -> None:
         process.kill()
 
 
-def test_kill_9_of_the_campaign_leaves_no_process_alive_5_s_later(tmp_path):
-    process = _start(tmp_path / "killed")
+@pytest.mark.parametrize("executor,count", [((), 4), (("--dask", "local"), 3)],
+                         ids=["local-pool", "dask-local-cluster"])
+def test_kill_9_of_the_campaign_leaves_no_process_alive_5_s_later(tmp_path, executor, count):
+    process = _start(tmp_path / "killed", *executor)
     descendants: list[psutil.Process] = []
     try:
-        descendants = _descendants_once_workers_run(process)
+        descendants = _descendants_once_workers_run(process, count=count)
         os.kill(process.pid, signal.SIGKILL)  # the main process only, not its group
         process.wait(timeout=10)
         left = _wait_all_gone(descendants, within_s=5.0)

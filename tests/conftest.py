@@ -26,3 +26,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         relative = Path(item.fspath).resolve().relative_to(root).as_posix()
         if relative.startswith(_REALTIME):
             item.add_marker(pytest.mark.realtime)
+        if relative.startswith("tests/hardware/"):
+            # A thread that dies with a traceback (cflib's link threads, our mocap and camera
+            # readers) is what a lab would see on its terminal: a failure, not a warning.
+            item.add_marker(pytest.mark.filterwarnings(
+                "error::pytest.PytestUnhandledThreadExceptionWarning"))

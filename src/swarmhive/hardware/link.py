@@ -227,6 +227,10 @@ class CrazyflieLink:
         if self.connected:
             self.connected = False  # before close_link, whose 'disconnected' is not a loss
             try:
+                # cflib's latency ping thread, left running, can send on the socket close_link
+                # has just closed; the link error it raises then stops the statistics from
+                # inside that thread, which cannot join itself (a traceback on the terminal).
+                self.scf.cf.link_statistics.stop()
                 self.scf.close_link()
             except Exception as err:  # closing a dead link must not mask what killed it
                 logger.info("closing %s: %s", self.entry.name, err)

@@ -1,4 +1,5 @@
-"""The `swarmhive` command line: fly, campaign, replay, scenario, vision-sweep, sitl.
+"""The `swarmhive` command line: fly, campaign, replay, report, scenario, vision-sweep,
+camera-node, camera calibrate, sitl.
 
 Exit codes (docs/outputs.md): 0 for a run that completed, whatever the landing outcome;
 2 for bad input, with one line naming what is wrong and nothing written; 1 for an internal
@@ -35,6 +36,8 @@ app = typer.Typer(no_args_is_help=True,
                   help="SwarmHive: a drone swarm landing in formation on a moving robot.")
 scenario_app = typer.Typer(no_args_is_help=True, help="Show or check scenario files.")
 app.add_typer(scenario_app, name="scenario")
+camera_app = typer.Typer(no_args_is_help=True, help="Calibrate the leader's camera.")
+app.add_typer(camera_app, name="camera")
 console = Console(stderr=True)
 
 
@@ -464,15 +467,78 @@ def camera_node(
     realtime: Annotated[bool, typer.Option(help="Replay a video file at its frame rate "
                                                 "(--no-realtime: as fast as processed).")]
     = True,
+    calibration: Annotated[Path | None, typer.Option(
+        help="A camera file from `swarmhive camera calibrate` (the scenario's "
+             "camera.calibration).")] = None,
 ) -> None:
     """The leader's camera node (on its Pi): frames -> AprilTag + optical flow -> ZeroMQ."""
     from swarmhive.hardware.camera_node import CameraError, run_node
 
+    loaded = _load(scenario)
+    if calibration is not None:
+        try:
+            loaded = loaded.with_overrides(**{"camera.calibration": str(calibration)})
+        except ScenarioError as err:
+            raise BadInput(f"--calibration: {err}") from None
     try:
-        node = run_node(_load(scenario), source, address, realtime)
+        node = run_node(loaded, source, address, realtime)
     except CameraError as err:
         raise BadInput(str(err)) from None
     print(f"camera-node: {node.frames_processed} frames, {node.detections_sent} detections")
+
+
+@camera_app.command("calibrate")
+def camera_calibrate(
+    out: Annotated[Path | None, typer.Option(help="The camera file to write (YAML).")] = None,
+    images: Annotated[Path | None, typer.Option(help="A folder of board views (PNG, JPEG, "
+                                                     "...), one camera mode.")] = None,
+    device: Annotated[str | None, typer.Option(help="A live camera: an OpenCV device index "
+                                                    "(0), or a recorded video file.")] = None,
+    frames: Annotated[int, typer.Option(help="--device: board views to collect.")] = 20,
+    min_views: Annotated[int, typer.Option(help="Refuse to fit fewer usable views.")] = 8,
+    squares_x: Annotated[int, typer.Option(help="Board squares across.")] = 11,
+    squares_y: Annotated[int, typer.Option(help="Board squares down.")] = 8,
+    square_mm: Annotated[float, typer.Option(help="A square's edge as printed (mm).")] = 25.0,
+    marker_mm: Annotated[float, typer.Option(help="A marker's edge as printed (mm).")] = 18.0,
+    dictionary: Annotated[str, typer.Option(help="The ArUco dictionary (cv2.aruco).")]
+    = "DICT_5X5_100",
+    board_png: Annotated[Path | None, typer.Option(help="Also write the board to print "
+                                                        "(alone: only that).")] = None,
+    dpi: Annotated[int, typer.Option(help="--board-png: printer dots per inch.")] = 300,
+) -> None:
+    """Fit the camera's matrix and distortion to ChArUco board views; write a camera file."""
+    from swarmhive.hardware.camera_calibration import run_calibration
+    from swarmhive.vision.calibration import CalibrationError
+
+    board = _board_spec(squares_x, squares_y, square_mm, marker_mm, dictionary)
+    if min_views < 3:
+        raise BadInput(f"--min-views: must be at least 3 (a fit of fx, fy, cx, cy and the "
+                       f"distortion), got {min_views}")
+    if device is not None and frames < min_views:
+        raise BadInput(f"--frames: {frames} is fewer than --min-views {min_views}")
+    if not 50 <= dpi <= 2400:
+        raise BadInput(f"--dpi: must be from 50 to 2400, got {dpi}")
+    try:
+        run_calibration(board, out, images, device, frames, min_views, board_png, dpi)
+    except CalibrationError as err:
+        raise BadInput(str(err)) from None
+
+
+def _board_spec(squares_x: int, squares_y: int, square_mm: float, marker_mm: float,
+                dictionary: str):
+    from swarmhive.config import BoardSpec
+
+    for option, value in (("--squares-x", squares_x), ("--squares-y", squares_y)):
+        if not 3 <= value <= 100:
+            raise BadInput(f"{option}: must be from 3 to 100, got {value}")
+    for option, length in (("--square-mm", square_mm), ("--marker-mm", marker_mm)):
+        if not 0 < length < 10_000:
+            raise BadInput(f"{option}: must be a length in mm above 0, got {length:g}")
+    if marker_mm >= square_mm:
+        raise BadInput(f"--marker-mm: {marker_mm:g} mm must be smaller than --square-mm "
+                       f"({square_mm:g} mm)")
+    return BoardSpec(squares_x=squares_x, squares_y=squares_y, square_m=square_mm / 1000,
+                     marker_m=marker_mm / 1000, dictionary=dictionary)
 
 
 @app.command()

@@ -25,6 +25,8 @@ from swarmhive.config.base import (
     Vector3,
 )
 from swarmhive.config.ground_station import (
+    BoardSpec,
+    CameraCalibration,
     CameraSpec,
     EstimatorSpec,
     GroundStationConfig,
@@ -66,9 +68,9 @@ from swarmhive.config.world import (
 )
 
 __all__ = [
-    "CameraSensorSpec", "CameraSpec", "ControllerGains", "DroneSpec", "EstimatorSpec",
-    "FaultSpec", "FirmwareSpec", "GroundStationConfig", "HealthSpec", "ImmSpec",
-    "LatencyModel", "LinkSpec", "MethodSpec", "MissionSpec",
+    "BoardSpec", "CameraCalibration", "CameraSensorSpec", "CameraSpec", "ControllerGains",
+    "DroneSpec", "EstimatorSpec", "FaultSpec", "FirmwareSpec", "GroundStationConfig",
+    "HealthSpec", "ImmSpec", "LatencyModel", "LinkSpec", "MethodSpec", "MissionSpec",
     "MocapSpec", "NonNegativeFloat", "PadSpec", "PlannerSpec", "PlatformPrior", "PositiveFloat",
     "Probability", "RandomizeSpec", "RobotPath", "RobotSpec", "Scenario", "ScenarioError",
     "SimSpec", "StrictModel", "SwarmStart", "TagSpec", "Vector3", "VehicleType", "VisionSpec",

@@ -5,11 +5,13 @@ the simulated world."""
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from pathlib import Path
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from swarmhive.config.base import (
+    FiniteFloat,
     NonNegativeFloat,
     PositiveFloat,
     StrictModel,
@@ -58,6 +60,65 @@ class PadSpec(StrictModel):
 # --- the leader's camera and vision (swarmhive.vision, swarmhive.sim.render) -------------------
 
 
+Distortion = tuple[float, float, float, float, float]  # k1, k2, p1, p2, k3 (OpenCV)
+NO_DISTORTION: Distortion = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+class BoardSpec(StrictModel):
+    """The ChArUco board a camera was calibrated with (vision.calibration): squares across
+    and down, the printed square and marker edges, the ArUco dictionary (cv2.aruco's name)."""
+
+    # 11 x 8 squares of 25 mm fit A4 (27.5 x 20 cm) and give 70 corners a view: on rendered
+    # views, 12 of them pinned the principal point to 0.2-0.25 px (1 sigma), where a 7 x 5
+    # board's 24 corners left it at 0.5-0.6 px (tests/vision/test_calibration.py's views).
+    squares_x: int = Field(11, ge=3)
+    squares_y: int = Field(8, ge=3)
+    square_m: PositiveFloat = 0.025
+    marker_m: PositiveFloat = 0.018
+    dictionary: str = "DICT_5X5_100"
+
+    @model_validator(mode="after")
+    def _marker_inside_square(self) -> BoardSpec:
+        if self.marker_m >= self.square_m:
+            raise ValueError(f"marker_m: {self.marker_m:g} m is not smaller than the square "
+                             f"({self.square_m:g} m)")
+        return self
+
+
+class CameraCalibration(StrictModel):
+    """A calibrated camera, what `swarmhive camera calibrate` writes: the image size it was
+    calibrated at, the camera matrix (focal lengths and principal point, OpenCV pixels: a
+    pixel's centre at integer coordinates), the distortion, and how well it fitted."""
+
+    width_px: int = Field(gt=0)
+    height_px: int = Field(gt=0)
+    fx_px: PositiveFloat
+    fy_px: PositiveFloat
+    cx_px: FiniteFloat
+    cy_px: FiniteFloat
+    distortion: Distortion = NO_DISTORTION
+    rms_px: NonNegativeFloat | None = None  # RMS reprojection error of the fit
+    views: int | None = Field(None, ge=1)  # board views the fit used
+    board: BoardSpec | None = None
+
+
+def read_camera_file(path: str | Path) -> dict[str, Any]:
+    """The mapping a camera file holds (YAML, read as a scenario file is), for
+    `CameraSpec.calibration`. Raises ValueError with one line; the caller names the field."""
+    from swarmhive.config.loading import parse_yaml  # loading imports this module
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"the camera file {path} is not a text file") from None
+    except OSError as err:
+        raise ValueError(f"cannot read the camera file {path} ({err.strerror})") from None
+    document = parse_yaml(text, f"the camera file {path}")
+    if not isinstance(document, dict):
+        raise ValueError(f"the camera file {path} is not a mapping of keys to values")
+    return document
+
+
 class CameraSpec(StrictModel):
     # Raspberry Pi Camera v2.1 in its 640x480 mode (paper, section IV; datasheet FoV).
     width_px: int = Field(640, gt=0)
@@ -65,9 +126,18 @@ class CameraSpec(StrictModel):
     fps: PositiveFloat = 30.0
     hfov_deg: Annotated[float, Field(gt=0, lt=180)] = 62.2
     vfov_deg: Annotated[float, Field(gt=0, lt=180)] = 48.8
-    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    distortion: Distortion = NO_DISTORTION
     pitch_down_deg: float = 10.0  # optical axis below the body's forward axis
     exposure_s: PositiveFloat = 0.008  # set on the camera: frames are stamped mid-exposure
+    # A calibrated camera (`swarmhive camera calibrate`): a camera file's path (in a scenario
+    # file, relative to it) or its mapping. Given, its matrix and distortion replace the ones
+    # from hfov_deg / vfov_deg (principal point at the image centre) and `distortion`.
+    calibration: CameraCalibration | None = None
+
+    @field_validator("calibration", mode="before")
+    @classmethod
+    def _camera_file(cls, value: Any) -> Any:
+        return read_camera_file(value) if isinstance(value, str | Path) else value
 
     @model_validator(mode="after")
     def _a_camera(self) -> CameraSpec:
@@ -80,7 +150,28 @@ class CameraSpec(StrictModel):
         if self.exposure_s > 1.0 / self.fps:
             raise ValueError(f"exposure_s: {self.exposure_s:g} s is longer than a frame at "
                              f"{self.fps:g} fps ({1.0 / self.fps:.3g} s)")
+        calibration = self.calibration
+        if calibration is not None:
+            # A matrix is only valid at the size it was calibrated at (a binned or cropped
+            # mode moves the principal point and scales the focal lengths).
+            size = (calibration.width_px, calibration.height_px)
+            if size != (self.width_px, self.height_px):
+                raise ValueError(f"calibration: calibrated at {size[0]}x{size[1]} px, the "
+                                 f"camera is {self.width_px}x{self.height_px} (set width_px "
+                                 "and height_px to the calibrated size)")
+            if self.distortion != NO_DISTORTION:
+                raise ValueError("distortion: given beside calibration, which has its own "
+                                 "(drop one)")
         return self
+
+    @property
+    def focal_px(self) -> tuple[float, float]:
+        """(fx, fy) in pixels: calibrated, else from the field of view, f = (size / 2) /
+        tan(fov / 2)."""
+        if self.calibration is not None:
+            return self.calibration.fx_px, self.calibration.fy_px
+        return (self.width_px / (2 * math.tan(math.radians(self.hfov_deg) / 2)),
+                self.height_px / (2 * math.tan(math.radians(self.vfov_deg) / 2)))
 
 
 
@@ -456,8 +547,7 @@ class GroundStationSections(StrictModel):
         # MIN_TAG_PX pixels, 2 per cell of its 8; and a lost tag is lost for longer than the
         # camera takes between two frames.
         camera = self.camera
-        focal_px = min(camera.width_px / (2 * math.tan(math.radians(camera.hfov_deg) / 2)),
-                       camera.height_px / (2 * math.tan(math.radians(camera.vfov_deg) / 2)))
+        focal_px = min(camera.focal_px)
         tag_px = self.tag.size_m * focal_px / TAG_RESOLVE_RANGE_M
         if tag_px < MIN_TAG_PX:
             raise ValueError(f"camera: the tag spans {tag_px:.1f} px at "

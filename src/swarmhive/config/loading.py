@@ -231,6 +231,16 @@ def parse_yaml(text: str, where: str) -> Any:
         raise ScenarioError(f"{where}: not valid YAML{line}") from None
 
 
+def _camera_file_beside(document: dict, folder: Path) -> None:
+    """A relative `camera.calibration` path names a file beside the scenario file that gives
+    it (as `base:` does), wherever the scenario is loaded from: made absolute, in place."""
+    camera = document.get("camera")
+    if isinstance(camera, dict) and isinstance(camera.get("calibration"), str):
+        path = Path(camera["calibration"])
+        if not path.is_absolute():
+            camera["calibration"] = str(folder / path)
+
+
 def merge(base: dict, changes: dict) -> dict:
     """`base` with `changes` applied: mappings merge key by key, other values replace."""
     merged = dict(base)
@@ -255,6 +265,8 @@ def resolve_document(source: str, relative_to: Path | None = None,
     document = parse_yaml(text, where)
     if not isinstance(document, dict):
         raise ScenarioError(f"{where}: the document must be a mapping of keys to values")
+    if folder is not None:
+        _camera_file_beside(document, folder)
     base = document.pop("base", None)
     if base is None:
         return document

@@ -9,6 +9,9 @@ and publish one JSON message per processed frame on a ZeroMQ PUB socket:
      "predicted": bool, "decision_margin": float}      (tag fields only when detected)
 
 Times are the Pi's wall clock (time.time(), s; keep Pi and ground PC synced with chrony/NTP).
+`t_capture` is the frame's mid-exposure where the camera says when it exposed it: picamera2's
+SensorTimestamp and ExposureTime (`picamera2_capture_time`), OpenCV's V4L2 buffer time
+(`v4l2_capture_time`); else the time the frame was read, later by readout, ISP and queueing.
 A frame without a detection is still sent (a heartbeat), so the ground station can tell a
 dead stream from a tag out of view. PUB drops messages for a slow subscriber rather than
 queueing them, which is what a control loop wants: the newest detection, not a backlog.
@@ -21,13 +24,17 @@ the backend's clock.
 from __future__ import annotations
 
 import json
+import logging
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
 
 import numpy as np
 
 from swarmhive.hardware.zmq_inbox import drain
 from swarmhive.mission.interface import TagDetection
+
+_log = logging.getLogger(__name__)
 
 DEFAULT_ADDRESS = "tcp://*:5556"
 MESSAGE_VERSION = 1
@@ -37,13 +44,53 @@ class CameraError(RuntimeError):
     """The camera or video file could not be opened (one line)."""
 
 
+def kernel_to_clock(t_kernel_s: float, kernel_now_s: float, clock_now_s: float) -> float:
+    """A time on a kernel clock (CLOCK_BOOTTIME, CLOCK_MONOTONIC) on the node's clock, from
+    both clocks read side by side now: `t_kernel_s` was `kernel_now_s - t_kernel_s` ago."""
+    return clock_now_s - (kernel_now_s - t_kernel_s)
+
+
+def picamera2_capture_time(metadata: Mapping[str, Any], boottime_now_s: float,
+                           clock_now_s: float) -> float | None:
+    """Mid-exposure of a picamera2 frame on the node's clock, from its request's metadata, or
+    None where it has no SensorTimestamp.
+
+    SensorTimestamp (ns, CLOCK_BOOTTIME) is when the Pi's CSI-2 receiver saw the frame start,
+    the first row's readout, which ends that row's exposure; ExposureTime (us) is how long
+    it was exposed. Rows of a rolling shutter are exposed one after another: this is the first
+    row's mid-exposure (the tag's row is later by its share of the readout, a few ms)."""
+    sensor_ns = metadata.get("SensorTimestamp")
+    if not isinstance(sensor_ns, int | float) or sensor_ns <= 0:
+        return None
+    exposure_us = metadata.get("ExposureTime")
+    exposure_s = 1e-6 * exposure_us if isinstance(exposure_us, int | float) else 0.0
+    return kernel_to_clock(1e-9 * sensor_ns - 0.5 * exposure_s, boottime_now_s, clock_now_s)
+
+
+def v4l2_capture_time(position_ms: float, monotonic_now_s: float, clock_now_s: float,
+                      max_age_s: float = 1.0) -> float | None:
+    """An OpenCV V4L2 frame's buffer time on the node's clock, or None where it is none.
+
+    On OpenCV's V4L2 backend CAP_PROP_POS_MSEC is the driver's buffer timestamp (CLOCK_MONOTONIC,
+    ms); the driver says whether it marks the exposure's start or the frame's end (UVC cameras
+    differ), so it is used as it is. 0 (before the first frame) or a time not within
+    `max_age_s` before now (another clock) is not a capture time."""
+    age_s = monotonic_now_s - 1e-3 * position_ms
+    if position_ms <= 0 or not 0.0 <= age_s <= max_age_s:
+        return None
+    return clock_now_s - age_s
+
+
 def opencv_frames(source: int | str, realtime: bool = True, fps: float | None = None,
-                  clock: Callable[[], float] = time.time) -> Iterator[tuple[float, np.ndarray]]:
+                  clock: Callable[[], float] = time.time,
+                  monotonic: Callable[[], float] = time.monotonic
+                  ) -> Iterator[tuple[float, np.ndarray]]:
     """(t_capture s, grey frame uint8 HxW) from an OpenCV device index or a video file.
 
     For a file, `realtime` paces frames at the file's frame rate (or `fps`) so a replay runs
-    at the speed it was recorded; t_capture is the time the frame was read (mid-exposure of a
-    live camera is within a frame period of that).
+    at the speed it was recorded; t_capture is the time the frame was read. A live camera on
+    OpenCV's V4L2 backend is stamped with its buffer time (`v4l2_capture_time`), any other
+    with the read time (within a frame period or two of the exposure, plus the queue).
     """
     import cv2
 
@@ -51,6 +98,8 @@ def opencv_frames(source: int | str, realtime: bool = True, fps: float | None = 
     if not capture.isOpened():
         raise CameraError(f"cannot open camera or video {source!r}")
     is_file = isinstance(source, str) and not source.isdigit()
+    buffer_times = not is_file and capture.getBackendName() == "V4L2"
+    stamped = None  # whether the last frame had a buffer time; logged when that changes
     period = 1.0 / (fps or capture.get(cv2.CAP_PROP_FPS) or 30.0)
     next_t = clock()
     try:
@@ -61,17 +110,28 @@ def opencv_frames(source: int | str, realtime: bool = True, fps: float | None = 
             ok, image = capture.read()
             if not ok:
                 return
-            t_capture = clock()
+            t_read = clock()
+            t_capture = v4l2_capture_time(capture.get(cv2.CAP_PROP_POS_MSEC), monotonic(),
+                                          t_read) if buffer_times else None
+            if not is_file and stamped != (t_capture is not None):
+                stamped = t_capture is not None
+                _log.info("camera %r: frames stamped with %s", source,
+                          "their V4L2 buffer time" if stamped else "the time they were read")
             gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
-            yield t_capture, gray
+            yield (t_read if t_capture is None else t_capture), gray
     finally:
         capture.release()
+
+
+def _boottime() -> float:
+    return time.clock_gettime(time.CLOCK_BOOTTIME)
 
 
 def picamera2_frames(width: int = 640, height: int = 480,
                      clock: Callable[[], float] = time.time
                      ) -> Iterator[tuple[float, np.ndarray]]:
-    """Frames from the Pi Camera through picamera2 (the paper's 640x480 mode)."""
+    """Frames from the Pi Camera through picamera2 (the paper's 640x480 mode), each stamped
+    at mid-exposure from its request's metadata (`picamera2_capture_time`)."""
     try:
         from picamera2 import Picamera2
     except ImportError:
@@ -82,8 +142,16 @@ def picamera2_frames(width: int = 640, height: int = 480,
     camera.start()
     try:
         while True:
-            yuv = camera.capture_array("main")
-            yield clock(), np.ascontiguousarray(yuv[:height, :width])  # the Y plane is grey
+            request = camera.capture_request()
+            try:
+                yuv = request.make_array("main")
+                metadata = request.get_metadata()
+            finally:
+                request.release()  # the buffer goes back to the camera at once
+            kernel_now, now = _boottime(), clock()
+            t_capture = picamera2_capture_time(metadata, kernel_now, now)
+            yield (now if t_capture is None else t_capture), np.ascontiguousarray(
+                yuv[:height, :width])  # the Y plane is grey
     finally:
         camera.stop()
 

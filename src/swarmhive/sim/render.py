@@ -130,6 +130,43 @@ def _line_kernel(displacement_px: np.ndarray) -> np.ndarray:
     return kernel / kernel.sum()
 
 
+def draw_textured_plane(frame: np.ndarray, texture: np.ndarray, K: np.ndarray, r: np.ndarray,
+                        t: np.ndarray, plane_from_texel: np.ndarray,
+                        box: tuple[int, int, int, int], ss: int) -> None:
+    """Draw a planar `texture` seen by the ideal pinhole camera `K` into `frame`'s `box`
+    (x0, y0, x1, y1 px, x1 and y1 exclusive), in place; pixels outside the plane keep what
+    they show. The plane is z = 0 of a frame at rotation `r` (3, 3) and position `t` (3,) in
+    the camera frame; `plane_from_texel` (3, 3) maps a texel's centre (u, v, 1) to (x, y, 1)
+    metres on the plane. Each pixel integrates the light over its area: the texture is warped
+    at `ss` x `ss` samples per pixel and box-filtered down (INTER_AREA)."""
+    x0, y0, x1, y1 = box
+    plane = np.column_stack([r[:, 0], r[:, 1], t])
+    # Frame pixel x (centre) -> sample xs = ss (x - x0 + 0.5) - 0.5 of the patch.
+    offset = 0.5 * (ss - 1)
+    shift = np.array([[ss, 0, offset - ss * x0], [0, ss, offset - ss * y0], [0, 0, 1]])
+    homography = shift @ K @ plane @ plane_from_texel
+    region = frame[y0:y1, x0:x1]
+    size = ((x1 - x0) * ss, (y1 - y0) * ss)
+    patch = cv2.resize(region, size, interpolation=cv2.INTER_NEAREST) if ss > 1 \
+        else region.copy()
+    cv2.warpPerspective(texture, homography, size, dst=patch, flags=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_TRANSPARENT)
+    region[:] = cv2.resize(patch, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA) \
+        if ss > 1 else patch
+
+
+def distortion_maps(camera: Camera, margin_px: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """cv2.remap maps that distort an ideal pinhole image of `camera`: for each distorted
+    output pixel, where it lies in the ideal image. With `margin_px`, the ideal image is that
+    much larger on every side (its principal point shifted by the margin), so that what a
+    barrel distortion pulls in from beyond the ideal frame's edges is drawn too."""
+    grid = np.stack(np.meshgrid(np.arange(camera.width), np.arange(camera.height)), -1)
+    ideal = camera.undistort_points(grid.reshape(-1, 2).astype(float)) + margin_px
+    maps = ideal.reshape(camera.height, camera.width, 2).astype(np.float32)
+    # opencv-python's stub wants an array for map2; OpenCV documents None (no second map).
+    return cv2.convertMaps(maps, None, cv2.CV_16SC2)  # type: ignore[call-overload]
+
+
 class FrameRenderer:
     """Renders the leader's camera frames for one scenario (camera, tag, robot, pad)."""
 
@@ -156,7 +193,7 @@ class FrameRenderer:
              [0, _FLOOR_TEXEL_M, -0.5 * _FLOOR_TEXELS * _FLOOR_TEXEL_M], [0, 0, 1]])
         self._noise_pos: np.ndarray | None = None
         self._noise_neg: np.ndarray | None = None
-        self._distort_maps = self._build_distortion_maps() if cam.has_distortion else None
+        self._distort_maps = distortion_maps(cam) if cam.has_distortion else None
         self._robot_local = self._robot_polygons()
         half_outer = 0.5 * scenario.tag.size_m * CELLS_TOTAL / 8
         self._tag_outer = np.array([[-half_outer, half_outer, 0], [half_outer, half_outer, 0],
@@ -183,15 +220,6 @@ class FrameRenderer:
         normals = np.column_stack([np.cos(mid), np.sin(mid), np.zeros(_SIDES)])
         pad = ring * [self.scenario.pad.radius_m, self.scenario.pad.radius_m, 0]
         return sides, normals, pad
-
-    def _build_distortion_maps(self) -> tuple[np.ndarray, np.ndarray]:
-        """For each distorted output pixel, where it lies in the ideal pinhole image."""
-        cam = self.camera
-        grid = np.stack(np.meshgrid(np.arange(cam.width), np.arange(cam.height)), -1)
-        ideal = cam.undistort_points(grid.reshape(-1, 2).astype(float))
-        maps = ideal.reshape(cam.height, cam.width, 2).astype(np.float32)
-        # opencv-python's stub wants an array for map2; OpenCV documents None (no second map).
-        return cv2.convertMaps(maps, None, cv2.CV_16SC2)  # type: ignore[call-overload]
 
     def _ensure_noise(self, rng: np.random.Generator) -> None:
         if self._noise_pos is not None:
@@ -334,19 +362,9 @@ class FrameRenderer:
         # Texel (u, v) centre -> tag-frame (x, y): x = ((u + 0.5) / k - 5) cells.
         tag_from_texel = np.array([[cell / per_cell, 0, (0.5 / per_cell - 5) * cell],
                                    [0, cell / per_cell, (0.5 / per_cell - 5) * cell], [0, 0, 1]])
-        plane = np.column_stack([r[:, 0], r[:, 1], t])
-        # Frame pixel x (centre) -> sample xs = ss (x - x0 + 0.5) - 0.5 of the patch.
-        offset = 0.5 * (ss - 1)
-        shift = np.array([[ss, 0, offset - ss * x0], [0, ss, offset - ss * y0], [0, 0, 1]])
-        homography = shift @ self.camera.K @ plane @ tag_from_texel
-        box = frame[y0:y1, x0:x1]
-        size = ((x1 - x0) * ss, (y1 - y0) * ss)
-        patch = cv2.resize(box, size, interpolation=cv2.INTER_NEAREST) if ss > 1 else box.copy()
-        cv2.warpPerspective(texture, homography, size, dst=patch, flags=cv2.INTER_LINEAR,
-                            borderMode=cv2.BORDER_TRANSPARENT)
-        box[:] = cv2.resize(patch, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA) if ss > 1 \
-            else patch
-        return int(x0), int(y0), int(x1), int(y1)
+        box = (int(x0), int(y0), int(x1), int(y1))
+        draw_textured_plane(frame, texture, self.camera.K, r, t, tag_from_texel, box, ss)
+        return box
 
     # --- the frame ----------------------------------------------------------------------------
 

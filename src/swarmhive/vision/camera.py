@@ -29,7 +29,15 @@ class Camera:
 
     @classmethod
     def from_spec(cls, spec: CameraSpec) -> Camera:
-        """Focal lengths from the field of view: f = (size / 2) / tan(fov / 2)."""
+        """The calibrated camera where `spec.calibration` is given; else focal lengths from
+        the field of view, f = (size / 2) / tan(fov / 2), and the principal point at the
+        image centre."""
+        calibration = spec.calibration
+        if calibration is not None:
+            K = np.array([[calibration.fx_px, 0.0, calibration.cx_px],
+                          [0.0, calibration.fy_px, calibration.cy_px], [0.0, 0.0, 1.0]])
+            return cls(K, np.asarray(calibration.distortion, dtype=float), spec.width_px,
+                       spec.height_px, spec.fps, spec.exposure_s)
         fx = 0.5 * spec.width_px / np.tan(np.radians(spec.hfov_deg) / 2.0)
         fy = 0.5 * spec.height_px / np.tan(np.radians(spec.vfov_deg) / 2.0)
         cx, cy = (spec.width_px - 1) / 2.0, (spec.height_px - 1) / 2.0

@@ -150,3 +150,68 @@ def test_overlapping_explicit_slots_are_rejected():
     document["pad"] = {"slots_xy": [[0.0, 0.0], [0.0, 0.1], [0.0, -0.28]]}
     with pytest.raises(ScenarioError, match=r"^pad: slots .* apart are closer"):
         parse_scenario(document)
+
+
+# --- a calibrated camera (camera.calibration) --------------------------------------------------
+
+_CAMERA_FILE = ("width_px: 640\nheight_px: 480\nfx_px: 530.0\nfy_px: 525.5\ncx_px: 327.25\n"
+                "cy_px: 236.5\ndistortion: [-0.1, 0.02, 0.0, 0.0, 0.0]\n")
+
+
+def _scenario_with_camera(tmp_path, camera_yaml: str, camera_file: str = _CAMERA_FILE):
+    (tmp_path / "cam.yaml").write_text(camera_file)
+    path = tmp_path / "lab.yaml"
+    path.write_text(f"base: paper\ncamera:\n{camera_yaml}")
+    return path
+
+
+def test_a_camera_file_sets_the_matrix_and_distortion(tmp_path):
+    from swarmhive.vision import Camera
+
+    scenario = load_scenario(_scenario_with_camera(tmp_path, "  calibration: cam.yaml\n"))
+    camera = Camera.from_spec(scenario.camera)
+    assert camera.K.tolist() == [[530.0, 0.0, 327.25], [0.0, 525.5, 236.5], [0.0, 0.0, 1.0]]
+    assert camera.dist.tolist() == [-0.1, 0.02, 0.0, 0.0, 0.0]
+    # the dumped scenario holds the numbers: it loads again without the file
+    (tmp_path / "cam.yaml").unlink()
+    assert parse_scenario(scenario.model_dump(mode="json")) == scenario
+
+
+def test_without_a_camera_file_the_matrix_is_the_nominal_one():
+    from swarmhive.vision import Camera
+
+    camera = Camera.from_spec(load_scenario().camera)
+    assert load_scenario().camera.calibration is None
+    assert (camera.cx, camera.cy) == (319.5, 239.5)
+    assert camera.fx == pytest.approx(320 / 0.6032, rel=1e-3)  # 320 / tan(31.1 deg)
+    assert not camera.has_distortion
+
+
+@pytest.mark.parametrize(("camera_yaml", "camera_file", "message"), [
+    ("  calibration: cam.yaml\n  width_px: 1280\n  height_px: 720\n", _CAMERA_FILE,
+     r"^camera\.calibration: calibrated at 640x480 px, the camera is 1280x720"),
+    ("  calibration: cam.yaml\n  distortion: [0.1, 0, 0, 0, 0]\n", _CAMERA_FILE,
+     r"^camera\.distortion: given beside calibration"),
+    ("  calibration: missing.yaml\n", _CAMERA_FILE,
+     r"^camera\.calibration: cannot read the camera file .*missing\.yaml"),
+    ("  calibration: cam.yaml\n", _CAMERA_FILE.replace("fx_px: 530.0\n", ""),
+     r"^camera\.calibration\.fx_px: "),
+    ("  calibration: cam.yaml\n", _CAMERA_FILE.replace("530.0", "-530.0"),
+     r"^camera\.calibration\.fx_px: "),
+    ("  calibration: cam.yaml\n", "width_px: [640\n", r"^camera\.calibration: .*not valid YAML"),
+    ("  calibration: cam.yaml\n", "- 640\n", r"^camera\.calibration: .*not a mapping"),
+])
+def test_a_bad_camera_file_is_one_line_naming_the_field(tmp_path, camera_yaml, camera_file,
+                                                        message):
+    path = _scenario_with_camera(tmp_path, camera_yaml, camera_file)
+    with pytest.raises(ScenarioError, match=message) as err:
+        load_scenario(path)
+    assert "\n" not in str(err.value)
+
+
+def test_a_camera_file_given_with_set_is_read_from_the_working_folder(tmp_path, monkeypatch):
+    (tmp_path / "cam.yaml").write_text(_CAMERA_FILE)
+    monkeypatch.chdir(tmp_path)
+    scenario = load_scenario().with_overrides(**{"camera.calibration": "cam.yaml"})
+    assert scenario.camera.calibration is not None
+    assert scenario.camera.calibration.cx_px == 327.25

@@ -537,8 +537,15 @@ def _board_spec(squares_x: int, squares_y: int, square_mm: float, marker_mm: flo
     if marker_mm >= square_mm:
         raise BadInput(f"--marker-mm: {marker_mm:g} mm must be smaller than --square-mm "
                        f"({square_mm:g} mm)")
-    return BoardSpec(squares_x=squares_x, squares_y=squares_y, square_m=square_mm / 1000,
-                     marker_m=marker_mm / 1000, dictionary=dictionary)
+    from swarmhive.vision.calibration import CalibrationError, charuco_board
+
+    board = BoardSpec(squares_x=squares_x, squares_y=squares_y, square_m=square_mm / 1000,
+                      marker_m=marker_mm / 1000, dictionary=dictionary)
+    try:
+        charuco_board(board)
+    except CalibrationError as err:
+        raise BadInput(f"--dictionary: {err}") from None
+    return board
 
 
 @app.command()

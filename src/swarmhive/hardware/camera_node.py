@@ -94,7 +94,14 @@ def opencv_frames(source: int | str, realtime: bool = True, fps: float | None = 
     """
     import cv2
 
-    capture = cv2.VideoCapture(source)
+    # A source that does not open is said in one line: not also in OpenCV's warnings, one
+    # per backend it tried.
+    log_level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    try:
+        capture = cv2.VideoCapture(source)
+    finally:
+        cv2.utils.logging.setLogLevel(log_level)
     if not capture.isOpened():
         raise CameraError(f"cannot open camera or video {source!r}")
     is_file = isinstance(source, str) and not source.isdigit()

@@ -29,15 +29,16 @@ COVERAGE_GRID = (8, 6)  # cells across and down the frame for the union coverage
 
 
 class CalibrationError(ValueError):
-    """Calibration input that cannot give a camera (one line)."""
+    """Calibration input that cannot give a camera (one line); a bad board's errors name no
+    option (`charuco_board`: the caller knows where the dictionary came from)."""
 
 
 def aruco_dictionary(name: str) -> cv2.aruco.Dictionary:
     """cv2.aruco's predefined dictionary `name`, e.g. DICT_5X5_100."""
     code = getattr(cv2.aruco, name, None) if name.startswith("DICT_") else None
     if not isinstance(code, int):
-        known = ", ".join(n for n in dir(cv2.aruco) if n.startswith("DICT_") and n.isupper())
-        raise CalibrationError(f"dictionary: unknown ArUco dictionary {name!r} (known: {known})")
+        raise CalibrationError(f"unknown ArUco dictionary {name!r} (cv2.aruco's DICT_ names, "
+                               "e.g. DICT_5X5_100, DICT_4X4_250, DICT_APRILTAG_36h11)")
     return cv2.aruco.getPredefinedDictionary(code)
 
 
@@ -46,9 +47,8 @@ def charuco_board(spec: BoardSpec) -> cv2.aruco.CharucoBoard:
     dictionary = aruco_dictionary(spec.dictionary)
     markers = spec.squares_x * spec.squares_y // 2
     if markers > len(dictionary.bytesList):
-        raise CalibrationError(f"dictionary: {spec.dictionary} has {len(dictionary.bytesList)}"
-                               f" markers, a {spec.squares_x}x{spec.squares_y} board needs "
-                               f"{markers}")
+        raise CalibrationError(f"{spec.dictionary} has {len(dictionary.bytesList)} markers, a "
+                               f"{spec.squares_x}x{spec.squares_y} board needs {markers}")
     return cv2.aruco.CharucoBoard((spec.squares_x, spec.squares_y), spec.square_m,
                                   spec.marker_m, dictionary)
 

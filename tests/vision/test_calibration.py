@@ -16,8 +16,15 @@ from swarmhive.sim.robot import PlatformState
 from swarmhive.vision import Camera, TagDetector
 from swarmhive.vision.calibration import BoardFinder, CalibrationError, calibrate
 from tests.logs.protobuf_wire import decode
-from tests.vision.charuco_views import BOARD, HEIGHT, TRUE_CAMERA, TRUE_DIST, TRUE_K, WIDTH, \
-    render_views
+from tests.vision.charuco_views import (
+    BOARD,
+    HEIGHT,
+    TRUE_CAMERA,
+    TRUE_DIST,
+    TRUE_K,
+    WIDTH,
+    render_views,
+)
 
 # The target for a calibration on rendered views.
 FOCAL_TOLERANCE = 0.005

@@ -10,6 +10,8 @@ Public API:
 - `PiLatencyModel(spec, rng).sample()` -> seconds from capture to the ground station.
 - `platform_from_detection(...)` -> pad centre in the world and the platform's heading.
 - `tag_in_platform(tag_spec)`: the tag's fixed pose on the platform.
+- `calibration.BoardFinder(board).find(gray, name)` -> `BoardView` (ChArUco corners) and
+  `calibration.calibrate(views, width, height)` -> `CalibrationResult` (K, dist, RMS error).
 Frames and the tag convention: see `swarmhive.vision.tags`.
 """
 

@@ -39,6 +39,9 @@ def test_every_drawn_world_validates_and_lies_within_its_bands(seed):
     for name in ("speed_mps", "accel_mps2", "radius_m", "arc_angle_rad", "s_curve_amplitude_m",
                  "s_curve_wavelength_m", "stop_period_s", "start_delay_s"):
         assert _within(getattr(path, name), getattr(bands.robot, name)), name
+    assert _within(drawn.robot.heading_rad, bands.robot.heading_rad)
+    if path.kind == "waypoints":  # a route the scenario accepts (parsed), of the drawn size
+        assert _within(len(path.waypoints_m), bands.robot.leg_count)
     brake = drawn.faults.robot_brake_at_s
     assert brake is None or _within(brake, bands.robot.stop_at_s)
     low, high = drawn.start.distance_behind_m
@@ -127,6 +130,10 @@ def test_the_default_start_is_the_papers_behind_the_robot():
     ({"robot": {"kinds": []}}, "randomize.robot.kinds"),
     ({"robot": {"kinds": ["line", "line"]}}, "randomize.robot.kinds: each path kind"),
     ({"robot": {"kinds": ["teleport"]}}, "randomize.robot.kinds.0"),
+    ({"robot": {"leg_count": [0, 3]}}, "randomize.robot.leg_count: must be from 1"),
+    ({"robot": {"leg_count": [2.5, 3]}}, "randomize.robot.leg_count"),
+    ({"robot": {"turn_rad": [0.5, 3.1]}}, "randomize.robot.turn_rad: must be from 0 to 2.96"),
+    ({"robot": {"heading_rad": [-4.0, 0.0]}}, "randomize.robot.heading_rad: must be from"),
     ({"start": {"distance_m": [0.2, 3.0]}}, "randomize.start.distance_m: must be from 1"),
     ({"start": {"bearing_rad": [0.0, 4.0]}}, "randomize.start.bearing_rad: must be from"),
     ({"wind": {"mean_mps": [0.0]}}, "randomize.wind.mean_mps"),
@@ -160,5 +167,5 @@ def test_bands_are_fields_of_the_section_model():
     for section, fields in RandomizeSpec.model_fields.items():
         model = fields.annotation.__args__[0]  # type: ignore[union-attr]
         for name in model.model_fields:
-            assert name == "kinds" or name.endswith(("_mps", "_mps2", "_m", "_rad", "_s",
-                                                     "_prob", "_std", "_px")), (section, name)
+            units = ("_mps", "_mps2", "_m", "_rad", "_s", "_prob", "_std", "_px", "_count")
+            assert name == "kinds" or name.endswith(units), (section, name)

@@ -1,7 +1,8 @@
 """Frames, rotations and poses. Quaternions are scipy order (x, y, z, w) everywhere inside.
 
-World frame: right-handed, z up, the robot starts at the origin heading +x. The platform frame
-has its origin at the pad centre on the pad surface, x forward along the robot's heading.
+World frame: right-handed, z up, the robot starts at the origin heading +x (simulated: turned
+by `robot.heading_rad`). The platform frame has its origin at the pad centre on the pad
+surface, x forward along the robot's heading.
 Camera frame as OpenCV (x right, y down, z forward).
 """
 
@@ -79,3 +80,19 @@ def camera_in_body(pitch_down_rad: float, mount_m: np.ndarray) -> Pose:
     body_from_level_camera = Rotation.from_matrix(BODY_TO_CAMERA_LEVEL.T)
     pitch = Rotation.from_rotvec([0.0, pitch_down_rad, 0.0])
     return Pose(np.asarray(mount_m, dtype=float), pitch * body_from_level_camera)
+
+
+def polyline_corners(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A polyline's legs (n-1,) m, their headings (n-1,) rad and the turn at each interior
+    corner (n-2,) rad, counter-clockwise positive, in (-pi, pi]. `points` (n, 2), n >= 2."""
+    legs = np.diff(np.asarray(points, dtype=float), axis=0)
+    lengths = np.hypot(legs[:, 0], legs[:, 1])
+    headings = np.arctan2(legs[:, 1], legs[:, 0])
+    turns = np.angle(np.exp(1j * np.diff(headings)))
+    return lengths, headings, turns
+
+
+def fillet_tangent_lengths(turns: np.ndarray, radius_m: float) -> np.ndarray:
+    """How far before and after each corner a circular fillet of `radius_m` leaves and
+    rejoins the straight legs: R tan(|turn| / 2) (m)."""
+    return radius_m * np.tan(0.5 * np.abs(turns))

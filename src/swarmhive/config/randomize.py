@@ -17,13 +17,16 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, StrictInt, model_validator
 
 from swarmhive.config.base import FiniteFloat, Probability, StrictModel, check_range
+from swarmhive.config.world import MAX_WAYPOINT_TURN_RAD
+from swarmhive.geometry import fillet_tangent_lengths
 
 Band = tuple[FiniteFloat, FiniteFloat]
-PathKind = Literal["line", "arc", "circle", "s_curve", "stop_and_go"]
-ALL_PATH_KINDS: tuple[PathKind, ...] = ("line", "arc", "circle", "s_curve", "stop_and_go")
+PathKind = Literal["line", "arc", "circle", "s_curve", "stop_and_go", "waypoints"]
+ALL_PATH_KINDS: tuple[PathKind, ...] = ("line", "arc", "circle", "s_curve", "stop_and_go",
+                                        "waypoints")
 
 # The draw's stream: entropy (seed, tag), apart from the simulator's and the start's streams
 # (children of the bare seed, sim.backend) and the fault profiles' (tag 9), so the draw and
@@ -68,6 +71,12 @@ class RobotBands(_Bands):
     # limit at a time drawn from `stop_at_s` and stands still (faults.robot_brake_at_s).
     stop_for_good_prob: Probability = 0.1
     stop_at_s: Band = (2.0, 15.0)
+    # A waypoints route: this many legs (a whole number drawn within the band), each this
+    # long, turning left or right by this much at each corner, with fillets of radius_m.
+    leg_count: tuple[StrictInt, StrictInt] = (2, 5)
+    leg_m: Band = (2.0, 8.0)
+    turn_rad: Band = (0.3, 2.0)
+    heading_rad: Band = (-math.pi, math.pi)  # the robot's heading at t=0
 
     # A turn tighter than 1 m, at 2 m/s, is 2 rad/s of yaw: beyond a differential drive
     # carrying a pad.
@@ -76,7 +85,9 @@ class RobotBands(_Bands):
                "s_curve_amplitude_m": (0.01, None, "m"),
                "s_curve_wavelength_m": (0.5, None, "m"),
                "stop_period_s": (0.1, None, "s"), "start_delay_s": (0.0, None, "s"),
-               "stop_at_s": (0.0, None, "s")}
+               "stop_at_s": (0.0, None, "s"), "leg_count": (1, 50, "legs"),
+               "leg_m": (0.5, None, "m"), "turn_rad": (0.0, MAX_WAYPOINT_TURN_RAD, "rad"),
+               "heading_rad": (-math.pi, math.pi, "rad")}
 
     @model_validator(mode="after")
     def _distinct_kinds(self) -> RobotBands:
@@ -157,18 +168,38 @@ def _uniform(rng: np.random.Generator, band: tuple[float, float]) -> float:
 def _draw_robot(bands: RobotBands, rng: np.random.Generator, document: dict) -> dict:
     # Every figure is drawn whatever the kind, so a section's draws never depend on another's.
     kind = bands.kinds[int(rng.integers(len(bands.kinds)))]
-    path = {"kind": kind, "speed_mps": _uniform(rng, bands.speed_mps),
-            "accel_mps2": _uniform(rng, bands.accel_mps2),
-            "radius_m": _uniform(rng, bands.radius_m),
-            "arc_angle_rad": _uniform(rng, bands.arc_angle_rad),
-            "s_curve_amplitude_m": _uniform(rng, bands.s_curve_amplitude_m),
-            "s_curve_wavelength_m": _uniform(rng, bands.s_curve_wavelength_m),
-            "stop_period_s": _uniform(rng, bands.stop_period_s),
-            "start_delay_s": _uniform(rng, bands.start_delay_s)}
+    radius = _uniform(rng, bands.radius_m)
+    path: dict[str, Any] = {
+        "kind": kind, "speed_mps": _uniform(rng, bands.speed_mps),
+        "accel_mps2": _uniform(rng, bands.accel_mps2), "radius_m": radius,
+        "arc_angle_rad": _uniform(rng, bands.arc_angle_rad),
+        "s_curve_amplitude_m": _uniform(rng, bands.s_curve_amplitude_m),
+        "s_curve_wavelength_m": _uniform(rng, bands.s_curve_wavelength_m),
+        "stop_period_s": _uniform(rng, bands.stop_period_s),
+        "start_delay_s": _uniform(rng, bands.start_delay_s)}
     stops = rng.uniform() < bands.stop_for_good_prob
     stop_at = _uniform(rng, bands.stop_at_s)
     brake_at = stop_at if stops else document["faults"]["robot_brake_at_s"]
-    return {"robot": {"path": path}, "faults": {"robot_brake_at_s": brake_at}}
+    path["waypoints_m"] = _draw_route(bands, rng, radius)
+    heading = _uniform(rng, bands.heading_rad)
+    return {"robot": {"path": path, "heading_rad": heading},
+            "faults": {"robot_brake_at_s": brake_at}}
+
+
+def _draw_route(bands: RobotBands, rng: np.random.Generator, radius_m: float) -> list:
+    """A waypoints route from the origin along +x: legs of drawn length turning left or
+    right, each leg lengthened where needed to hold the fillets at both its ends."""
+    legs = int(rng.integers(bands.leg_count[0], bands.leg_count[1] + 1))
+    lengths = rng.uniform(bands.leg_m[0], bands.leg_m[1], legs)
+    turns = rng.uniform(bands.turn_rad[0], bands.turn_rad[1], legs - 1) * rng.choice(
+        [-1.0, 1.0], legs - 1)
+    tangents = np.concatenate([[0.0], fillet_tangent_lengths(turns, radius_m), [0.0]])
+    lengths = np.maximum(lengths, tangents[:-1] + tangents[1:] + 0.1)
+    headings = np.concatenate([[0.0], np.cumsum(turns)])
+    steps = lengths[:, None] * np.column_stack([np.cos(headings), np.sin(headings)])
+    points = np.cumsum(steps, axis=0)
+    points[0, 1] = 0.0  # exactly on +x
+    return [[float(x), float(y)] for x, y in points]
 
 
 def _draw_start(bands: StartBands, rng: np.random.Generator, document: dict) -> dict:

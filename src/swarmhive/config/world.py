@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from swarmhive.config.base import (
@@ -18,6 +19,7 @@ from swarmhive.config.base import (
     check_range,
 )
 from swarmhive.config.vehicles import ControllerGains
+from swarmhive.geometry import fillet_tangent_lengths, polyline_corners
 
 # Bounds of the world's rates and of the detector (issue 15): outside them a trial crashes
 # the process or flies nonsense. MIN_SIM_RATE_HZ is the onboard position loop's rate
@@ -30,22 +32,70 @@ MAX_DETECTOR_THREADS = 64
 
 
 class RobotPath(StrictModel):
-    kind: Literal["stationary", "line", "arc", "circle", "s_curve", "stop_and_go"] = "line"
+    """The robot's path (sim.robot), in the robot's start frame: it starts at the origin
+    heading +x, turned to the world by `RobotSpec.heading_rad`."""
+
+    kind: Literal["stationary", "line", "arc", "circle", "s_curve", "stop_and_go",
+                  "waypoints"] = "line"
     speed_mps: NonNegativeFloat = 0.0
     accel_mps2: PositiveFloat = 0.5  # acceleration limit of the differential drive
-    radius_m: PositiveFloat = 2.0  # arc and circle
+    radius_m: PositiveFloat = 2.0  # arc and circle; the fillets of a waypoints route
     s_curve_amplitude_m: PositiveFloat = 1.0
     s_curve_wavelength_m: PositiveFloat = 6.0
     stop_period_s: PositiveFloat = 4.0  # stop-and-go: drive, then stop, each this long
     start_delay_s: NonNegativeFloat = 0.0
     arc_angle_rad: PositiveFloat = 1.5708  # arc: turn left this much on radius_m, then straight
+    # waypoints: the route from the origin through these points (m), the corners rounded with
+    # fillets of radius_m, then straight on; the first leg runs along +x.
+    waypoints_m: list[tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _route(self) -> RobotPath:
+        if self.kind == "waypoints":
+            check_waypoint_route(self.waypoints_m, self.radius_m)
+        return self
+
+
+MAX_WAYPOINT_TURN_RAD = math.radians(170.0)  # sharper, the fillet's tangents run off to infinity
+
+
+def check_waypoint_route(waypoints: list[tuple[float, float]], radius_m: float) -> None:
+    """One-line errors of a waypoints route: at least one point, the first leg along +x (the
+    robot starts heading +x), no turn sharper than 170 degrees, and every leg long enough for
+    the fillets at both its ends."""
+    name = "robot.path.waypoints_m"
+    if not waypoints:
+        raise ValueError(f"{name}: a waypoints path needs at least one point")
+    points = np.vstack([[0.0, 0.0], np.asarray(waypoints, dtype=float)])
+    lengths, headings, turns = polyline_corners(points)
+    if lengths[0] <= 0.0 or abs(points[1, 1]) > 1e-9 or points[1, 0] <= 0.0:
+        raise ValueError(f"{name}: the first point must lie ahead on +x (the robot starts "
+                         f"heading +x), got {list(waypoints[0])}")
+    if np.any(np.abs(turns) > MAX_WAYPOINT_TURN_RAD):
+        k = int(np.argmax(np.abs(turns) > MAX_WAYPOINT_TURN_RAD))
+        raise ValueError(f"{name}: the turn at point {k} is "
+                         f"{math.degrees(abs(turns[k])):.0f} degrees, more than 170")
+    tangents = np.concatenate([[0.0], fillet_tangent_lengths(turns, radius_m), [0.0]])
+    short = lengths < tangents[:-1] + tangents[1:] - 1e-9
+    if np.any(short):
+        k = int(np.argmax(short))
+        raise ValueError(f"{name}: leg {k} is {lengths[k]:.2f} m, too short for its fillets "
+                         f"of robot.path.radius_m {radius_m:g} m (needs "
+                         f"{tangents[k] + tangents[k + 1]:.2f} m)")
 
 
 class RobotSpec(StrictModel):
     body_radius_m: PositiveFloat = 0.50  # the cylinder under the pad (paper, section III-C)
     wheel_base_m: PositiveFloat = 0.40
+    # The robot's heading at t=0 (rad, world frame, counter-clockwise from +x): its whole path
+    # is turned by it about the origin.
+    heading_rad: FiniteFloat = 0.0
     path: RobotPath = RobotPath()
 
+    @model_validator(mode="after")
+    def _heading(self) -> RobotSpec:
+        check_range("heading_rad", self.heading_rad, -math.pi, math.pi, "rad")
+        return self
 
 
 class LatencyModel(StrictModel):

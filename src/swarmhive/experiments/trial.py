@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarmhive.config import Scenario
-from swarmhive.geometry import rot_z
+from swarmhive.geometry import rot_z, wrap_angle
 from swarmhive.logs.recorder import GroundStationRecorder
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.interface import Observations, SwarmCommand
@@ -40,8 +40,8 @@ class TrialRecording:
 
 
 def start_positions(scenario: Scenario, rng: np.random.Generator):
-    """Where the swarm rests at t=0: on the floor, in a line across the direction to the robot,
-    at the start's bearing from it (behind it by default).
+    """Where the swarm rests at t=0 and its yaws: on the floor, in a line across the direction
+    to the robot, at the start's bearing from the robot's heading (behind it by default).
 
     The leader sits in the middle of the line; the distance from the robot is drawn per trial
     (the paper: up to 4 m), with a lateral jitter of the whole line.
@@ -61,9 +61,13 @@ def start_positions(scenario: Scenario, rng: np.random.Generator):
         offsets[i] = rank * start.spacing_m * (1 if k % 2 == 0 else -1)
         k += 1
     behind = np.column_stack([np.full(n, -distance), lateral + offsets, np.zeros(n)])
-    # The line laid out behind the robot, turned about it to the start's bearing.
-    positions = behind @ rot_z(start.bearing_rad - np.pi).T
-    return positions, np.zeros(n)
+    # The line laid out behind the robot, turned about it to the start's bearing from the
+    # robot's heading.
+    positions = behind @ rot_z(scenario.robot.heading_rad + start.bearing_rad - np.pi).T
+    # The line faces the robot square-on (an operator sets the leader down with the robot in
+    # its camera's view): from behind, that is along the robot's heading, as in the paper.
+    facing = wrap_angle(scenario.robot.heading_rad + start.bearing_rad - np.pi)
+    return positions, np.full(n, facing)
 
 
 class _Recorder:
@@ -126,7 +130,7 @@ def _drawn_fields(concrete: Scenario, drawn: dict) -> dict:
 
 # Path kinds by class, for tables grouped by the kind of motion the swarm lands on.
 _PATH_CLASSES = {"stationary": "stationary", "line": "line", "arc": "curve", "circle": "curve",
-                 "s_curve": "curve", "stop_and_go": "stop_and_go"}
+                 "s_curve": "curve", "stop_and_go": "stop_and_go", "waypoints": "waypoints"}
 
 
 def trial_classes(scenario: Scenario) -> dict:

@@ -1,14 +1,17 @@
 """The differential-drive robot carrying the landing pad.
 
-The robot starts at the origin heading +x (docs/architecture.md, conventions) and drives along
-a path at a speed profile limited by its acceleration. Motion is a closed-form function of time, so
-`Robot.state(t)` is deterministic and costs a few scalar operations. A differential drive cannot
-slip sideways: the heading is always the path's tangent and the yaw rate is curvature x speed.
+The robot starts at the origin heading `RobotSpec.heading_rad` (0: +x, docs/architecture.md,
+conventions) and drives along a path at a speed profile limited by its acceleration; the path
+is laid out in its start frame (heading +x) and turned to the world by that heading. Motion is
+a closed-form function of time, so `Robot.state(t)` is deterministic and costs a few scalar
+operations. A differential drive cannot slip sideways: the heading is always the path's
+tangent and the yaw rate is curvature x speed.
 
 Paths (`RobotPath.kind`): stationary; line (straight along +x); arc (turn left by
 `arc_angle_rad` on `radius_m`, then straight); circle (left turns on `radius_m` forever);
 s_curve (y = A sin(2 pi x / wavelength)); stop_and_go (straight, alternately driving and
-standing still for `stop_period_s` each).
+standing still for `stop_period_s` each); waypoints (straight legs through `waypoints_m` with
+fillets of `radius_m`, sim.waypoint_path).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmhive.config import PadSpec, RobotPath, RobotSpec
+from swarmhive.sim.waypoint_path import WaypointPath
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,11 @@ class Robot:
         self.brake_at_s = brake_at_s
         if self.path.kind == "s_curve":
             self._build_s_curve_table()
+        self._route = (WaypointPath(np.vstack([[0.0, 0.0], self.path.waypoints_m]),
+                                    self.path.radius_m)
+                       if self.path.kind == "waypoints" else None)
+        self._heading0 = robot.heading_rad
+        self._cos0, self._sin0 = math.cos(robot.heading_rad), math.sin(robot.heading_rad)
 
     # --- speed profile ----------------------------------------------------------------------
 
@@ -118,6 +127,8 @@ class Robot:
         kind = path.kind
         if kind in ("line", "stop_and_go", "stationary"):
             return s, 0.0, 0.0, 0.0
+        if self._route is not None:
+            return self._route.geometry(s)
         if kind in ("circle", "arc"):
             radius = path.radius_m
             turn = s / radius
@@ -140,6 +151,9 @@ class Robot:
     def state(self, t: float) -> PlatformState:
         s, speed = self._distance_along(t)
         x, y, heading, curvature = self._geometry(s)
+        if self._heading0 != 0.0:  # the start frame turned to the world
+            x, y = self._cos0 * x - self._sin0 * y, self._sin0 * x + self._cos0 * y
+            heading += self._heading0
         c, si = math.cos(heading), math.sin(heading)
         return PlatformState(np.array([x, y, self.pad_height_m]), heading,
                              np.array([speed * c, speed * si, 0.0]), speed * curvature)

@@ -335,6 +335,15 @@ class MethodSpec(StrictModel):
     # where it moves with it. 0: off (the paper's fixed slots).
     approach_spread: NonNegativeFloat = 0.0
     approach_spread_range_m: PositiveFloat = 1.0
+    # While tracking, move the formation's goals back along the platform's heading until the
+    # leader's camera sees the tag's lower edge at least tag_view_margin_deg inside the frame,
+    # level at the leader's measured height, with the tag where the robot can be at the
+    # least (the estimate, or the last fix carried on as if it braked at the declared
+    # platform.max_brake_mps2; mission.tag_view). A leader following a robot that brakes hard
+    # pitches nose-up and drops the tag out of the bottom of its frame; a goal predicted past
+    # a robot that stopped flies the camera over the tag. False: the paper's goals.
+    keep_tag_in_view: bool = False
+    tag_view_margin_deg: Annotated[float, Field(ge=0, lt=30)] = 2.0
 
 
 def default_methods() -> dict[str, MethodSpec]:
@@ -347,14 +356,16 @@ def default_methods() -> dict[str, MethodSpec]:
                                  settle_speed_mps=0.15, leader_yield_weight=0.1,
                                  # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
                                  # coordinated-turn prediction still has it within ~0.3 m
-                                 coast_when_lost_s=5.0, approach_spread=1.0),
+                                 coast_when_lost_s=5.0, approach_spread=1.0,
+                                 keep_tag_in_view=True),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
                           descend_when_confident=True, confidence_at_touchdown=True,
                           confidence_std_m=0.10,
                           look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
-                          coast_when_lost_s=5.0, approach_spread=1.0),
+                          coast_when_lost_s=5.0, approach_spread=1.0,
+                          keep_tag_in_view=True),
     }
 
 
@@ -369,6 +380,10 @@ class PlatformPrior(StrictModel):
     # The paper's experiments drive at up to 1.5 m/s (paper, section V).
     max_speed_mps: NonNegativeFloat = 1.5
     max_yaw_rate_rad_s: PositiveFloat = 1.5  # a differential drive turning on the spot
+    # The hardest brake the robot may make (m/s^2): where it can be at the least, some time
+    # after the last fix (MethodSpec.keep_tag_in_view). The randomized scenarios brake at up
+    # to 2.5 m/s^2.
+    max_brake_mps2: PositiveFloat = 2.5
     body_radius_m: PositiveFloat = 0.50  # the cylinder under the pad (paper, section III-C)
 
 

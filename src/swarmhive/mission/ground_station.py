@@ -24,6 +24,7 @@ from swarmhive.mission.health import PlatformGate, SwarmHealth
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
 from swarmhive.mission.mocap_history import MocapHistory
 from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
+from swarmhive.mission.tag_view import TagView, braking_reach_m
 from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
 
@@ -103,6 +104,11 @@ class GroundStation:
         # Capture time of the newest accepted detection the decoder saw (not flow-carried): a
         # descent starts only on one this fresh (mission.descent_fix_max_age_s).
         self.last_decoded_fix_t = -np.inf
+        # The newest accepted fix, and the leader camera's view of the tag (keep_tag_in_view).
+        self.last_fix: PlatformMeasurement | None = None
+        self.tag_view = (TagView.from_config(config, self.method.tag_view_margin_deg)
+                         if self.method.keep_tag_in_view else None)
+        self.tag_view_shift_m = 0.0  # this tick's move of the goals back along the heading
         # This tick's detections, each with the measurement it gave (None: rejected).
         self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
@@ -136,6 +142,8 @@ class GroundStation:
         if (self.platform_gate.accept(det.t_capture, position, yaw)
                 and self.estimator.update(measurement)):
             self.log.measurements.append(measurement)
+            if self.last_fix is None or measurement.t_capture >= self.last_fix.t_capture:
+                self.last_fix = measurement
             if not det.predicted:
                 self.last_decoded_fix_t = max(self.last_decoded_fix_t, det.t_capture)
             return measurement
@@ -447,6 +455,8 @@ class GroundStation:
             offsets = goals[:, :2] - estimate.position[:2]
             velocity[:, 0] -= estimate.yaw_rate * offsets[:, 1]
             velocity[:, 1] += estimate.yaw_rate * offsets[:, 0]
+        if phase == Phase.TRACK and self.tag_view is not None:
+            velocity = self._keep_tag_in_view(t, positions, estimate, goals, velocity)
         if phase == Phase.DESCEND:
             elapsed = t - self.phase_since
             pad_z = self._pad_z(estimate)
@@ -462,6 +472,42 @@ class GroundStation:
             yaws[self.leader] = self._leader_look_yaw(positions[self.leader], goals[self.leader],
                                                       estimate)
         return goals, velocity, yaws
+
+    def _keep_tag_in_view(self, t: float, positions: np.ndarray, estimate: PlatformEstimate,
+                          goals: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """Move `goals` (in place) back along the platform's heading until the leader's camera,
+        at its goal, sees the tag's lower edge inside its frame at the leader's measured height
+        (mission.tag_view); returns the goals' velocities, their along-heading part no
+        faster than the tag's least position moves. The tag is placed where the robot can be
+        at the least: the estimate, or the last fix carried on under the declared brake, when
+        that is farther back (a filter that has not yet seen a brake, or no fix at all, predicts
+        the robot past where it may have stopped). The slots themselves (`_goals_xy`, the
+        descent's threshold) are unchanged: a swarm held back does not descend."""
+        assert self.tag_view is not None
+        self.tag_view_shift_m = 0.0
+        heading = np.array([np.cos(estimate.yaw), np.sin(estimate.yaw)])
+        speed = float(estimate.velocity[:2] @ heading)
+        pad_along, pad_speed = float(estimate.position[:2] @ heading), speed
+        fix = self.last_fix
+        if fix is not None:
+            age = max(t - fix.t_capture, 0.0)
+            brake = self.config.platform.max_brake_mps2
+            braked = float(fix.position[:2] @ heading) + braking_reach_m(speed, age, brake)
+            if braked < pad_along:
+                pad_along, pad_speed = braked, max(speed - brake * age, 0.0)
+        leader = self.leader
+        above_pad = float(positions[leader, 2] - estimate.position[2])
+        shift = self.tag_view.goal_shift_m(float(goals[leader, :2] @ heading),
+                                           pad_along + self.tag_view.tag_ahead_m, above_pad)
+        if shift <= 0.0:
+            return velocity
+        self.tag_view_shift_m = shift
+        goals[:, :2] -= shift * heading
+        velocity = velocity.copy()
+        along = velocity[:, :2] @ heading
+        excess = np.maximum(along - pad_speed, 0.0)
+        velocity[:, :2] -= excess[:, None] * heading
+        return velocity
 
     def _leader_look_yaw(self, leader_position: np.ndarray, leader_goal: np.ndarray,
                          estimate: PlatformEstimate) -> float:

@@ -71,11 +71,12 @@ class _BrakingWorld(KinematicWorld):
         return np.array([x, 0.0, self.scenario.pad.height_m])
 
 
-def _leader_past_the_view(keep_tag_in_view: bool) -> tuple[float, float]:
+def _leader_past_the_view(keep_tag_in_view: bool) -> tuple[float, float, float]:
     """Fly the predictive method behind a robot that brakes unseen; the largest distance (m)
     by which the leader's goal, while tracking, put its camera nearer the braking tag than a
     level camera at the leader's height still sees it from, and the largest move of the
-    goals. (The leader itself overshoots its goal by its lag and comes back to it.)"""
+    goals, and the fastest the leader's goal moved forward once a robot braking at the declared
+    2.5 m/s^2 would have stopped. (The leader overshoots its goal by its lag and comes back.)"""
     scenario = load_scenario()
     method = scenario.methods["predictive"].model_copy(
         update={"keep_tag_in_view": keep_tag_in_view})
@@ -85,7 +86,7 @@ def _leader_past_the_view(keep_tag_in_view: bool) -> tuple[float, float]:
     gs = GroundStation(scenario.ground_station, "t")
     view = TagView.from_config(scenario.ground_station, method.tag_view_margin_deg)
     dt = 1.0 / scenario.mission.control_rate_hz
-    t, worst, shifted = 0.0, -np.inf, 0.0
+    t, worst, shifted, creep = 0.0, -np.inf, 0.0, 0.0
     while t < brake_at + 0.9:  # the tag is lost after mission.tag_lost_timeout_s (1 s)
         t += dt
         world.send(gs.tick(world.advance(t)))
@@ -97,7 +98,9 @@ def _leader_past_the_view(keep_tag_in_view: bool) -> tuple[float, float]:
         camera_x = gs.goals[gs.leader, 0] + view.camera_ahead_m
         worst = max(worst, camera_x - (pad[0] + view.tag_ahead_m - view.min_distance_m(height)))
         shifted = max(shifted, gs.tag_view_shift_m)
-    return worst, shifted
+        if t > brake_at + 1.5 / 2.5 + 0.05:
+            creep = max(creep, float(gs._slot_velocities[gs.leader, 0]))
+    return worst, shifted, creep
 
 
 def test_a_robot_braking_unseen_does_not_draw_the_leader_over_its_tag():
@@ -105,8 +108,12 @@ def test_a_robot_braking_unseen_does_not_draw_the_leader_over_its_tag():
     # bound the leader flies past the stopped tag (the stop-and-go failure); with it the goals
     # stop where the robot braking at the declared 2.5 m/s^2 would: the leader is sent back
     # behind the tag, where its camera finds it again.
-    worst, shifted = _leader_past_the_view(keep_tag_in_view=True)
+    worst, shifted, creep = _leader_past_the_view(keep_tag_in_view=True)
     assert shifted > 0.3
     assert worst < 0.05
-    worst_without, _ = _leader_past_the_view(keep_tag_in_view=False)
+    # Held back, the goals do not carry the filter's 1.5 m/s as feed-forward either: the
+    # planner would fly the leader that far ahead of them (v / gain).
+    assert creep < 0.05
+    worst_without, _, creep_without = _leader_past_the_view(keep_tag_in_view=False)
     assert worst_without > 0.5
+    assert creep_without > 1.0

@@ -65,6 +65,16 @@ def plot_touchdowns(ax, record: dict, pad_radius_m: float) -> None:
 
 
 def plot_trial(recording, record: dict, scenario, out_path: Path) -> None:
+    _save(trial_figure(recording, record, scenario), out_path)
+
+
+def _save(fig, out_path: Path) -> None:
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+
+
+def trial_figure(recording, record: dict, scenario):
+    """The trial's figure, unsaved: 3-D trajectories (left), touchdowns on the pad (right)."""
     t, positions, platform, _ = recording.arrays()
     fig = plt.figure(figsize=(12, 5.5))
     ax3d = fig.add_subplot(1, 2, 1, projection="3d")
@@ -75,12 +85,15 @@ def plot_trial(recording, record: dict, scenario, out_path: Path) -> None:
     ax3d.legend(fontsize=7, loc="upper left")
     plot_touchdowns(fig.add_subplot(1, 2, 2), record, scenario.pad.radius_m)
     fig.tight_layout()
-    fig.savefig(out_path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def plot_rmse(summary: list[dict], out_path: Path, methods: list[str]) -> None:
-    """Bars of RMSE per drone and speed (paper Figure 7), the paper's values marked."""
+    _save(rmse_figure(summary, methods), out_path)
+
+
+def rmse_figure(summary: list[dict], methods: list[str]):
+    """Bars of RMSE per drone and speed (paper Figure 7), the paper's values marked; unsaved."""
     rows = [r for r in summary if r["drone"] != "mean"]
     drones = list(dict.fromkeys(r["drone"] for r in rows))
     speeds = sorted({r["platform_speed_mps"] for r in rows})
@@ -105,8 +118,7 @@ def plot_rmse(summary: list[dict], out_path: Path, methods: list[str]) -> None:
         ax.legend(fontsize=7)
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out_path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def plot_campaign_trajectories(trajectories: dict, scenario, out_dir: Path) -> list[Path]:

@@ -1,5 +1,5 @@
-"""The mission's stated figures, each flown in the kinematic world (tests/mission/kinematic_world.py):
-the search stand-off 1.2 m behind the pad, the motor cut 7 cm above it, the abort 2 m clear of
+"""The mission's stated figures, each flown in the kinematic world (kinematic_world.py): the
+search stand-off 1.2 m behind the pad, the motor cut 7 cm above it, the abort 2 m clear of
 the robot, the floor at half the tracking height over the pad, and the platform gate's restart
 after eight rejections in a row (docs/methods.md, docs/faults.md)."""
 

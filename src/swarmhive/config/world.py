@@ -253,6 +253,10 @@ class FirmwareSpec(StrictModel):
     land_after_s: PositiveFloat = 1.0
     land_descent_mps: PositiveFloat = 0.3
     landing_vz_mps: NonNegativeFloat = 0.05
+    # CONFIG_MOTORS_REQUIRE_ARMING: a stock Crazyflie 2.1 arms itself once its pre-flight
+    # checks pass; a Crazyflie 2.1 Brushless (or a build with it set) flies only after an
+    # arming request, and disarms itself 3 s after landing (the supervisor's landing timeout).
+    motors_require_arming: bool = False
 
     @model_validator(mode="after")
     def _ordered(self) -> FirmwareSpec:

@@ -5,14 +5,19 @@
                            DetectionReceiver("tcp://leader-pi:5556"))
     backend.prepare()            # reset and wait for every estimator (mocap must be streaming)
     ... ground-station loop: backend.send(cmd); obs = backend.advance(t + dt) ...
-    backend.close()              # lands whoever is airborne, then cuts motors
+    backend.end_flight()         # lands whoever is airborne, stops motors; links stay open
+    backend.fly_to_start()       # optional: the swarm flies back to its initial positions
+    backend.prepare()            # ... and the next trial on the same links
+    backend.close()              # lands whoever is airborne, then cuts motors, releases all
 
 A pump thread (every `pump_period_s`) forwards each motion-capture pose to its drone
 (extpose), keeps the frames for `advance`, runs the safety watchdogs and carries out a safety
 landing or cut even when the ground-station loop is stuck. While the safety state is not
 NOMINAL the ground station's commands are ignored. When every drone is down (landed and
 stopped, or cut, or unreachable with its firmware watchdog stopping it) `advance` raises
-`SafetyStop`, which the caller reports as an aborted flight.
+`SafetyStop`, which the caller reports as an aborted flight. Each `prepare()` begins a flight:
+a fresh safety monitor, each drone's safety-landing height where motion capture sees it rest,
+its battery minimum and link drops counted from then (`flight_stats`).
 The backend's clock is `time.monotonic()` less its start time.
 """
 
@@ -77,7 +82,8 @@ class CflibBackend:
         self.safety = SafetyMonitor(limits, len(swarm.drones),
                                     watch_detections=detections is not None)
         self.links = [CrazyflieLink(d, self.now, rw_cache) for d in swarm.drones]
-        self.ground_z = np.array([d.initial_position[2] for d in swarm.drones])
+        self.starts = np.array([d.initial_position for d in swarm.drones], dtype=float)
+        self.ground_z = self.starts[:, 2].copy()  # where a safety landing lands: see prepare
         self._frames: deque[MocapFrame] = deque(maxlen=5000)
         self._last_pose: MocapFrame | None = None
         self._last_sent_pose_t = -np.inf  # capture time of the last pose sent as extpose
@@ -113,7 +119,9 @@ class CflibBackend:
             raise LinkError("; ".join(errors))
 
     def prepare(self, timeout_s: float = 10.0) -> None:
-        """Reset every onboard estimator and wait until all have converged on the mocap poses."""
+        """Begin a flight: reset every onboard estimator, wait until all have converged on the
+        mocap poses, and take each drone's resting height (motion capture) as the height a
+        safety landing lands it back to (the floor, or the pad it landed on last trial)."""
         for link in self.links:
             link.reset_estimator()
         deadline = time.monotonic() + timeout_s
@@ -123,6 +131,111 @@ class CflibBackend:
                 raise LinkError(f"estimator did not converge in {timeout_s} s on "
                                 f"{', '.join(names)} (is motion capture reaching them?)")
             time.sleep(0.05)
+        self._new_flight()
+        resting = self.resting_positions()
+        self.ground_z = np.where(np.isfinite(resting[:, 2]), resting[:, 2], self.starts[:, 2])
+
+    def _new_flight(self) -> None:
+        with self._lock:
+            self.safety = SafetyMonitor(self.limits, len(self.links),
+                                        watch_detections=self.detections is not None)
+            self._safety_done = False
+            self._frames.clear()
+        for link in self.links:
+            link.new_flight()
+
+    def resting_positions(self) -> np.ndarray:
+        """(N, 3) m: each drone's newest motion-capture position (nan where none yet)."""
+        self._take_poses()
+        with self._lock:
+            pose = self._last_pose
+        if pose is None:
+            return np.full((len(self.links), 3), np.nan)
+        return np.where(pose.valid[:, None], pose.positions, np.nan)
+
+    def batteries(self) -> list[float]:
+        """Each drone's pm.vbat as last logged (V, nan before any)."""
+        return [link.vbat_v for link in self.links]
+
+    def flight_stats(self) -> dict:
+        """The flight so far, per drone: lowest pm.vbat (V, null before any log) and how many
+        times its link went down."""
+        with self._lock:
+            drops = self.safety.link_drops.tolist()
+        return {"battery_min_v": [None if not np.isfinite(k.vbat_min_v) else round(k.vbat_min_v, 3)
+                                  for k in self.links],
+                "link_drops": drops}
+
+    def fly_to_start(self, height_m: float = 0.4, speed_mps: float = 0.5,
+                     tolerance_m: float = 0.15) -> None:
+        """Fly every drone from where it rests back to its swarm file's `initial_position`
+        and land it there, with the onboard high-level commander: straight up `height_m` above
+        the highest of its rest and start points, level at `speed_mps`, down at the landing
+        speed, motors stopped. What a lab does between two trials when nobody carries the
+        swarm back. The safety watchdogs run throughout; one that fires lands the swarm where
+        it is and raises SafetyStop. LinkError if a drone ends farther than `tolerance_m` from
+        its start (or is not seen)."""
+        resting = self.resting_positions()
+        if not np.all(np.isfinite(resting)):
+            raise LinkError("fly_to_start: not every drone is seen by motion capture")
+        self._new_flight()
+        self.ground_z = self.starts[:, 2].copy()  # a safety landing on the way: to the floor
+        with self._lock:
+            self.safety.start_flight(self.now())
+        transit_z = float(max(resting[:, 2].max(), self.starts[:, 2].max()) + height_m)
+        yaws = self._yaws()
+        rise = max(1.0, (transit_z - float(resting[:, 2].min())) / speed_mps)
+        for link, yaw in zip(self.links, yaws, strict=True):
+            link.takeoff(transit_z, rise, float(yaw))
+        self._fly_for(rise + 0.3)
+        travel = max(1.0, float(np.linalg.norm(self.starts[:, :2] - resting[:, :2], axis=1)
+                                .max()) / speed_mps)
+        for link, start, yaw in zip(self.links, self.starts, yaws, strict=True):
+            link.go_to([start[0], start[1], transit_z], float(yaw), travel)
+        self._fly_for(travel + 0.3)
+        descent = max(1.0, (transit_z - float(self.starts[:, 2].min()))
+                      / self.limits.land_speed_mps)
+        for link, start in zip(self.links, self.starts, strict=True):
+            link.land(float(start[2]), descent)
+        self._fly_for(descent + 0.5)
+        with self._lock:
+            for link in self.links:
+                link.stop_motors()
+        settle_by = time.monotonic() + 1.0  # motors off a few mm up: it drops onto its feet
+        while time.monotonic() < settle_by:
+            landed = self.resting_positions()
+            if np.all(np.abs(landed[:, 2] - self.starts[:, 2]) < self.limits.landed_height_m):
+                break
+            time.sleep(0.05)
+        off = np.linalg.norm(landed[:, :2] - self.starts[:, :2], axis=1)
+        far = [f"{k.entry.name} ({d:.2f} m)" for k, d in zip(self.links, off, strict=True)
+               if not d <= tolerance_m]
+        if far:
+            raise LinkError(f"fly_to_start: not back at the start: {', '.join(far)}")
+
+    def _yaws(self) -> np.ndarray:
+        """(N,) rad: each drone's yaw in the newest motion-capture frame (0 where unseen)."""
+        with self._lock:
+            pose = self._last_pose
+        if pose is None:
+            return np.zeros(len(self.links))
+        x, y, z, w = pose.quaternions.T
+        yaws = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        return np.where(pose.valid, yaws, 0.0)
+
+    def _fly_for(self, seconds: float) -> None:
+        """Wait while the onboard commanders fly; a safety landing or cut ends it (SafetyStop
+        once every drone is down)."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            if self.detections is not None:
+                self.detections.poll()  # no mission to hand them to: kept alive, dropped
+            if self.safety.state != SafetyState.NOMINAL:
+                land_by = time.monotonic() + 3.0 / max(self.limits.land_speed_mps, 0.1) + 2.0
+                while not self._safety_done and time.monotonic() < land_by:
+                    time.sleep(0.02)
+                raise SafetyStop(self.safety.reason)
+            time.sleep(0.02)
 
     def takeoff(self, height_m: float, duration_s: float) -> None:
         """Arm and take every drone off with the onboard high-level commander (for tests and
@@ -183,15 +296,23 @@ class CflibBackend:
         t = self.now() if t is None else t
         return np.array([k.link_ok(t, self.limits.link_timeout_s) for k in self.links])
 
-    def close(self) -> None:
-        """Land whoever is airborne (bounded by the landing time), cut motors, release all."""
+    def end_flight(self, reason: str = "flight ended") -> None:
+        """Land whoever is airborne (bounded by the landing time) and stop every motor; the
+        links stay open for the next `prepare()`."""
         with self._lock:
             airborne = any(not link.motors_off for link in self.links)
             if self.safety.state == SafetyState.NOMINAL and airborne:
-                self.safety._trigger(self.now(), SafetyState.LANDING, "backend closed")
+                self.safety._trigger(self.now(), SafetyState.LANDING, reason)
         deadline = time.monotonic() + 3.0 / max(self.limits.land_speed_mps, 0.1) + 2.0
         while airborne and not self._safety_done and time.monotonic() < deadline:
             time.sleep(0.02)
+        with self._lock:
+            for link in self.links:
+                link.stop_motors()
+
+    def close(self) -> None:
+        """Land whoever is airborne (bounded by the landing time), cut motors, release all."""
+        self.end_flight("backend closed")
         self._stop.set()
         self._pump.join(timeout=1.0)
         for link in self.links:

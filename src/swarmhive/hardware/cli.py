@@ -4,7 +4,14 @@
 motion-capture spec and the camera address, then `run_hardware_trial` runs the same
 flight loop as the simulator's trial (mission.runner) and writes `trial.json`.
 On hardware the platform is not tracked, so `touchdown_xy` and `landing_error_m` are null;
-`landed` is "on the floor or pad with motors off", from motion capture.
+`landed` is "on the floor or pad with motors off", from motion capture. Unless `quiet`, a
+live status line runs while the swarm flies and a summary is printed at the end
+(hardware.status).
+
+Several trials on the same links (no reconnect, no power cycle):
+
+    backend.prepare(); run_hardware_trial(backend, ..., keep_open=True)
+    backend.fly_to_start(); backend.prepare(); run_hardware_trial(backend, ...)
 
 Bad input (swarm file, mocap spec, unreachable drones or camera) raises
 `HardwareInputError`, a `config.ScenarioError`, so the CLI prints one line and exits 2.
@@ -13,6 +20,7 @@ Bad input (swarm file, mocap spec, unreachable drones or camera) raises
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
 
@@ -24,6 +32,7 @@ from swarmhive.hardware.dry_run import dry_run
 from swarmhive.hardware.link import LinkError, default_toc_cache
 from swarmhive.hardware.mocap import MocapError, MotionCaptureSource, PoseSource
 from swarmhive.hardware.mocap_zmq import ZmqPoseSource
+from swarmhive.hardware.status import FlightStatusLine, print_summary
 from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.runner import FlightSink, fly
@@ -72,7 +81,16 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
     except LinkError as err:
         backend.close()
         raise HardwareInputError(str(err)) from None
-    return run_hardware_trial(backend, scenario, method, out, tick_sink=tick_sink)
+    status = None if quiet else FlightStatusLine(backend.batteries)
+    try:
+        record = run_hardware_trial(backend, scenario, method, out, tick_sink=tick_sink,
+                                    sinks=[] if status is None else [status])
+    finally:
+        if status is not None:
+            status.stop()
+    if not quiet:
+        print_summary(record)
+    return record
 
 
 def pose_source_from_spec(spec: str, body_names: list[str]) -> PoseSource:
@@ -101,17 +119,25 @@ def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:
 
 def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
                        out: Path | None = None, seed: int = 0,
-                       tick_sink: FlightSink | None = None) -> dict:
+                       tick_sink: FlightSink | None = None, *,
+                       sinks: Iterable[FlightSink] = (), keep_open: bool = False) -> dict:
     """The one flight loop (mission.runner.fly) on a prepared backend; writes `out/trial.json`
     when given. `tick_sink(gs, obs, command)` is called after every tick: the flight log
-    (logs.recorder.FlightLogFile; hardware may not import logs, so it is passed in).
+    (logs.recorder.FlightLogFile; hardware may not import logs, so it is passed in); `sinks`
+    too (the status line).
 
-    Always closes the backend (landing whoever is still airborne). The platform is not
-    tracked: landing errors are null, and separations come from motion capture."""
+    Closes the backend at the end (landing whoever is still airborne), or with `keep_open`
+    only ends the flight (the same landing, motors stopped, links open for the next trial).
+    The platform is not tracked: landing errors are null, and separations come from motion
+    capture."""
     gs = GroundStation(scenario.ground_station, method)
-    result = fly(backend, gs, sinks=[] if tick_sink is None else [tick_sink])
+    all_sinks = [*([] if tick_sink is None else [tick_sink]), *sinks]
+    result = fly(backend, gs, sinks=all_sinks, close=not keep_open)
+    if keep_open:
+        backend.end_flight()
     result.extra.update(backend="cflib", safety_events=[
-        {"t": round(ts, 3), "reason": r} for ts, r in backend.safety.events])
+        {"t": round(ts, 3), "reason": r} for ts, r in backend.safety.events],
+        **backend.flight_stats())
     record = result.record(scenario.name, method, seed, scenario.robot.path.speed_mps)
     if out is not None:
         write_json_atomic(out / "trial.json", record)

@@ -27,6 +27,9 @@ LOG_PERIOD_MS = 100  # state and battery log: also the link's heartbeat
 # cflib's examples/autonomy "wait for position estimator": 10 samples within 1e-3 m^2
 VARIANCE_WINDOW = 10
 VARIANCE_SPREAD_M2 = 1e-3
+SUPERVISOR_CAN_BE_ARMED, SUPERVISOR_IS_ARMED, SUPERVISOR_IS_LOCKED = 0x1, 0x2, 0x40
+REARM_PERIOD_S = 0.5  # a drone that logs itself disarmed while we fly it is asked again
+PARAM_CONFIRM_S = 2.0  # a parameter write the firmware has not echoed by then failed
 
 
 
@@ -65,9 +68,11 @@ class CrazyflieLink:
         self.position = np.full(3, np.nan)  # onboard estimate, m
         self.vbat_v = math.nan
         self.vbat_low_since: float | None = None  # clock time it fell under voltage_critical
+        self.vbat_min_v = math.nan  # lowest pm.vbat since the flight began (new_flight)
         self.variances: deque[np.ndarray] = deque(maxlen=VARIANCE_WINDOW)
-        self.supervisor_info = 0
-        self.armed_sent = False
+        self.supervisor_info: int | None = None  # supervisor.info as last logged
+        self.armed_sent = False  # an arming request sent since the motors last stopped
+        self._arm_sent_t = -math.inf
         self.streaming = False  # low-level setpoints sent since the last hand-off
         self.landing_until: float | None = None
         self.motors_off = True
@@ -88,7 +93,64 @@ class CrazyflieLink:
         self.cf.disconnected.add_callback(self._on_lost)
         self.cf.param.set_value("stabilizer.estimator", str(ESTIMATOR_KALMAN))
         self.cf.param.set_value("commander.enHighLevel", "1")
+        self._apply_firmware_params()
         self._start_logs()
+
+    def _apply_firmware_params(self) -> None:
+        """The swarm file's `firmware_params`, checked against this drone's parameter table
+        before any is written (a name it lacks, a read-only one, a fraction for an integer:
+        LinkError naming the key), then written and each confirmed by the firmware's echo."""
+        from cflib.crazyflie.param import ParamTocElement
+
+        params = self.entry.firmware_params
+        where = f"{self.entry.name}: firmware_params"
+        toc = self.cf.param.toc
+        for name, value in params:
+            element = toc.get_element_by_complete_name(name)
+            if element is None:
+                raise LinkError(f"{where}.{name}: no such parameter in this drone's firmware")
+            if element.access == ParamTocElement.RO_ACCESS:
+                raise LinkError(f"{where}.{name}: read-only in this drone's firmware")
+            if element.pytype not in ("<f", "<d", "<e") and not float(value).is_integer():
+                raise LinkError(f"{where}.{name}: must be an integer ({element.ctype}), "
+                                f"got {value:g}")
+        echoed = {name: threading.Event() for name, _ in params}
+        for name, value in params:
+            group, short = name.split(".", 1)
+            self.cf.param.add_update_callback(
+                group=group, name=short, cb=lambda complete, v, e=echoed[name]: e.set())
+            self.cf.param.set_value(name, value)
+        deadline = time.monotonic() + PARAM_CONFIRM_S
+        for name, value in params:
+            if not echoed[name].wait(max(0.0, deadline - time.monotonic())):
+                raise LinkError(f"{where}.{name}: the firmware did not confirm the write")
+            group, short = name.split(".", 1)
+            kept = float(self.cf.param.values[group][short])
+            if not math.isclose(kept, value, rel_tol=1e-6, abs_tol=1e-9):
+                raise LinkError(f"{where}.{name}: the firmware kept {kept:g}, not {value:g}")
+        if params:
+            logger.info("%s: firmware_params set: %s", self.entry.name,
+                        ", ".join(f"{n}={v:g}" for n, v in params))
+
+    def read_param(self, name: str, timeout_s: float = 2.0) -> float:
+        """One parameter read from the drone now (not cflib's cached copy), e.g. to check a
+        firmware_params write reached it."""
+        group, short = name.split(".", 1)
+        answered = threading.Event()
+        values: list[str] = []
+
+        def on_value(complete: str, value: str) -> None:
+            values.append(value)
+            answered.set()
+
+        self.cf.param.add_update_callback(group=group, name=short, cb=on_value)
+        try:
+            self.cf.param.request_param_update(name)
+            if not answered.wait(timeout_s):
+                raise LinkError(f"{self.entry.name}: no answer reading {name}")
+        finally:
+            self.cf.param.remove_update_callback(group=group, name=short, cb=on_value)
+        return float(values[-1])
 
     def _start_logs(self) -> None:
         from cflib.crazyflie.log import LogConfig
@@ -110,6 +172,7 @@ class CrazyflieLink:
             self.position = np.array([data["stateEstimate.x"], data["stateEstimate.y"],
                                       data["stateEstimate.z"]])
             self.vbat_v = float(data["pm.vbat"])
+            self.vbat_min_v = float(np.fmin(self.vbat_min_v, self.vbat_v))
             self.last_log_t = self.clock()
             if not self.vbat_v < self.entry.voltage_critical_v:
                 self.vbat_low_since = None
@@ -163,10 +226,32 @@ class CrazyflieLink:
         else:
             self.cf.extpos.send_extpose(*map(float, position), *map(float, quaternion))
 
+    def new_flight(self) -> None:
+        """Forget the last flight's per-flight state (the link stays open)."""
+        with self._lock:
+            self.vbat_min_v = self.vbat_v
+        self.streaming, self.landing_until = False, None
+
     def arm(self) -> None:
-        if self._usable() and not self.armed_sent:
+        """Ask the supervisor to arm, once per flight; again while the drone logs itself
+        disarmed (a supervisor that disarmed it after the last landing, or a request lost).
+        An auto-arming Crazyflie 2.1 is armed already and answers yes."""
+        if not self._usable():
+            return
+        now = self.clock()
+        with self._lock:
+            info = self.supervisor_info
+        disarmed = info is not None and not info & SUPERVISOR_IS_ARMED
+        if not self.armed_sent or (disarmed and now - self._arm_sent_t > REARM_PERIOD_S):
             self.cf.supervisor.send_arming_request(True)
-            self.armed_sent = True
+            self.armed_sent, self._arm_sent_t = True, now
+
+    @property
+    def locked(self) -> bool:
+        """The supervisor logs the drone locked (an emergency stop: power-cycle it)."""
+        with self._lock:
+            return self.supervisor_info is not None and bool(
+                self.supervisor_info & SUPERVISOR_IS_LOCKED)
 
     def send_full_state(self, position, velocity, acceleration, yaw_rad: float) -> None:
         if not self._usable():
@@ -191,6 +276,7 @@ class CrazyflieLink:
             self.cf.commander.send_stop_setpoint()
             self.cf.high_level_commander.stop()
         self.streaming, self.landing_until, self.motors_off = False, None, True
+        self.armed_sent = False  # the supervisor disarms a landed drone: ask again next time
 
     def emergency_stop(self) -> None:
         """Motors off and the drone locked until it is power-cycled (sent once)."""
@@ -213,12 +299,28 @@ class CrazyflieLink:
         self.cf.high_level_commander.land(ground_z_m, duration)
         self.streaming, self.landing_until = False, now + duration + 0.5
 
-    def takeoff(self, height_m: float, duration_s: float) -> None:
-        """High-level takeoff to `height_m` (absolute, m) over `duration_s`."""
+    def takeoff(self, height_m: float, duration_s: float, yaw_rad: float | None = None
+                ) -> None:
+        """High-level takeoff to `height_m` (absolute, m) over `duration_s`, turning to
+        `yaw_rad` (None: keeping its yaw). After a streamed
+        setpoint (a mission's, or the stop setpoint that ended it) the firmware ignores the
+        high-level commander until notify_setpoint_stop relaxes the priority: sent first."""
         if self._usable():
             self.arm()
-            self.cf.high_level_commander.takeoff(height_m, duration_s)
+            self.cf.commander.send_notify_setpoint_stop()
+            self.cf.high_level_commander.takeoff(height_m, duration_s, yaw=yaw_rad)
             self.motors_off = False
+
+    def go_to(self, position, yaw_rad: float, duration_s: float) -> None:
+        """High-level go-to `position` (absolute, m) with `yaw_rad` over `duration_s`."""
+        if self._usable():
+            x, y, z = map(float, position)
+            self.cf.high_level_commander.go_to(x, y, z, yaw_rad, duration_s)
+
+    def land(self, ground_z_m: float, duration_s: float) -> None:
+        """High-level landing to `ground_z_m` (absolute, m) over `duration_s`."""
+        if self._usable():
+            self.cf.high_level_commander.land(ground_z_m, duration_s)
 
     def _usable(self) -> bool:
         return self.connected and not self.lost and self.cf.link is not None

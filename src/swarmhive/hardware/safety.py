@@ -77,9 +77,11 @@ class SafetyMonitor:
     last_mocap_t: float | None = None
     last_detection_t: float | None = None
     link_down_since: np.ndarray = field(init=False)  # (N,) s, nan where the link is up
+    link_drops: np.ndarray = field(init=False)  # (N,) times each link went down
 
     def __post_init__(self) -> None:
         self.link_down_since = np.full(self.n_drones, np.nan)
+        self.link_drops = np.zeros(self.n_drones, dtype=int)
         self._awake = AwakeClock(self.limits.max_check_gap_s)
         self._mocap_frozen_at = 0.0
         self._detection_frozen_at = 0.0
@@ -106,6 +108,7 @@ class SafetyMonitor:
         link_ok = np.asarray(link_ok, dtype=bool)
         newly_down = ~link_ok & np.isnan(self.link_down_since)
         self.link_down_since[newly_down] = t
+        self.link_drops += newly_down
         self.link_down_since[link_ok] = np.nan
 
     def interrupt(self, t: float) -> SafetyState:

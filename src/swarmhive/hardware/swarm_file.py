@@ -14,17 +14,25 @@
         vehicle: crazyflie21        # swarmhive: key into the scenario's vehicles
         battery: {voltage_warning: 3.8, voltage_critical: 3.7}   # V, per cell as crazyswarm2
 
+    all:
+      firmware_params:              # crazyswarm2's: set over cflib at connect, on every drone
+        stabilizer: {controller: 2} # group: {name: value}; robot_types.T and robots.R may
+                                    # carry their own (robot over type over all)
     safety:                         # swarmhive: SafetyLimits fields (hardware.safety), optional
       fence_min_m: [-2.5, -2.5, -0.1]
       fence_max_m: [2.5, 2.5, 2.0]
       breach_action: land
 
 `radio://` and `udp://` URIs are flown by the same code. Errors are `SwarmFileError`, one line
-naming the robot and the field.
+naming the robot and the field. Of crazyswarm2's `all:` section only `firmware_params` is
+read (its logging and broadcast settings are the ROS driver's business). A parameter the
+drone's firmware lacks is refused when the link opens, before anything flies
+(`hardware.link.CrazyflieLink`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -50,6 +58,8 @@ class CrazyflieEntry:
     rigid_body: str  # the motion-capture rigid body's name
     voltage_warning_v: float = 3.8  # V, crazyswarm2's default
     voltage_critical_v: float = 3.7  # V, crazyswarm2's default
+    # ("group.name", value) written over cflib's param API at connect, in this order
+    firmware_params: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -87,6 +97,11 @@ def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
     types = document.get("robot_types") or {}
     if not isinstance(types, dict):
         raise _fail(source, "'robot_types' must be a mapping")
+    common = document.get("all") or {}
+    if not isinstance(common, dict):
+        raise _fail(f"{source}: all", "must be a mapping")
+    common_params = _parse_firmware_params(common.get("firmware_params"),
+                                           f"{source}: all.firmware_params")
     drones = []
     for name, robot in document["robots"].items():
         where = f"{source}: robots.{name}"
@@ -95,7 +110,7 @@ def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
         if not robot.get("enabled", True):
             continue
         unknown = set(robot) - {"enabled", "uri", "initial_position", "type", "role",
-                                "rigid_body", "vehicle"}
+                                "rigid_body", "vehicle", "firmware_params"}
         if unknown:
             raise _fail(where, f"unknown key {sorted(unknown)[0]!r}")
         uri = robot.get("uri")
@@ -112,6 +127,11 @@ def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
         if not vehicle:
             raise _fail(where, "needs a 'type' (or 'vehicle') naming its vehicle")
         battery = robot_type.get("battery", {}) or {}
+        params = {**common_params,
+                  **_parse_firmware_params(robot_type.get("firmware_params"),
+                                           f"{source}: robot_types.{type_name}.firmware_params"),
+                  **_parse_firmware_params(robot.get("firmware_params"),
+                                           f"{where}.firmware_params")}
         drones.append(CrazyflieEntry(
             name=str(name), role=role, uri=uri, vehicle=str(vehicle),
             initial_position=_float3(robot.get("initial_position", (0, 0, 0)),
@@ -119,6 +139,7 @@ def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
             rigid_body=str(robot.get("rigid_body", name)),
             voltage_warning_v=float(battery.get("voltage_warning", 3.8)),
             voltage_critical_v=float(battery.get("voltage_critical", 3.7)),
+            firmware_params=tuple(params.items()),
         ))
     if not drones:
         raise _fail(source, "no enabled robots")
@@ -130,6 +151,29 @@ def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
     if [d.role for d in drones].count("leader") != 1:
         raise _fail(source, "exactly one robot must have role: leader")
     return SwarmFile(drones, _parse_safety(document.get("safety") or {}, f"{source}: safety"))
+
+
+def _parse_firmware_params(section: Any, where: str) -> dict[str, float]:
+    """crazyswarm2's `firmware_params: {group: {name: value}}` as {"group.name": value}.
+    Numbers only (YAML 1.1 reads `1e-3` as a string: taken as the number it spells)."""
+    if section is None:
+        return {}
+    if not isinstance(section, dict):
+        raise _fail(where, "must be a mapping of parameter group to {name: value}")
+    out: dict[str, float] = {}
+    for group, names in section.items():
+        if not isinstance(names, dict):
+            raise _fail(f"{where}.{group}", "must be a mapping of parameter name to value")
+        for name, value in names.items():
+            key = f"{where}.{group}.{name}"
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise _fail(key, f"must be a number, got {value!r}") from None
+            if not math.isfinite(number):
+                raise _fail(key, f"must be a finite number, got {value!r}")
+            out[f"{group}.{name}"] = number
+    return out
 
 
 def _parse_safety(section: Any, where: str) -> SafetyLimits:

@@ -20,7 +20,15 @@ Modelled as the firmware does (commander.c, crtp_commander_high_level.c, supervi
   if the pings stop for 1 s;
 - takeoff / land / go_to / stop from the high-level commander (see `planner`);
 - extpos / extpose / emergency stop on the localization port, arm / emergency stop on the
-  supervisor port; an emergency stop locks the drone (motors off until the sim restarts).
+  supervisor port; an emergency stop locks the drone (motors off until the sim restarts);
+- the supervisor (supervisor.c): a stock Crazyflie 2.1 arms itself; with
+  `firmware.motors_require_arming` motors run only after an arming request. Once the motors
+  have been stopped for 2 s (the is-flying hysteresis) the drone counts as landed, and 3 s later
+  (the landing timeout) the supervisor resets and disarms it: the next flight arms again. An
+  armed drone that does not fly within 30 s is disarmed too (the pre-flight timeout);
+- the commander's priorities (commander.c): a streamed setpoint, the stop setpoint included,
+  outranks the high-level commander until `notify_setpoint_stop` relaxes the priority, so a
+  high-level takeoff after a stop setpoint is not flown until then.
 Simplification: the onboard state estimate is the simulator's true state; extpos feeds only
 the Kalman position variances (a scalar Kalman update per axis), which is what cflib's
 "wait for the estimator" watches. Without extpos the variances grow, and never converge.
@@ -47,6 +55,10 @@ logger = logging.getLogger(__name__)
 INITIAL_POSITION_VARIANCE = (1e4, 1e4, 1.0)  # m^2: stdDevInitialPosition_xy = 100, _z = 1
 ESTOP_WATCHDOG_S = 1.0  # locSrv emergency-stop watchdog timeout (crtp_localization_service.c)
 POSITION_VARIANCE_GROWTH = 0.01  # m^2/s without position measurements (dead-reckoning drift)
+IS_FLYING_HYSTERESIS_S = 2.0  # supervisor.c: motors idle this long before "not flying"
+LANDING_TIMEOUT_S = 3.0  # platform_defaults.h LANDING_TIMEOUT_MS: landed this long: disarmed
+ENOENT, EACCES, EINVAL = 2, 13, 22  # errno values the firmware's param service answers with
+PREFLIGHT_TIMEOUT_S = 30.0  # PREFLIGHT_TIMEOUT_MS: armed and not flown this long: disarmed
 
 
 @dataclass(frozen=True)
@@ -74,8 +86,12 @@ class SimulatedCrazyflie:
         self.variance = np.array(INITIAL_POSITION_VARIANCE)
         self.last_extpos: np.ndarray | None = None
         self.last_extpos_t = -math.inf
-        self.armed = False
+        self.armed = not self.firmware.motors_require_arming  # auto-arming: armed at boot
         self.locked = False  # emergency-stopped
+        self._armed_t = 0.0  # when the last arming request armed it
+        self._motors_t = -math.inf  # last time its motors ran (the is-flying check)
+        self._flown = False  # motors have run since it was armed
+        self.low_priority = False  # a streamed setpoint outranks the high-level commander
         # commander: "off" motors stopped, "low" streamed setpoints, "high" HL commander
         self.source = "off"
         self.low: commander.Streamed | None = None
@@ -101,12 +117,42 @@ class SimulatedCrazyflie:
             self.source = "off"
         if t > self.estop_deadline:
             self._emergency_stop()
+        self._supervise(t)
+
+    def _supervise(self, t: float) -> None:
+        """The supervisor's arming states: landed then reset (disarmed), pre-flight timeout."""
+        if self.flying:
+            self._motors_t, self._flown = t, True
+        elif not self.armed or self.locked:
+            return
+        elif self._flown and t - self._motors_t > IS_FLYING_HYSTERESIS_S + LANDING_TIMEOUT_S:
+            self._reset_arming()  # landed, then reset: "Disarming"
+        elif (not self._flown and self.firmware.motors_require_arming
+              and t - self._armed_t > PREFLIGHT_TIMEOUT_S):
+            self._reset_arming()
+
+    def _reset_arming(self) -> None:
+        self.armed = not self.firmware.motors_require_arming  # auto-arming arms again at once
+        self._flown = False
+        self._motors_t = -math.inf
+
+    def _request_arming(self, arm: bool, t: float) -> None:
+        """An arming (or disarming) request; a locked drone refuses both."""
+        if self.locked:
+            return
+        if arm and not self.armed:
+            self.armed, self._armed_t, self._flown = True, t, False
+        elif not arm:
+            self.source, self.segment = "off", None  # disarming stops the motors
+            self._reset_arming()
 
     def setpoint(self, t: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, float]:
         """(mode, position m, velocity m/s, acceleration m/s^2, yaw rad) for the controller."""
         zero = np.zeros(3)
         if self.locked:
             return Mode.CUT, self.state.position.copy(), zero, zero, 0.0
+        if not self.armed:  # the supervisor hands the controller the null setpoint
+            return Mode.IDLE, self.state.position.copy(), zero, zero, 0.0
         if self.source == "low" and self.low is not None:
             if self.low.yaw is None:
                 # The firmware's stabilizer zeroes a stale setpoint's yaw rate (the commander
@@ -129,7 +175,7 @@ class SimulatedCrazyflie:
 
     def setpoint_age(self, t: float) -> float:
         """Seconds since the last streamed setpoint while they drive the drone; 0 otherwise."""
-        return t - self.last_low_t if self.source == "low" and not self.locked else 0.0
+        return t - self.last_low_t if self.source == "low" and self.flying else 0.0
 
     def _yaw_now(self) -> float:
         return wire.yaw_from_quaternion(*self.state.quaternion)
@@ -144,7 +190,8 @@ class SimulatedCrazyflie:
 
     @property
     def flying(self) -> bool:
-        return self.source != "off" and not self.locked
+        """Its motors run: a commander drives it and the supervisor lets it."""
+        return self.source != "off" and self.armed and not self.locked
 
     def log_values(self) -> dict[str, float]:
         x, y, z, w = (float(v) for v in self.state.quaternion)
@@ -172,11 +219,18 @@ class SimulatedCrazyflie:
         return self.log.due_packets(t, self.log_values())
 
     def supervisor_bits(self) -> int:
-        bits = 0 if self.locked else (1 << wire.SUP_BIT_CAN_BE_ARMED)
+        """supervisor.info as supervisor.c's updateLogData sets it."""
+        bits = 0
+        if not self.locked and not self.armed:
+            bits |= 1 << wire.SUP_BIT_CAN_BE_ARMED  # pre-flight checks passed
         if self.armed:
-            bits |= 1 << wire.SUP_BIT_IS_ARMED | (0 if self.locked else 1 << wire.SUP_BIT_CAN_FLY)
-        if self.flying:
-            bits |= 1 << wire.SUP_BIT_IS_FLYING
+            bits |= 1 << wire.SUP_BIT_IS_ARMED
+        if not self.firmware.motors_require_arming:
+            bits |= 1 << wire.SUP_BIT_AUTO_ARMED
+        if self.armed and not self.locked:
+            bits |= 1 << wire.SUP_BIT_CAN_FLY  # ready to fly, flying or landed
+            if self._t - self._motors_t < IS_FLYING_HYSTERESIS_S:
+                bits |= 1 << wire.SUP_BIT_IS_FLYING
         if self.locked:
             bits |= 1 << wire.SUP_BIT_IS_LOCKED
         return bits
@@ -215,7 +269,7 @@ class SimulatedCrazyflie:
         if channel == 1 and payload[0] == 1:  # version: firmware name
             return [wire.packet(wire.PORT_PLATFORM, 1, b"\x01swarmhive-sim")]
         if channel == 0 and payload[0] == 1 and len(payload) > 1:  # legacy arming request
-            self.armed = bool(payload[1])
+            self._request_arming(bool(payload[1]), t)
         return []
 
     def _log(self, channel, payload, t):
@@ -237,16 +291,18 @@ class SimulatedCrazyflie:
                                      tables.PARAM_CRC)
             return [reply] if reply else []
         if channel in (wire.PARAM_CH_READ, wire.PARAM_CH_WRITE) and len(payload) >= 2:
+            # param_logic.c (TOC v2): an unknown id is answered with ENOENT; a write is echoed
+            # as received once stored, a write to a read-only parameter is not answered.
             index = payload[0] | payload[1] << 8
             if index >= len(tables.PARAM_TOC):
-                return []
+                return [wire.packet(wire.PORT_PARAM, channel, payload[:2] + bytes([ENOENT]))]
             entry = tables.PARAM_TOC[index][0]
             code = wire.PARAM_TYPES[entry.ctype][1]
             if channel == wire.PARAM_CH_WRITE:
-                if not entry.read_only:
-                    self._set_param(entry.full_name, struct.unpack_from(code, payload, 2)[0], t)
-                return [wire.packet(wire.PORT_PARAM, channel,
-                                    payload[:2] + self._packed(entry, code))]
+                if entry.read_only or len(payload) < 2 + struct.calcsize(code):
+                    return []
+                self._set_param(entry.full_name, struct.unpack_from(code, payload, 2)[0], t)
+                return [wire.packet(wire.PORT_PARAM, channel, payload)]
             return [wire.packet(wire.PORT_PARAM, channel,
                                 payload[:2] + b"\0" + self._packed(entry, code))]
         if channel == wire.PARAM_CH_MISC:
@@ -260,19 +316,27 @@ class SimulatedCrazyflie:
     def _param_misc(self, payload, t):
         cmd = payload[0]
         if cmd == wire.PARAM_MISC_SET_BY_NAME:
+            # paramSetByName: the request is answered with its type byte replaced by an error
+            # code (0, ENOENT unknown, EINVAL wrong type, EACCES read-only), cut after it.
             parts = payload[1:].split(b"\0", 2)
             if len(parts) < 3 or not parts[2]:
                 return []
-            full_name = f"{parts[0].decode()}.{parts[1].decode()}"
-            for index, (entry, _) in enumerate(tables.PARAM_TOC):
-                if entry.full_name == full_name and not entry.read_only:
-                    code = wire.PARAM_CODE_BY_ID.get(parts[2][0] & 0x0F)
-                    if code is None:
-                        return []
-                    self._set_param(full_name, struct.unpack_from(code, parts[2], 1)[0], t)
-                    body = struct.pack("<BH", 1, index) + self._packed(entry, code)
-                    return [wire.packet(wire.PORT_PARAM, wire.PARAM_CH_MISC, body)]
-            return []
+            full_name = f"{parts[0].decode(errors='replace')}.{parts[1].decode(errors='replace')}"
+            head = payload[:1 + len(parts[0]) + 1 + len(parts[1]) + 1]
+            found = [e for e, _ in tables.PARAM_TOC if e.full_name == full_name]
+            error = 0
+            if not found:
+                error = ENOENT
+            elif parts[2][0] != wire.PARAM_TYPES[found[0].ctype][0]:
+                error = EINVAL
+            elif found[0].read_only:
+                error = EACCES
+            else:
+                code = wire.PARAM_TYPES[found[0].ctype][1]
+                if len(parts[2]) < 1 + struct.calcsize(code):
+                    return []
+                self._set_param(full_name, struct.unpack_from(code, parts[2], 1)[0], t)
+            return [wire.packet(wire.PORT_PARAM, wire.PARAM_CH_MISC, head + bytes([error]))]
         if cmd in (wire.PARAM_MISC_GET_DEFAULT_V2, wire.PARAM_MISC_GET_EXTENDED_TYPE_V2):
             index = payload[1] | payload[2] << 8
             if index >= len(tables.PARAM_TOC):
@@ -300,14 +364,16 @@ class SimulatedCrazyflie:
                                      or self.low.yaw is not None):
             self.yaw_target, self._yaw_t = self._commanded_yaw(t), t
         self.low, self.last_low_t = setpoint, t
-        self.source = "low"
+        self.source, self.low_priority = "low", True
         self.segment = None
 
     def _generic(self, channel, payload, t):
         if channel == wire.GENERIC_CH_META:
-            if payload[0] == wire.META_NOTIFY_SETPOINT_STOP and self.source == "low":
-                _, position, _, _, yaw = self.setpoint(t)
-                self.hold, self.source = (position.copy(), yaw), "high"
+            if payload[0] == wire.META_NOTIFY_SETPOINT_STOP:
+                self.low_priority = False  # commanderRelaxPriority
+                if self.source == "low":
+                    _, position, _, _, yaw = self.setpoint(t)
+                    self.hold, self.source = (position.copy(), yaw), "high"
             return []
         if channel != wire.GENERIC_CH_SETPOINT:
             return []  # the firmware's generic port has no other channel
@@ -315,7 +381,7 @@ class SimulatedCrazyflie:
         if isinstance(decoded, commander.Refused):
             return self._refuse(decoded)
         if decoded.mode == Mode.IDLE:  # the stop setpoint
-            self.source, self.segment = "off", None
+            self.source, self.segment, self.low_priority = "off", None, True
         else:
             self._accept_low(decoded, t)
         return []
@@ -326,13 +392,14 @@ class SimulatedCrazyflie:
         # simulated.
         if len(payload) >= 14 and not any(payload):
             self.source = "off" if self.source == "low" else self.source
+            self.low_priority = True
             return []
         return self._refuse(commander.Refused(
             "rpyt", "roll/pitch/yaw-rate/thrust setpoints are not simulated: motors stopped"))
 
     def _refuse(self, refused: commander.Refused) -> list[bytes]:
         """Stop the motors on a setpoint this drone does not fly; say so the first time."""
-        self.source, self.segment = "off", None
+        self.source, self.segment, self.low_priority = "off", None, True
         self.refused[refused.kind] += 1
         if self.refused[refused.kind] > 1:
             return []
@@ -342,8 +409,9 @@ class SimulatedCrazyflie:
                 for i in range(0, len(text), 30)]
 
     def _start_segment(self, kind, target, yaw, duration_s, t):
-        if self.params["stabilizer.stop"] or not self.params["commander.enHighLevel"]:
-            return
+        if (self.params["stabilizer.stop"] or not self.params["commander.enHighLevel"]
+                or self.low_priority):
+            return  # a streamed setpoint outranks the planner's until notify_setpoint_stop
         if self.source == "high" and self.segment is not None:
             start, _, _, yaw0 = self.segment.evaluate(t)
         elif self.source == "high":
@@ -376,7 +444,7 @@ class SimulatedCrazyflie:
             if relative:
                 goal = goal + (self.segment.end if self.segment else position)
             self._start_segment("goto", goal, yaw, duration, t)
-        elif cmd == wire.HL_STOP:
+        elif cmd == wire.HL_STOP and self.source == "high":  # a stream is not the planner's
             self.source, self.segment = "off", None
         return []
 
@@ -409,10 +477,7 @@ class SimulatedCrazyflie:
             body = bytes([cmd | 0x80]) + self.supervisor_bits().to_bytes(2, "little")
             return [wire.packet(wire.PORT_SUPERVISOR, channel, body)]
         if channel == wire.SUP_CH_COMMAND and cmd == wire.SUP_ARM and len(payload) >= 2:
-            if not self.locked:
-                self.armed = bool(payload[1])
-                if not self.armed:  # disarming stops the motors
-                    self.source, self.segment = "off", None
+            self._request_arming(bool(payload[1]), t)
             body = bytes([cmd | 0x80, int(not self.locked), int(self.armed)])
             return [wire.packet(wire.PORT_SUPERVISOR, channel, body)]
         if channel == wire.SUP_CH_COMMAND and cmd == wire.SUP_EMERGENCY_STOP:

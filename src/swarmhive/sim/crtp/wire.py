@@ -83,7 +83,7 @@ SUP_CH_INFO, SUP_CH_COMMAND = 0, 1
 SUP_GET_STATE_BITFIELD = 0x0C
 SUP_ARM, SUP_RECOVER, SUP_EMERGENCY_STOP = 0x01, 0x02, 0x03
 SUP_BIT_CAN_BE_ARMED, SUP_BIT_IS_ARMED, SUP_BIT_CAN_FLY, SUP_BIT_IS_FLYING = 0, 1, 3, 4
-SUP_BIT_IS_LOCKED = 6
+SUP_BIT_AUTO_ARMED, SUP_BIT_IS_LOCKED = 2, 6
 
 # --- link port ------------------------------------------------------------------------------------
 LINK_CH_ECHO, LINK_CH_SOURCE = 0, 1

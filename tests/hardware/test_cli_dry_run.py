@@ -9,7 +9,9 @@ import yaml
 zmq = pytest.importorskip("zmq")
 
 from swarmhive.config import load_scenario  # noqa: E402
+from swarmhive.hardware.cflib_backend import CflibBackend  # noqa: E402
 from swarmhive.hardware.cli import HardwareInputError, fly_hardware  # noqa: E402
+from swarmhive.hardware.swarm_file import load_swarm_file  # noqa: E402
 from tests.hardware.conftest import START, CameraHeartbeats  # noqa: E402
 
 
@@ -18,8 +20,8 @@ def _mock_bodies(names, positions) -> str:
                               for n, p in zip(names, positions, strict=True))
 
 
-def _swarm_file(sitl, tmp_path):
-    document = sitl.crazyflies_document()
+def _swarm_file(sitl, tmp_path, **sections):
+    document = {**sitl.crazyflies_document(), **sections}
     # a lab writes robots in any order: the backend orders them as the scenario does
     document["robots"] = dict(reversed(list(document["robots"].items())))
     path = tmp_path / "crazyflies.yaml"
@@ -39,7 +41,7 @@ def test_dry_run_passes_with_every_stream_alive_and_arms_nothing(sitl, tmp_path)
     assert all(line.startswith("[ok]") for line in result["dry_run"]), result["dry_run"]
     assert len(result["dry_run"]) == 2 * len(names) + 2
     assert (tmp_path / "out" / "dry_run.txt").read_text().count("[ok]") == 2 * len(names) + 2
-    assert not any(d.armed or d.flying for d in sitl.server.drones)
+    assert not any(d.arming_requests or d.flying for d in sitl.server.drones)
     assert np.all(sitl.world.positions[:, 2] < 0.01)
 
 
@@ -53,3 +55,39 @@ def test_dry_run_fails_naming_the_missing_rigid_body_and_camera(sitl, tmp_path):
     assert "rigid bodies not seen: follower_3R" in message
     assert "leader camera: no camera stream configured" in message
     assert "\n" not in message
+
+
+def test_firmware_params_reach_each_drones_param_table_over_cflib(sitl, tmp_path):
+    """crazyswarm2's all.firmware_params, overridden per robot, written at connect and read
+    back from each drone over cflib's param port."""
+    path = _swarm_file(sitl, tmp_path, all={"firmware_params": {
+        "stabilizer": {"controller": 2}, "locSrv": {"extPosStdDev": "1e-3"}}})
+    document = yaml.safe_load(path.read_text())
+    document["robots"]["leader"]["firmware_params"] = {"locSrv": {"extPosStdDev": 0.002}}
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    backend = CflibBackend(load_swarm_file(path), None, None, install_sigint=False)
+    try:
+        read = {link.entry.name: (link.read_param("stabilizer.controller"),
+                                  link.read_param("locSrv.extPosStdDev"))
+                for link in backend.links}
+    finally:
+        backend.close()
+    assert read["leader"] == (2.0, pytest.approx(0.002))
+    assert read["follower_2L"] == read["follower_3R"] == (2.0, pytest.approx(1e-3))
+    tables = [d.params for d in sitl.server.drones]  # the simulated drones' own tables
+    assert [t["stabilizer.controller"] for t in tables] == [2, 2, 2]
+
+
+def test_an_unknown_firmware_param_is_refused_naming_it_before_any_is_written(sitl, tmp_path):
+    scenario = load_scenario()
+    names = [d.name for d in scenario.drones]
+    path = _swarm_file(sitl, tmp_path, all={"firmware_params": {
+        "stabilizer": {"controller": 2, "controler": 2}}})
+    with pytest.raises(HardwareInputError) as err:
+        fly_hardware(scenario, "paper", tmp_path / "out", path, _mock_bodies(names, START),
+                     None, False, quiet=True)
+    message = str(err.value)
+    assert "firmware_params.stabilizer.controler: no such parameter" in message, message
+    assert "\n" not in message
+    assert [d.params["stabilizer.controller"] for d in sitl.server.drones] == [1, 1, 1]
+    assert not any(d.arming_requests or d.flying for d in sitl.server.drones)

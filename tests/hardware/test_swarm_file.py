@@ -79,3 +79,44 @@ def test_unreadable_and_non_yaml_files_are_explained(tmp_path):
         load_swarm_file(bad)
     with pytest.raises(SwarmFileError, match="needs a 'robots:' mapping"):
         parse_swarm({"crazyflies": []})
+
+
+PARAMS = GOOD + """
+all:
+  firmware_logging: {enabled: false}   # crazyswarm2's; the ROS driver's business, not ours
+  firmware_params:
+    stabilizer: {controller: 2, estimator: 2}
+    locSrv: {extPosStdDev: 1e-3}       # YAML 1.1 reads this as a string
+"""
+
+
+def test_firmware_params_merge_all_then_robot_type_then_robot(tmp_path):
+    path = tmp_path / "crazyflies.yaml"
+    path.write_text(PARAMS.replace(
+        "    vehicle: crazyflie21\n",
+        "    vehicle: crazyflie21\n    firmware_params: {stabilizer: {controller: 1}}\n").replace(
+        "    rigid_body: cf2_markers\n",
+        "    rigid_body: cf2_markers\n    firmware_params: {locSrv: {extPosStdDev: 0.002}}\n"))
+    leader, follower = load_swarm_file(path).drones
+    assert dict(leader.firmware_params) == {"stabilizer.controller": 2.0,
+                                            "stabilizer.estimator": 2.0,
+                                            "locSrv.extPosStdDev": 1e-3}
+    assert dict(follower.firmware_params) == {"stabilizer.controller": 1.0,
+                                              "stabilizer.estimator": 2.0,
+                                              "locSrv.extPosStdDev": 0.002}
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (("controller: 2", "controller: pid"), "all.firmware_params.stabilizer.controller: must be a"
+                                           " number, got 'pid'"),
+    (("locSrv: {extPosStdDev: 1e-3}", "locSrv: 0.001"), "all.firmware_params.locSrv: must be a"
+                                                        " mapping"),
+    (("controller: 2", "controller: .nan"), "must be a finite number"),
+])
+def test_bad_firmware_params_are_one_line_naming_the_key(tmp_path, edit, message):
+    path = tmp_path / "crazyflies.yaml"
+    path.write_text(PARAMS.replace(*edit))
+    with pytest.raises(SwarmFileError) as err:
+        load_swarm_file(path)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)

@@ -92,6 +92,7 @@ class SimulatedCrazyflie:
         self._motors_t = -math.inf  # last time its motors ran (the is-flying check)
         self._flown = False  # motors have run since it was armed
         self.low_priority = False  # a streamed setpoint outranks the high-level commander
+        self.arming_requests = 0  # arming / disarming requests received
         # commander: "off" motors stopped, "low" streamed setpoints, "high" HL commander
         self.source = "off"
         self.low: commander.Streamed | None = None
@@ -138,6 +139,7 @@ class SimulatedCrazyflie:
 
     def _request_arming(self, arm: bool, t: float) -> None:
         """An arming (or disarming) request; a locked drone refuses both."""
+        self.arming_requests += 1
         if self.locked:
             return
         if arm and not self.armed:

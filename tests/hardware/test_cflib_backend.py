@@ -207,7 +207,7 @@ def test_dry_run_reports_links_batteries_mocap_and_camera_without_arming(sitl):
         assert lines["motion capture"].ok, lines["motion capture"].detail
         assert not lines["leader camera"].ok, "no camera node is running"
         assert not report.ok
-        assert not any(d.armed or d.flying for d in sitl.server.drones)
+        assert not any(d.arming_requests or d.flying for d in sitl.server.drones)
         assert np.all(sitl.world.positions[:, 2] < 0.01)
         json.dumps([c.line() for c in report.checks])
     finally:

@@ -141,3 +141,15 @@ def test_motion_capture_silent_while_the_monitor_runs_still_lands_the_swarm():
         monitor.detection_arrived(t)
         monitor.check(t)
     assert monitor.state == SafetyState.LANDING and "motion capture silent" in monitor.reason
+
+
+def test_a_stale_camera_message_does_not_move_its_last_sign_of_life_back():
+    """Between two flights nobody polls the camera receiver: the first check of the next
+    flight may hand the monitor a message older than its takeoff, which must not count as a
+    camera silent since then."""
+    monitor = SafetyMonitor(LIMITS, 2)
+    monitor.start_flight(20.0)
+    monitor.detection_arrived(12.0)  # the receiver's newest stamp, from the last flight
+    monitor.mocap_arrived(20.5)
+    assert monitor.check(20.5, np.zeros((2, 3))) == SafetyState.NOMINAL
+    assert monitor.last_detection_t == 20.0

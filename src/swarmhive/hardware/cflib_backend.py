@@ -179,6 +179,8 @@ class CflibBackend:
         if not np.all(np.isfinite(resting)):
             raise LinkError("fly_to_start: not every drone is seen by motion capture")
         self._new_flight()
+        if self.detections is not None:
+            self.detections.poll()  # what queued since the last flight: its stamp is now's
         self.ground_z = self.starts[:, 2].copy()  # a safety landing on the way: to the floor
         with self._lock:
             self.safety.start_flight(self.now())

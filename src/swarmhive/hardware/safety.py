@@ -100,6 +100,10 @@ class SafetyMonitor:
         self._mocap_frozen_at = self._awake.frozen_s
 
     def detection_arrived(self, t: float) -> None:
+        """The camera's newest message was received at t; an older one (a receiver nobody
+        polled between two flights) does not move the stream's last sign of life back."""
+        if self.last_detection_t is not None and t <= self.last_detection_t:
+            return
         if t != self.last_detection_t:
             self._detection_frozen_at = self._awake.frozen_s
         self.last_detection_t = t

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarmhive.config import Scenario
-from swarmhive.geometry import rot_z, wrap_angle
+from swarmhive.geometry import rot_z
 from swarmhive.logs.recorder import GroundStationRecorder
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.interface import Observations, SwarmCommand
@@ -64,10 +64,10 @@ def start_positions(scenario: Scenario, rng: np.random.Generator):
     # The line laid out behind the robot, turned about it to the start's bearing from the
     # robot's heading.
     positions = behind @ rot_z(scenario.robot.heading_rad + start.bearing_rad - np.pi).T
-    # The line faces the robot square-on (an operator sets the leader down with the robot in
-    # its camera's view): from behind, that is along the robot's heading, as in the paper.
-    facing = wrap_angle(scenario.robot.heading_rad + start.bearing_rad - np.pi)
-    return positions, np.full(n, facing)
+    # The drones face the way the robot drives at t=0 (the paper: both along +x). The tag faces
+    # backward from the pad's rear edge, so it is seen only from behind the robot: beside or
+    # ahead of it, the swarm sees it once the robot has driven past.
+    return positions, np.full(n, scenario.robot.heading_rad)
 
 
 class _Recorder:

@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench floors clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -27,10 +27,21 @@ test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -n 2 -q -m "not realtime"
 	$(BIN)/python -m pytest -q -m realtime
 	$(BIN)/mypy
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks tools
 
 bench: $(VENV)/.installed-test
 	$(BIN)/python -m benchmarks.run_all
 
+# The dependency floors of pyproject.toml installed in their own environment, and the tests
+# that need no hardware library run on them (tools/floor_constraints.py says why not those).
+FLOORS := .venv-floors
+floors:
+	$(PYTHON) -m venv $(FLOORS)
+	$(PYTHON) tools/floor_constraints.py constraints > $(FLOORS)/constraints.txt
+	$(PYTHON) tools/floor_constraints.py requirements > $(FLOORS)/requirements.txt
+	$(FLOORS)/bin/python -m pip install --quiet -c $(FLOORS)/constraints.txt -e . \
+		-r $(FLOORS)/requirements.txt
+	$(FLOORS)/bin/python -m pytest -n 2 -q -m "not realtime" --ignore=tests/hardware
+
 clean:
-	rm -rf $(VENV) reports .pytest_cache
+	rm -rf $(VENV) $(FLOORS) reports .pytest_cache

@@ -425,17 +425,20 @@ def report(
                                                       "results.json).")],
     out: Annotated[Path | None, typer.Option(help="Write the tables to this Markdown file "
                                                   "instead of stdout.")] = None,
+    pool: Annotated[bool, typer.Option("--pool", help="One table over the trials of every "
+                                       "folder (one scenario, e.g. several base seeds).")]
+    = False,
 ) -> None:
     """Print the results tables of finished campaigns, with the command that reflies each."""
     from swarmhive.atomic_files import write_text_atomic
-    from swarmhive.experiments.report import results_markdown
+    from swarmhive.experiments.report import pooled_markdown, results_markdown
 
     if out is not None and not out.parent.is_dir():
         raise BadInput(f"--out: the folder {out.parent} does not exist")
     if out is not None and out.is_dir():
         raise BadInput(f"--out: {out} is a folder; give a file name")
     try:
-        text = results_markdown(folders)
+        text = pooled_markdown(folders) if pool else results_markdown(folders)
     except ValueError as err:
         raise BadInput(str(err)) from None
     if out is None:

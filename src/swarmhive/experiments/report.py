@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmhive.atomic_files import write_json_atomic
-from swarmhive.experiments.metrics import PAPER_TABLE_I, SAFE_LANDING_M
+from swarmhive.experiments.metrics import PAPER_TABLE_I, SAFE_LANDING_M, summarise
 
 
 def _cell(row: dict | None, paper: float | None) -> str:
@@ -103,24 +103,58 @@ def write_report(document: dict, scenario, out_dir: Path) -> list[Path]:
     return written
 
 
+def _read_results(folder: Path) -> dict:
+    path = Path(folder) / "results.json"
+    try:
+        document = json.loads(path.read_text())
+    except (OSError, ValueError):
+        document = None
+    if not (isinstance(document, dict) and isinstance(document.get("config"), dict)
+            and isinstance(document.get("summary"), list)
+            and isinstance(document.get("trials"), list)):
+        raise ValueError(f"{path}: not a campaign's results.json")
+    return document
+
+
+def _command(config: dict) -> str:
+    speeds = ",".join(f"{v:g}" for v in config["speeds"])
+    return (f"swarmhive campaign --scenario {config['scenario']} --speeds {speeds} "
+            f"--methods {','.join(config['methods'])} --trials {config['trials']} "
+            f"--seed {config['seed']}"
+            + (f" --faults {config['faults']}" if config.get("faults") else ""))
+
+
 def results_markdown(folders: list[Path]) -> str:
     """The results tables of campaign folders (each holding a results.json), one section per
     folder with the command that reflies it: what `swarmhive report` prints and the results
     pages of the docs are made of. Raises ValueError naming a folder that holds no results."""
     sections = []
     for folder in folders:
-        path = Path(folder) / "results.json"
-        try:
-            document = json.loads(path.read_text())
-            config, summary = document["config"], document["summary"]
-        except (OSError, ValueError, KeyError, TypeError):
-            raise ValueError(f"{path}: not a campaign's results.json") from None
-        speeds = ",".join(f"{v:g}" for v in config["speeds"])
-        command = (f"swarmhive campaign --scenario {config['scenario']} --speeds {speeds} "
-                   f"--methods {','.join(config['methods'])} --trials {config['trials']} "
-                   f"--seed {config['seed']}"
-                   + (f" --faults {config['faults']}" if config.get("faults") else ""))
-        sections.append(f"## `{config['scenario']}`\n\n```\n{command}\n```\n\n"
+        config, summary = (document := _read_results(folder))["config"], document["summary"]
+        sections.append(f"## `{config['scenario']}`\n\n```\n{_command(config)}\n```\n\n"
                         + table_markdown(summary, config["methods"],
                                          beside_paper=config["scenario"] == "paper"))
     return "\n".join(sections)
+
+
+def pooled_markdown(folders: list[Path]) -> str:
+    """One table over the trials of several campaigns of one scenario (e.g. the same campaign
+    on several base seeds: `swarmhive report --pool`), with the command of each. Raises
+    ValueError for folders of different scenarios or fault profiles, or a base seed given
+    twice (its trials would count twice)."""
+    documents = [_read_results(folder) for folder in folders]
+    configs = [d["config"] for d in documents]
+    for field in ("scenario", "faults"):
+        if len({str(c.get(field)) for c in configs}) > 1:
+            raise ValueError(f"--pool: the campaigns differ in {field} "
+                             f"({', '.join(sorted({str(c.get(field)) for c in configs}))})")
+    seeds = [c["seed"] for c in configs]
+    if len(set(seeds)) < len(seeds):
+        raise ValueError(f"--pool: base seed given twice ({seeds}): its trials would count twice")
+    trials = [t for d in documents for t in d["trials"]]
+    methods = list(dict.fromkeys(m for c in configs for m in c["methods"]))
+    commands = "\n".join(_command(c) for c in configs)
+    scenario = configs[0]["scenario"]
+    return (f"## `{scenario}`, pooled over base seeds {', '.join(map(str, seeds))} "
+            f"({len(trials)} trials)\n\n```\n{commands}\n```\n\n"
+            + table_markdown(summarise(trials), methods, beside_paper=scenario == "paper"))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import yaml
@@ -42,6 +44,13 @@ def test_dry_run_passes_with_every_stream_alive_and_arms_nothing(sitl, tmp_path)
     assert len(result["dry_run"]) == 2 * len(names) + 2
     assert (tmp_path / "out" / "dry_run.txt").read_text().count("[ok]") == 2 * len(names) + 2
     assert not any(d.arming_requests or d.flying for d in sitl.server.drones)
+    # No setpoint sent (docs/hardware.md): each drone was reached, yet its commander is still
+    # off, having had no streamed setpoint, no high-level command and nothing it refused.
+    for drone in sitl.server.drones:
+        assert drone.packets_received > 0, drone.name
+        assert drone.source == "off" and drone.low is None, drone.name
+        assert drone.last_low_t == -math.inf and drone.segment is None, drone.name
+        assert not drone.refused, (drone.name, drone.refused)
     assert np.all(sitl.world.positions[:, 2] < 0.01)
 
 

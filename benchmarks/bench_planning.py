@@ -1,8 +1,13 @@
 """One planner tick (formation goals + APF step) for N = 3, 10, 100, 1000 drones, each beside a
 plain-Python loop over pairs computing the same field, measured in the same run.
 
-Run: .venv/bin/python benchmarks/bench_planning.py
-Targets (issue 4): N = 100 <= 0.5 ms, N = 1000 <= 20 ms per tick.
+Run: .venv/bin/python benchmarks/bench_planning.py [--against SRC] [--rounds 3]
+Targets (issues 4 and 17): N = 100 <= 0.5 ms, N = 1000 <= 20 ms per tick.
+
+--against SRC measures the same ticks with the package at SRC (another checkout's `src` folder,
+e.g. the previous commit's from `git archive HEAD src`) in alternating subprocesses of this
+command, `--rounds` times each, and prints each code's smallest median tick and the ratio: the
+reference measured in the same run, on the same (possibly loaded) machine.
 
 The swarm flies from a lattice toward a disc formation (slots 0.22 m apart, so at the end nearly
 every neighbour is inside the radius of influence); see `measure`.
@@ -10,8 +15,14 @@ every neighbour is inside the radius of influence); see `measure`.
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -19,6 +30,7 @@ from swarmhive.config import PlannerSpec
 from swarmhive.planning import ApfPlanner, formation_goals, pad_slots
 
 SIZES = (3, 10, 100, 1000)
+OWN_SRC = Path(__file__).resolve().parents[1] / "src"
 TICKS = 150  # 3 s of flight at 50 Hz
 
 
@@ -48,8 +60,10 @@ def _median_time(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
-def measure(n: int, spec: PlannerSpec, rng: np.random.Generator) -> tuple[int, float, float]:
-    """(pairs within d0 at the end, median planner tick s, Python-loop force s) for n drones.
+def measure(n: int, spec: PlannerSpec, rng: np.random.Generator,
+            loop: bool = True) -> tuple[int, float, float]:
+    """(pairs within d0 at the end, median planner tick s, Python-loop force s; nan without
+    `loop`) for n drones.
 
     The swarm starts as a jittered lattice (0.5 m) 1.5 m behind its formation and flies in as
     ideal points for `TICKS` ticks at 50 Hz; every tick (formation goals + planner step) is
@@ -71,14 +85,50 @@ def measure(n: int, spec: PlannerSpec, rng: np.random.Generator) -> tuple[int, f
         times.append(time.perf_counter() - start)
         positions = positions + out.velocity * dt
     args = (positions.tolist(), goals.tolist(), radii.tolist(), spec)
-    t_loop = _median_time(lambda: python_loop_force(*args), 10 if n <= 100 else 1)
+    t_loop = (_median_time(lambda: python_loop_force(*args), 10 if n <= 100 else 1) if loop
+              else math.nan)
     d = np.linalg.norm(positions[:, None] - positions[None], axis=2) - radii[:, None] - radii
     return int(np.triu(d <= spec.d0_m, 1).sum()), float(np.median(times[5:])), t_loop
 
 
+def _ticks_in_subprocess(src: Path) -> dict:
+    """{N: median tick s} of `measure`, in a fresh process importing the package at src."""
+    env = dict(os.environ, PYTHONPATH=str(src.resolve()))
+    done = subprocess.run([sys.executable, __file__, "--json"], env=env, check=True,
+                          capture_output=True, text=True)
+    return {int(n): t for n, t in json.loads(done.stdout.splitlines()[-1]).items()}
+
+
+def compare(against: Path, rounds: int) -> None:
+    """This code's ticks beside the package's at `against`, alternating processes."""
+    ours: dict[int, list[float]] = {n: [] for n in SIZES}
+    theirs: dict[int, list[float]] = {n: [] for n in SIZES}
+    for _ in range(rounds):
+        for store, src in ((theirs, against), (ours, OWN_SRC)):
+            for n, t in _ticks_in_subprocess(src).items():
+                store[n].append(t)
+    print(f"reference: the package at {against}; {rounds} rounds, alternating processes, "
+          "the smallest median tick of each")
+    print(f"{'N':>5} {'this code':>12} {'reference':>12} {'ratio':>7}")
+    for n in SIZES:
+        new, old = min(ours[n]), min(theirs[n])
+        print(f"{n:>5} {new * 1e3:>9.3f} ms {old * 1e3:>9.3f} ms {old / new:>6.2f}x")
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--against", type=Path, help="a package source folder to compare with")
+    parser.add_argument("--rounds", type=int, default=3, help="with --against: runs of each")
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.against is not None:
+        compare(args.against, args.rounds)
+        return
     spec = PlannerSpec()
     rng = np.random.default_rng(0)
+    if args.json:
+        print(json.dumps({n: measure(n, spec, rng, loop=False)[1] for n in SIZES}))
+        return
     print(f"{'N':>5} {'pairs in d0':>11} {'planner tick':>13} {'python loop':>12} {'speed-up':>9}")
     for n in SIZES:
         close, t_tick, t_loop = measure(n, spec, rng)

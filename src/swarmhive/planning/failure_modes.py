@@ -32,6 +32,12 @@ _SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dea
 _PASS_CONTRACTION = 0.9
 _MAX_PASSES = 64
 _AXES = np.arange(3)
+# cap_closing_speed's _PairWatch: how far (m/s) an agent's velocity may move before the pairs
+# it watches are looked for again among all of them. The passes move the swarm's fastest agent
+# 0.1-0.2 m/s (bench_planning), so one look a call is the rule, and it keeps a few pairs per
+# agent. The margin covers the round-off of an excess (m/s) and its bound.
+_WATCH_SKIN_MPS = 0.1
+_WATCH_MARGIN_MPS = 1e-9
 
 
 def row_norm(vectors: np.ndarray) -> np.ndarray:
@@ -147,39 +153,48 @@ def cap_closing_speed(
         return v
     limit = braking_speed_limit(gap_m, brake_accel, dt, response_time_s)
     n = len(v)
+    # The passes and the fallback below act on closing-too-fast pairs only, and a far pair
+    # cannot become one without its agents' velocities moving far: they look only at the
+    # pairs _PairWatch keeps (a few per agent), the same pairs in the same order as a look at
+    # every pair would find, so the same numbers.
+    watch = _PairWatch(i, j, grad, limit, v, movable, yield_weights)
+    if not watch.any_violated:
+        return v
     # A pair closes no faster than the sum of its speeds: pairs within their limit at those
     # speeds are skipped, and later passes see only pairs touching an agent just pushed. A
     # pair that touches no changed agent keeps the velocities it was checked with.
     speed = row_norm(v)
-    work = np.flatnonzero((movable[i] | movable[j]) & (speed[i] + speed[j] > limit))
-    if not len(work):
-        return v
-    # Per pair and fixed over the passes: each pass only gathers them (elementwise, so the
-    # same numbers as computing them for the violated pairs of each pass).
-    grad_sq_all = np.maximum(np.einsum("pk,pk->p", grad, grad), _TINY)
-    share_i_all, share_j_all = yield_shares(i, j, movable, yield_weights)
+    w = watch
+    in_work = (movable.take(w.i) | movable.take(w.j)) & (
+        speed.take(w.i) + speed.take(w.j) > w.limit)
     changed_any = np.zeros(n, dtype=bool)
     largest = []  # the largest excess before each pass (pairs outside `work` are within limit)
     for pass_ in range(max(iterations, _MAX_PASSES)):
-        wi, wj = i[work], j[work]
-        excess = (-np.einsum("pk,pk->p", grad.take(work, axis=0),
-                             v.take(wi, axis=0) - v.take(wj, axis=0)) - limit[work])
-        violated = excess > 1e-12
-        if not violated.any():
+        if pass_ > 0:
+            w = watch.current(v)
+            in_work = changed.take(w.i) | changed.take(w.j)
+        excess = -np.einsum("pk,pk->p", w.grad, v.take(w.i, axis=0) - v.take(w.j, axis=0))
+        excess -= w.limit
+        rows = np.flatnonzero(in_work & (excess > 1e-12))
+        if not len(rows):
             break
-        largest.append(excess[violated].max())
+        excess = excess.take(rows)
+        largest.append(excess.max())
         if pass_ >= max(iterations, 2) and (largest[-1] <= _CLOSING_TOLERANCE_MPS
                                             or largest[-1] > _PASS_CONTRACTION * largest[-3]):
             break  # close enough for the check below, or a squeeze: the fallback's
-        k = work[violated]
-        ki, kj = i[k], j[k]
-        push = (excess[violated] / grad_sq_all[k])[:, None] * grad.take(k, axis=0)
-        v += scatter_rows(ki, push * share_i_all[k, None], n)
-        v -= scatter_rows(kj, push * share_j_all[k, None], n)
+        push = (excess / w.grad_sq.take(rows))[:, None] * w.grad.take(rows, axis=0)
+        # v += (pushes on i); v -= (pushes on j): one bincount, its two halves summed apart
+        weights = np.concatenate([push * w.share_i.take(rows)[:, None],
+                                  push * w.share_j.take(rows)[:, None]])
+        flat = np.concatenate([w.flat_i.take(rows, axis=0), w.flat_j.take(rows, axis=0)])
+        summed = np.bincount(flat.ravel(), weights.ravel(), 6 * n).reshape(2, n, 3)
+        v += summed[0]
+        v -= summed[1]
         changed = np.zeros(n, dtype=bool)
-        changed[ki] = changed[kj] = True
+        changed[w.i.take(rows)] = True
+        changed[w.j.take(rows)] = True
         changed_any |= changed
-        work = np.flatnonzero(changed[i] | changed[j])
     if not changed_any.any():
         return v
     # The passes may lengthen v a little where several pushes add up: back to max_speed.
@@ -189,15 +204,16 @@ def cap_closing_speed(
     # they can still slide past each other (a chain pressed along a line keeps moving across
     # it: zeroing it would deadlock the swarm); if that is not enough, they stop. Changing one
     # agent may make a neighbour's approach too fast, so repeat until no pair is.
-    check = np.flatnonzero(changed_any[i] | changed_any[j])
+    touched = changed_any
     fallback = v.copy()  # the velocities the fallback averages, fixed so that it converges
     edges = np.zeros(len(i), dtype=bool)
     members = None
     for round_ in range(n + _SLIDE_ROUNDS):
-        ci, cj = i[check], j[check]
-        closing = -np.einsum("pk,pk->p", grad.take(check, axis=0),
-                             v.take(ci, axis=0) - v.take(cj, axis=0))
-        bad = check[closing > limit[check] + _CLOSING_TOLERANCE_MPS]
+        w = watch.current(v)
+        check = np.flatnonzero(touched.take(w.i) | touched.take(w.j))
+        closing = -np.einsum("pk,pk->p", w.grad.take(check, axis=0),
+                             v.take(w.i.take(check), axis=0) - v.take(w.j.take(check), axis=0))
+        bad = w.rows.take(check[closing > w.limit.take(check) + _CLOSING_TOLERANCE_MPS])
         bad = bad[movable[i[bad]] | movable[j[bad]]]
         if not len(bad):
             break
@@ -227,8 +243,51 @@ def cap_closing_speed(
                 v[cluster & movable] = fallback[fixed if fixed.any() else cluster].mean(axis=0)
         touched = np.zeros(n, dtype=bool)
         touched[i[bad]] = touched[j[bad]] = True
-        check = np.flatnonzero(touched[i] | touched[j])
     return v
+
+
+class _PairWatch:
+    """The pairs of cap_closing_speed that can be closing too fast while no agent's velocity
+    has moved more than _WATCH_SKIN_MPS from `reference`, the velocities they were last
+    measured at; rebuilt from every pair when one has (`current`).
+
+    A pair's excess over its limit, -grad . (v_i - v_j) - limit, grows by at most |grad| (|dv_i|
+    + |dv_j|) when the velocities move by dv: a pair whose excess at `reference` is below
+    -2 _WATCH_SKIN_MPS max|grad| stays within its limit, and within the fallback's tolerance,
+    until one of its agents has moved the skin. `rows` are the kept pairs' indices into the
+    caller's, ascending: the order a look at every pair would meet them in; the other arrays
+    are the pairs' own values at those rows."""
+
+    def __init__(self, i, j, grad, limit, v, movable, weights):
+        self._all = (i, j, grad, limit)
+        self._movable, self._weights = movable, weights
+        self._n = len(v)
+        grad_sq = np.einsum("pk,pk->p", grad, grad)
+        self._slack = -(2.0 * _WATCH_SKIN_MPS * float(np.sqrt(grad_sq.max())) + _WATCH_MARGIN_MPS)
+        self._gather(v)
+
+    def _gather(self, v: np.ndarray) -> None:
+        i, j, grad, limit = self._all
+        excess = -np.einsum("pk,pk->p", grad, v.take(i, axis=0) - v.take(j, axis=0))
+        excess -= limit
+        self.any_violated = bool((excess > 1e-12).any())
+        self.reference = v.copy()
+        self.rows = rows = np.flatnonzero(excess > self._slack)
+        self.i, self.j = i.take(rows), j.take(rows)
+        self.grad, self.limit = grad.take(rows, axis=0), limit.take(rows)
+        # The same elementwise numbers as for every pair, gathered.
+        self.grad_sq = np.maximum(np.einsum("pk,pk->p", self.grad, self.grad), _TINY)
+        self.share_i, self.share_j = yield_shares(self.i, self.j, self._movable, self._weights)
+        # scatter_rows' flat bins: agent i's three rows, and agent j's after all n agents'.
+        self.flat_i = 3 * self.i[:, None] + _AXES
+        self.flat_j = 3 * (self.j + self._n)[:, None] + _AXES
+
+    def current(self, v: np.ndarray) -> _PairWatch:
+        """Self, gathered again first if an agent's velocity moved the skin since."""
+        # Each component within skin / sqrt(3): the vector within the skin.
+        if np.abs(v - self.reference).max(initial=0.0) > _WATCH_SKIN_MPS / np.sqrt(3.0):
+            self._gather(v)
+        return self
 
 
 def _clusters(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:

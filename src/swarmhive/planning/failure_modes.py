@@ -175,25 +175,21 @@ def cap_closing_speed(
             in_work = changed.take(w.i) | changed.take(w.j)
         excess = -np.einsum("pk,pk->p", w.grad, v.take(w.i, axis=0) - v.take(w.j, axis=0))
         excess -= w.limit
-        rows = np.flatnonzero(in_work & (excess > 1e-12))
-        if not len(rows):
+        violated = in_work & (excess > 1e-12)
+        if not violated.any():
             break
-        excess = excess.take(rows)
-        largest.append(excess.max())
+        largest.append(excess[violated].max())
         if pass_ >= max(iterations, 2) and (largest[-1] <= _CLOSING_TOLERANCE_MPS
                                             or largest[-1] > _PASS_CONTRACTION * largest[-3]):
             break  # close enough for the check below, or a squeeze: the fallback's
-        push = (excess / w.grad_sq.take(rows))[:, None] * w.grad.take(rows, axis=0)
-        # v += (pushes on i); v -= (pushes on j): one bincount, its two halves summed apart
-        weights = np.concatenate([push * w.share_i.take(rows)[:, None],
-                                  push * w.share_j.take(rows)[:, None]])
-        flat = np.concatenate([w.flat_i.take(rows, axis=0), w.flat_j.take(rows, axis=0)])
-        summed = np.bincount(flat.ravel(), weights.ravel(), 6 * n).reshape(2, n, 3)
+        # Every watched pair pushes, the ones within their limit by zero: adding a zero leaves
+        # each agent's sum as it was, so the sums are those of the violated pairs alone.
+        push = (np.where(violated, excess, 0.0) / w.grad_sq)[:, None] * w.grad
+        # v += (pushes on i); v -= (pushes on j): one bincount, its two halves summed apart.
+        summed = np.bincount(w.flat, (push * w.shares).ravel(), 6 * n).reshape(2, n, 3)
         v += summed[0]
         v -= summed[1]
-        changed = np.zeros(n, dtype=bool)
-        changed[w.i.take(rows)] = True
-        changed[w.j.take(rows)] = True
+        changed = np.bincount(w.agents, np.concatenate([violated, violated]), n) > 0
         changed_any |= changed
     if not changed_any.any():
         return v
@@ -277,10 +273,13 @@ class _PairWatch:
         self.grad, self.limit = grad.take(rows, axis=0), limit.take(rows)
         # The same elementwise numbers as for every pair, gathered.
         self.grad_sq = np.maximum(np.einsum("pk,pk->p", self.grad, self.grad), _TINY)
-        self.share_i, self.share_j = yield_shares(self.i, self.j, self._movable, self._weights)
-        # scatter_rows' flat bins: agent i's three rows, and agent j's after all n agents'.
-        self.flat_i = 3 * self.i[:, None] + _AXES
-        self.flat_j = 3 * (self.j + self._n)[:, None] + _AXES
+        # (2, P, 1): each pair's share of its push for agent i, then for agent j.
+        self.shares = np.stack(yield_shares(self.i, self.j, self._movable, self._weights))[..., None]
+        # scatter_rows' flat bins of (2, P, 3) pushes: agent i's three, then agent j's after all
+        # n agents'; and the agents, i then j.
+        self.agents = np.concatenate([self.i, self.j])
+        self.flat = (3 * (self.agents + np.repeat([0, self._n], len(rows)))[:, None]
+                     + _AXES).ravel()
 
     def current(self, v: np.ndarray) -> _PairWatch:
         """Self, gathered again first if an agent's velocity moved the skin since."""

@@ -1,13 +1,15 @@
 """One planner tick (formation goals + APF step) for N = 3, 10, 100, 1000 drones, each beside a
 plain-Python loop over pairs computing the same field, measured in the same run.
 
-Run: .venv/bin/python benchmarks/bench_planning.py [--against SRC] [--rounds 3]
+Run: .venv/bin/python benchmarks/bench_planning.py [--against SRC] [--rounds 3] [--cpu]
 Targets (issues 4 and 17): N = 100 <= 0.5 ms, N = 1000 <= 20 ms per tick.
 
 --against SRC measures the same ticks with the package at SRC (another checkout's `src` folder,
 e.g. the previous commit's from `git archive HEAD src`) in alternating subprocesses of this
 command, `--rounds` times each, and prints each code's smallest median tick and the ratio: the
-reference measured in the same run, on the same (possibly loaded) machine.
+reference measured in the same run, on the same (possibly loaded) machine. --cpu times each tick
+in the process's CPU time (time.process_time) instead of wall time: on a machine shared with
+other jobs, the wall time also counts the waits for a core.
 
 The swarm flies from a lattice toward a disc formation (slots 0.22 m apart, so at the end nearly
 every neighbour is inside the radius of influence); see `measure`.
@@ -31,6 +33,7 @@ from swarmhive.planning import ApfPlanner, formation_goals, pad_slots
 
 SIZES = (3, 10, 100, 1000)
 OWN_SRC = Path(__file__).resolve().parents[1] / "src"
+clock = time.perf_counter  # --cpu: time.process_time
 TICKS = 150  # 3 s of flight at 50 Hz
 
 
@@ -79,10 +82,10 @@ def measure(n: int, spec: PlannerSpec, rng: np.random.Generator,
     planner = ApfPlanner(spec, radii)
     times = []
     for _ in range(TICKS):
-        start = time.perf_counter()
+        start = clock()
         goals = formation_goals(leader_goal, heading, slots, 0)
         out = planner.step(positions, goals, dt)
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
         positions = positions + out.velocity * dt
     args = (positions.tolist(), goals.tolist(), radii.tolist(), spec)
     t_loop = (_median_time(lambda: python_loop_force(*args), 10 if n <= 100 else 1) if loop
@@ -91,24 +94,25 @@ def measure(n: int, spec: PlannerSpec, rng: np.random.Generator,
     return int(np.triu(d <= spec.d0_m, 1).sum()), float(np.median(times[5:])), t_loop
 
 
-def _ticks_in_subprocess(src: Path) -> dict:
+def _ticks_in_subprocess(src: Path, cpu: bool) -> dict:
     """{N: median tick s} of `measure`, in a fresh process importing the package at src."""
     env = dict(os.environ, PYTHONPATH=str(src.resolve()))
-    done = subprocess.run([sys.executable, __file__, "--json"], env=env, check=True,
+    command = [sys.executable, __file__, "--json"] + (["--cpu"] if cpu else [])
+    done = subprocess.run(command, env=env, check=True,
                           capture_output=True, text=True)
     return {int(n): t for n, t in json.loads(done.stdout.splitlines()[-1]).items()}
 
 
-def compare(against: Path, rounds: int) -> None:
+def compare(against: Path, rounds: int, cpu: bool) -> None:
     """This code's ticks beside the package's at `against`, alternating processes."""
     ours: dict[int, list[float]] = {n: [] for n in SIZES}
     theirs: dict[int, list[float]] = {n: [] for n in SIZES}
     for _ in range(rounds):
         for store, src in ((theirs, against), (ours, OWN_SRC)):
-            for n, t in _ticks_in_subprocess(src).items():
+            for n, t in _ticks_in_subprocess(src, cpu).items():
                 store[n].append(t)
     print(f"reference: the package at {against}; {rounds} rounds, alternating processes, "
-          "the smallest median tick of each")
+          f"the smallest median tick of each ({'CPU' if cpu else 'wall'} time)")
     print(f"{'N':>5} {'this code':>12} {'reference':>12} {'ratio':>7}")
     for n in SIZES:
         new, old = min(ours[n]), min(theirs[n])
@@ -119,10 +123,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", type=Path, help="a package source folder to compare with")
     parser.add_argument("--rounds", type=int, default=3, help="with --against: runs of each")
+    parser.add_argument("--cpu", action="store_true", help="time ticks in CPU time, not wall")
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    global clock
+    if args.cpu:
+        clock = time.process_time
     if args.against is not None:
-        compare(args.against, args.rounds)
+        compare(args.against, args.rounds, args.cpu)
         return
     spec = PlannerSpec()
     rng = np.random.default_rng(0)

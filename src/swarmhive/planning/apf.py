@@ -70,15 +70,31 @@ def _dense_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def candidate_pairs(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     """Index pairs (i, j), i < j, that may lie within `cutoff_m` in the stretched metric."""
-    n = len(points)
-    if n <= SMALL_PAIR_LIMIT:
-        return _near_pairs_loop(points, cutoff_m, scale)
-    if n <= DENSE_PAIR_LIMIT:
-        return _near_pairs_dense(points, cutoff_m, scale)
-    found = cKDTree(points * scale).query_pairs(cutoff_m, output_type="ndarray")
-    if len(found) == 0:
-        return np.zeros(0, np.intp), np.zeros(0, np.intp)
-    return found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
+    return PairSearch(points, scale).pairs(cutoff_m)
+
+
+class PairSearch:
+    """candidate_pairs over the same points at several cut-offs: a KD-tree (large swarms) is
+    built once, and each cut-off's pairs are those candidate_pairs finds, in its order."""
+
+    def __init__(self, points: np.ndarray, scale: np.ndarray):
+        self.points, self.scale = points, scale
+        self._tree: cKDTree | None = None
+
+    def pairs(self, cutoff_m: float) -> tuple:
+        points, scale = self.points, self.scale
+        n = len(points)
+        if n <= SMALL_PAIR_LIMIT:
+            return _near_pairs_loop(points, cutoff_m, scale)
+        if n <= DENSE_PAIR_LIMIT:
+            return _near_pairs_dense(points, cutoff_m, scale)
+        if self._tree is None:
+            self._tree = cKDTree(points * scale)
+        found = self._tree.query_pairs(cutoff_m, output_type="ndarray")
+        if len(found) == 0:
+            return np.zeros(0, np.intp), np.zeros(0, np.intp)
+        i, j = found.astype(np.intp).T.copy()
+        return i, j
 
 
 def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
@@ -112,12 +128,16 @@ def pair_geometry(
     i, j = pairs
     # ndarray.take: the same rows as positions[i], at a fraction of fancy indexing's cost.
     offset = positions.take(i, axis=0) - positions.take(j, axis=0)
-    scaled = offset * scale
+    # Unstretched, the products with the scale (x * 1.0 == x) are skipped: the same numbers.
+    stretched = not bool((scale == 1.0).all())
+    scaled = offset * scale if stretched else offset
     distance = fm.row_norm(scaled)
-    # Coincident centres have no direction: push i along +x, deterministic and symmetric.
     safe = np.maximum(distance, 1e-12)[:, None]
-    grad = np.where(distance[:, None] > 1e-12, scaled * scale / safe, [1.0, 0.0, 0.0])
-    return PairGeometry(i, j, grad, distance - radii[i] - radii[j])
+    direction = scaled * scale / safe if stretched else scaled / safe
+    # Coincident centres have no direction: push i along +x, deterministic and symmetric.
+    apart = distance > 1e-12
+    grad = direction if apart.all() else np.where(apart[:, None], direction, [1.0, 0.0, 0.0])
+    return PairGeometry(i, j, grad, distance - radii.take(i) - radii.take(j))
 
 
 def pair_influence(
@@ -317,7 +337,8 @@ class ApfPlanner:
         anchors, unreachable = fm.resolve_unreachable(
             anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
         )
-        pairs = candidate_pairs(positions, cutoff, scale)
+        search = PairSearch(positions, scale)  # the field's pairs, then the cap's wider ones
+        pairs = search.pairs(cutoff)
         _, attraction, repulsion, geometry = _field(
             positions, anchors, radii, spec, anchors, pairs, self.yield_weights
         )
@@ -353,13 +374,14 @@ class ApfPlanner:
         pull = np.where(active[:, None],
                         spec.tracking_gain_per_s * (self._model + velocity * dt - positions), 0.0)
         response = spec.response_time_s
-        geometry = self._cap_pairs(positions, velocity + pull, measured_velocities, geometry,
-                                   cutoff, brake, scale)
+        geometry = self._cap_pairs(search, velocity + pull, measured_velocities, geometry,
+                                   cutoff, brake)
         gap = geometry.clearance - spec.safety_clearance_m
         if measured_velocities is not None:
             measured = np.asarray(measured_velocities, dtype=float).reshape(n, 3)
             closing = -np.einsum("pk,pk->p", geometry.grad,
-                                 measured[geometry.i] - measured[geometry.j])
+                                 measured.take(geometry.i, axis=0)
+                                 - measured.take(geometry.j, axis=0))
             gap = gap - response * np.maximum(closing, 0.0)
         uncapped = velocity + pull
         aimed = fm.cap_closing_speed(
@@ -387,8 +409,8 @@ class ApfPlanner:
             unreachable=unreachable & active, goals=anchors, overridden=overridden,
         )
 
-    def _cap_pairs(self, positions, aimed, measured, field_geometry: PairGeometry,
-                   field_cutoff: float, brake: float, scale) -> PairGeometry:
+    def _cap_pairs(self, search: PairSearch, aimed, measured, field_geometry: PairGeometry,
+                   field_cutoff: float, brake: float) -> PairGeometry:
         """Every pair the braking cap must see this tick. A pair closes at most at twice the
         fastest aimed speed v; beyond a gap of 2 v tau + v^2 / a_brake (the cap's limit there
         is 2 v), and the measured closing's 2 v_measured tau on top, no pair can exceed its
@@ -403,8 +425,7 @@ class ApfPlanner:
                   + 2.0 * v_measured * tau)
         if cutoff <= field_cutoff:
             return field_geometry
-        pairs = candidate_pairs(positions, cutoff, scale)
-        return pair_geometry(positions, self.radii, pairs, scale)
+        return pair_geometry(search.points, self.radii, search.pairs(cutoff), search.scale)
 
     def _update_escape(self, positions, goals, feed_forward, active, dt) -> np.ndarray:
         """Local minimum: the last setpoint barely moved the agent relative to its goal's own

@@ -101,7 +101,7 @@ def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) ->
     i, j = _dense_pairs(len(points))
     # Keep only pairs that can interact, so everything downstream is O(close pairs).
     offset = (points.take(i, axis=0) - points.take(j, axis=0)) * scale
-    near = np.einsum("pk,pk->p", offset, offset) <= cutoff_m**2
+    near = fm.row_dot(offset, offset) <= cutoff_m**2
     return i[near], j[near]
 
 
@@ -199,7 +199,7 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     u_rep = np.bincount(
         np.concatenate([geometry.i, geometry.j]), np.concatenate([potential, potential]), n
     )
-    u_att = spec.xi * np.einsum("nk,nk->n", positions - goals, positions - goals)
+    u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
     return u_att + u_rep, attraction, repulsion, geometry_all
 
 
@@ -379,7 +379,7 @@ class ApfPlanner:
         gap = geometry.clearance - spec.safety_clearance_m
         if measured_velocities is not None:
             measured = np.asarray(measured_velocities, dtype=float).reshape(n, 3)
-            closing = -np.einsum("pk,pk->p", geometry.grad,
+            closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)
                                  - measured.take(geometry.j, axis=0))
             gap = gap - response * np.maximum(closing, 0.0)

@@ -40,9 +40,16 @@ _WATCH_SKIN_MPS = 0.1
 _WATCH_MARGIN_MPS = 1e-9
 
 
+def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(P,) dot products of rows (P,3), summed as np.einsum("pk,pk->p") sums C-contiguous rows,
+    (x0 y0 + x2 y2) + x1 y1, the same numbers, at half its cost on a few rows."""
+    products = a * b
+    return (products[:, 0] + products[:, 2]) + products[:, 1]
+
+
 def row_norm(vectors: np.ndarray) -> np.ndarray:
     """(P,) Euclidean norms of rows (P,3): np.linalg.norm's result at a fraction of its cost."""
-    return np.sqrt(np.einsum("pk,pk->p", vectors, vectors))
+    return np.sqrt(row_dot(vectors, vectors))
 
 
 def metric_scale(vertical_stretch: float) -> np.ndarray:
@@ -173,7 +180,7 @@ def cap_closing_speed(
         if pass_ > 0:
             w = watch.current(v)
             in_work = changed.take(w.i) | changed.take(w.j)
-        excess = -np.einsum("pk,pk->p", w.grad, v.take(w.i, axis=0) - v.take(w.j, axis=0))
+        excess = -row_dot(w.grad, v.take(w.i, axis=0) - v.take(w.j, axis=0))
         excess -= w.limit
         violated = in_work & (excess > 1e-12)
         if not violated.any():
@@ -207,7 +214,7 @@ def cap_closing_speed(
     for round_ in range(n + _SLIDE_ROUNDS):
         w = watch.current(v)
         check = np.flatnonzero(touched.take(w.i) | touched.take(w.j))
-        closing = -np.einsum("pk,pk->p", w.grad.take(check, axis=0),
+        closing = -row_dot(w.grad.take(check, axis=0),
                              v.take(w.i.take(check), axis=0) - v.take(w.j.take(check), axis=0))
         bad = w.rows.take(check[closing > w.limit.take(check) + _CLOSING_TOLERANCE_MPS])
         bad = bad[movable[i[bad]] | movable[j[bad]]]
@@ -221,7 +228,7 @@ def cap_closing_speed(
             bi, bj = i[bad], j[bad]
             unit = grad[bad] / np.maximum(row_norm(grad[bad]), _TINY)[:, None]
             si, sj = yield_shares(bi, bj, movable, weights=None)
-            relative = np.einsum("pk,pk->p", v[bi] - v[bj], unit)[:, None] * unit
+            relative = row_dot(v[bi] - v[bj], unit)[:, None] * unit
             count = np.bincount(np.concatenate([bi, bj]), minlength=n).clip(1)[:, None]
             v -= (scatter_rows(bi, relative * si[:, None], n)
                   - scatter_rows(bj, relative * sj[:, None], n)) / count
@@ -258,13 +265,13 @@ class _PairWatch:
         self._all = (i, j, grad, limit)
         self._movable, self._weights = movable, weights
         self._n = len(v)
-        grad_sq = np.einsum("pk,pk->p", grad, grad)
+        grad_sq = row_dot(grad, grad)
         self._slack = -(2.0 * _WATCH_SKIN_MPS * float(np.sqrt(grad_sq.max())) + _WATCH_MARGIN_MPS)
         self._gather(v)
 
     def _gather(self, v: np.ndarray) -> None:
         i, j, grad, limit = self._all
-        excess = -np.einsum("pk,pk->p", grad, v.take(i, axis=0) - v.take(j, axis=0))
+        excess = -row_dot(grad, v.take(i, axis=0) - v.take(j, axis=0))
         excess -= limit
         self.any_violated = bool((excess > 1e-12).any())
         self.reference = v.copy()
@@ -272,7 +279,7 @@ class _PairWatch:
         self.i, self.j = i.take(rows), j.take(rows)
         self.grad, self.limit = grad.take(rows, axis=0), limit.take(rows)
         # The same elementwise numbers as for every pair, gathered.
-        self.grad_sq = np.maximum(np.einsum("pk,pk->p", self.grad, self.grad), _TINY)
+        self.grad_sq = np.maximum(row_dot(self.grad, self.grad), _TINY)
         # (2, P, 1): each pair's share of its push for agent i, then for agent j.
         self.shares = np.stack(yield_shares(self.i, self.j, self._movable, self._weights))[..., None]
         # scatter_rows' flat bins of (2, P, 3) pushes: agent i's three, then agent j's after all
@@ -323,7 +330,7 @@ def count_reversals(
     """Decayed count of force reversals (the force turning by more than 90 degrees in a tick).
 
     count (N,), forces (N,3); decay = exp(-dt / window) in (0, 1)."""
-    reversed_ = np.einsum("nk,nk->n", force, previous_force) < 0.0
+    reversed_ = row_dot(force, previous_force) < 0.0
     return count * decay + reversed_
 
 

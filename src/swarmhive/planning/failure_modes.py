@@ -14,6 +14,8 @@ the planner's state. All positions in the world frame (m), velocities in m/s.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -32,6 +34,9 @@ _SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dea
 _PASS_CONTRACTION = 0.9
 _MAX_PASSES = 64
 _AXES = np.arange(3)
+# Up to this many pairs cap_closing_speed works in plain arithmetic (_cap_small): the pairs of
+# the planner's plain-arithmetic pair search (apf.SMALL_PAIR_LIMIT agents).
+SMALL_CAP_PAIRS = 28
 # cap_closing_speed's _PairWatch: how far (m/s) an agent's velocity may move before the pairs
 # it watches are looked for again among all of them. The passes move the swarm's fastest agent
 # 0.1-0.2 m/s (bench_planning), so one look a call is the rule, and it keeps a few pairs per
@@ -158,6 +163,11 @@ def cap_closing_speed(
     i, j = pairs
     if len(i) == 0:
         return v
+    if len(i) <= SMALL_CAP_PAIRS:
+        small = _cap_small(v, movable, i, j, grad, gap_m, brake_accel, dt, max_speed,
+                           iterations, response_time_s, yield_weights)
+        if small is not None:
+            return small
     limit = braking_speed_limit(gap_m, brake_accel, dt, response_time_s)
     n = len(v)
     # The passes and the fallback below act on closing-too-fast pairs only, and a far pair
@@ -202,6 +212,14 @@ def cap_closing_speed(
         return v
     # The passes may lengthen v a little where several pushes add up: back to max_speed.
     v *= np.minimum(1.0, max_speed / np.maximum(row_norm(v), _TINY))[:, None]
+    return _squeeze_fallback(v, movable, pairs, grad, limit, changed_any, watch)
+
+
+def _squeeze_fallback(v: np.ndarray, movable: np.ndarray, pairs: tuple, grad: np.ndarray,
+                      limit: np.ndarray, changed_any: np.ndarray, watch: _PairWatch) -> np.ndarray:
+    """cap_closing_speed after its passes, v (N,3) clipped back to max_speed: the squeezes."""
+    i, j = pairs
+    n = len(v)
     # Any pair still closing too fast (a squeeze the passes did not settle): first its agents
     # lose their whole velocity along the pair's line, averaged over their offending pairs, so
     # they can still slide past each other (a chain pressed along a line keeps moving across
@@ -247,6 +265,98 @@ def cap_closing_speed(
         touched = np.zeros(n, dtype=bool)
         touched[i[bad]] = touched[j[bad]] = True
     return v
+
+
+def _cap_small(v, movable, i, j, grad, gap_m, brake_accel, dt, max_speed, iterations,
+               response_time_s, yield_weights) -> np.ndarray | None:
+    """cap_closing_speed for a few pairs in plain arithmetic, where numpy's cost per call is
+    most of the work: the same operations on the same numbers in the same order (each sum of
+    pushes from 0 in pair order, as bincount adds; each row dot as row_dot), so the same
+    result. A squeeze left after the passes goes on in numpy (_squeeze_fallback); None: an
+    input not finite, left to numpy's rules for it."""
+    rows = v.tolist()
+    gaps = np.asarray(gap_m, dtype=float).tolist()
+    grads = np.asarray(grad, dtype=float).tolist()
+    values = [x for row in rows for x in row] + gaps + [x for g in grads for x in g]
+    if not all(map(math.isfinite, values)):
+        return None
+    pi, pj = i.tolist(), j.tolist()
+    can_move = movable.tolist()
+    n, count = len(rows), len(pi)
+    tau = response_time_s
+    limits = []
+    for g in gaps:  # braking_speed_limit
+        gap = max(g, 0.0)
+        stop = 2.0 * brake_accel * (math.sqrt(tau * tau + gap / brake_accel) - tau)
+        limits.append(g / max(tau, 2.0 * dt) if g < 0.0 else min(stop, gap / (2.0 * dt)))
+    speed = [math.sqrt((x * x + z * z) + y * y) for x, y, z in rows]
+    work = [p for p in range(count) if (can_move[pi[p]] or can_move[pj[p]])
+            and speed[pi[p]] + speed[pj[p]] > limits[p]]
+    if not work:
+        return v
+    grad_sq = [max((gx * gx + gz * gz) + gy * gy, _TINY) for gx, gy, gz in grads]
+    weights = None if yield_weights is None else np.asarray(yield_weights, float).tolist()
+    shares = []
+    for a, b in zip(pi, pj, strict=True):  # yield_shares
+        mi, mj = float(can_move[a]), float(can_move[b])
+        equal_i, equal_j = (0.5 if mj > 0 else 1.0) * mi, (0.5 if mi > 0 else 1.0) * mj
+        if weights is None:
+            shares.append((equal_i, equal_j))
+            continue
+        wi, wj = weights[a] * mi, weights[b] * mj
+        total = wi + wj
+        shares.append((wi / total, wj / total) if total > 0 else (equal_i, equal_j))
+
+    def closing_of(p):  # -row_dot(grad, v_i - v_j)
+        (ax, ay, az), (bx, by, bz) = rows[pi[p]], rows[pj[p]]
+        gx, gy, gz = grads[p]
+        return -((gx * (ax - bx) + gz * (az - bz)) + gy * (ay - by))
+
+    changed_any: set[int] = set()
+    largest: list[float] = []
+    for pass_ in range(max(iterations, _MAX_PASSES)):
+        violated = [(p, e) for p in work if (e := closing_of(p) - limits[p]) > 1e-12]
+        if not violated:
+            break
+        largest.append(max(e for _, e in violated))
+        if pass_ >= max(iterations, 2) and (largest[-1] <= _CLOSING_TOLERANCE_MPS
+                                            or largest[-1] > _PASS_CONTRACTION * largest[-3]):
+            break
+        on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
+        on_j = [[0.0, 0.0, 0.0] for _ in range(n)]
+        changed = set()
+        for p, e in violated:
+            ratio = e / grad_sq[p]
+            share_i, share_j = shares[p]
+            a, b = pi[p], pj[p]
+            for k, gk in enumerate(grads[p]):
+                push = ratio * gk
+                on_i[a][k] += push * share_i
+                on_j[b][k] += push * share_j
+            changed.update((a, b))
+        rows = [[(x + di) - dj for x, di, dj in zip(row, si, sj, strict=True)]
+                for row, si, sj in zip(rows, on_i, on_j, strict=True)]
+        changed_any |= changed
+        work = [p for p in range(count) if pi[p] in changed or pj[p] in changed]
+    if not changed_any:
+        return np.array(rows, dtype=float).reshape(v.shape)
+    # The passes may lengthen v a little where several pushes add up: back to max_speed.
+    scaled = []
+    for x, y, z in rows:
+        factor = min(1.0, max_speed / max(math.sqrt((x * x + z * z) + y * y), _TINY))
+        scaled.append([x * factor, y * factor, z * factor])
+    rows = scaled
+    squeezed = any((can_move[pi[p]] or can_move[pj[p]])
+                   and closing_of(p) > limits[p] + _CLOSING_TOLERANCE_MPS
+                   for p in range(count) if pi[p] in changed_any or pj[p] in changed_any)
+    out = np.array(rows, dtype=float).reshape(v.shape)
+    if not squeezed:
+        return out
+    limit = np.array(limits)
+    touched = np.zeros(n, dtype=bool)
+    touched[list(changed_any)] = True
+    return _squeeze_fallback(out, movable, (i, j), grad, limit, touched,
+                             _PairWatch(i, j, grad, limit, out, movable, yield_weights))
 
 
 class _PairWatch:

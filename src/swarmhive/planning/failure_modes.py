@@ -180,15 +180,16 @@ def cap_closing_speed(
     # A pair closes no faster than the sum of its speeds: pairs within their limit at those
     # speeds are skipped, and later passes see only pairs touching an agent just pushed. A
     # pair that touches no changed agent keeps the velocities it was checked with.
-    speed = row_norm(v)
-    w = watch
-    in_work = (movable.take(w.i) | movable.take(w.j)) & (
-        speed.take(w.i) + speed.take(w.j) > w.limit)
     changed_any = np.zeros(n, dtype=bool)
+    changed: np.ndarray | None = None  # the agents the last pass pushed
     largest = []  # the largest excess before each pass (pairs outside `work` are within limit)
     for pass_ in range(max(iterations, _MAX_PASSES)):
-        if pass_ > 0:
-            w = watch.current(v)
+        w = watch.current(v)
+        if changed is None:
+            speed = row_norm(v)
+            in_work = (movable.take(w.i) | movable.take(w.j)) & (
+                speed.take(w.i) + speed.take(w.j) > w.limit)
+        else:
             in_work = changed.take(w.i) | changed.take(w.j)
         excess = -row_dot(w.grad, v.take(w.i, axis=0) - v.take(w.j, axis=0))
         excess -= w.limit
@@ -324,7 +325,7 @@ def _cap_small(v, movable, i, j, grad, gap_m, brake_accel, dt, max_speed, iterat
             break
         on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
         on_j = [[0.0, 0.0, 0.0] for _ in range(n)]
-        changed = set()
+        changed: set[int] = set()
         for p, e in violated:
             ratio = e / grad_sq[p]
             share_i, share_j = shares[p]
@@ -391,7 +392,8 @@ class _PairWatch:
         # The same elementwise numbers as for every pair, gathered.
         self.grad_sq = np.maximum(row_dot(self.grad, self.grad), _TINY)
         # (2, P, 1): each pair's share of its push for agent i, then for agent j.
-        self.shares = np.stack(yield_shares(self.i, self.j, self._movable, self._weights))[..., None]
+        shares = yield_shares(self.i, self.j, self._movable, self._weights)
+        self.shares = np.stack(shares)[..., None]
         # scatter_rows' flat bins of (2, P, 3) pushes: agent i's three, then agent j's after all
         # n agents'; and the agents, i then j.
         self.agents = np.concatenate([self.i, self.j])

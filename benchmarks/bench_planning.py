@@ -2,7 +2,8 @@
 plain-Python loop over pairs computing the same field, measured in the same run.
 
 Run: .venv/bin/python benchmarks/bench_planning.py [--against SRC] [--rounds 3] [--cpu]
-Targets (issues 4 and 17): N = 100 <= 0.5 ms, N = 1000 <= 20 ms per tick.
+Targets (issues 4 and 17): N = 100 <= 0.5 ms, N = 1000 <= 20 ms per tick; and the ground
+station's whole tick at N = 3 (the paper's swarm, one trial with vision in the loop) <= 0.25 ms.
 
 --against SRC measures the same ticks with the package at SRC (another checkout's `src` folder,
 e.g. the previous commit's from `git archive HEAD src`) in alternating subprocesses of this
@@ -94,29 +95,61 @@ def measure(n: int, spec: PlannerSpec, rng: np.random.Generator,
     return int(np.triu(d <= spec.d0_m, 1).sum()), float(np.median(times[5:])), t_loop
 
 
+def ground_station_tick(method: str = "paper", speed_mps: float = 1.0, seed: int = 0) -> float:
+    """Median s of GroundStation.tick (ingest, estimator, phases, planner) over one trial of
+    the paper's scenario (N = 3), vision in the loop, flown without a flight log."""
+    from swarmhive.config import load_scenario
+    from swarmhive.experiments.campaign import scenario_for_speed
+    from swarmhive.experiments.trial import run_trial
+    from swarmhive.mission.ground_station import GroundStation
+
+    times: list[float] = []
+    original = GroundStation.tick
+
+    def timed(self, obs):
+        start = clock()
+        try:
+            return original(self, obs)
+        finally:
+            times.append(clock() - start)
+
+    GroundStation.tick = timed  # type: ignore[method-assign]
+    try:
+        run_trial(scenario_for_speed(load_scenario(), speed_mps), method, seed)
+    finally:
+        GroundStation.tick = original  # type: ignore[method-assign]
+    return float(np.median(times))
+
+
+GROUND_STATION = "ground station, N = 3"
+
+
 def _ticks_in_subprocess(src: Path, cpu: bool) -> dict:
     """{N: median tick s} of `measure`, in a fresh process importing the package at src."""
     env = dict(os.environ, PYTHONPATH=str(src.resolve()))
     command = [sys.executable, __file__, "--json"] + (["--cpu"] if cpu else [])
     done = subprocess.run(command, env=env, check=True,
                           capture_output=True, text=True)
-    return {int(n): t for n, t in json.loads(done.stdout.splitlines()[-1]).items()}
+    return {(n if n == GROUND_STATION else int(n)): t
+            for n, t in json.loads(done.stdout.splitlines()[-1]).items()}
 
 
 def compare(against: Path, rounds: int, cpu: bool) -> None:
     """This code's ticks beside the package's at `against`, alternating processes."""
-    ours: dict[int, list[float]] = {n: [] for n in SIZES}
-    theirs: dict[int, list[float]] = {n: [] for n in SIZES}
+    rows: list[int | str] = [*SIZES, GROUND_STATION]
+    ours: dict[int | str, list[float]] = {n: [] for n in rows}
+    theirs: dict[int | str, list[float]] = {n: [] for n in rows}
     for _ in range(rounds):
         for store, src in ((theirs, against), (ours, OWN_SRC)):
             for n, t in _ticks_in_subprocess(src, cpu).items():
                 store[n].append(t)
     print(f"reference: the package at {against}; {rounds} rounds, alternating processes, "
           f"the smallest median tick of each ({'CPU' if cpu else 'wall'} time)")
-    print(f"{'N':>5} {'this code':>12} {'reference':>12} {'ratio':>7}")
-    for n in SIZES:
+    print(f"{'planner tick':>21} {'this code':>12} {'reference':>12} {'ratio':>7}")
+    for n in rows:
         new, old = min(ours[n]), min(theirs[n])
-        print(f"{n:>5} {new * 1e3:>9.3f} ms {old * 1e3:>9.3f} ms {old / new:>6.2f}x")
+        label = n if n == GROUND_STATION else f"N = {n}"
+        print(f"{label:>21} {new * 1e3:>9.3f} ms {old * 1e3:>9.3f} ms {old / new:>6.2f}x")
 
 
 def main() -> None:
@@ -135,13 +168,16 @@ def main() -> None:
     spec = PlannerSpec()
     rng = np.random.default_rng(0)
     if args.json:
-        print(json.dumps({n: measure(n, spec, rng, loop=False)[1] for n in SIZES}))
+        figures: dict[int | str, float] = {n: measure(n, spec, rng, loop=False)[1] for n in SIZES}
+        figures[GROUND_STATION] = ground_station_tick()
+        print(json.dumps(figures))
         return
     print(f"{'N':>5} {'pairs in d0':>11} {'planner tick':>13} {'python loop':>12} {'speed-up':>9}")
     for n in SIZES:
         close, t_tick, t_loop = measure(n, spec, rng)
         print(f"{n:>5} {close:>11} {t_tick * 1e3:>10.3f} ms {t_loop * 1e3:>9.3f} ms "
               f"{t_loop / t_tick:>8.1f}x")
+    print(f"{GROUND_STATION}: {ground_station_tick() * 1e3:.3f} ms per tick (paper, 1 m/s, seed 0)")
 
 
 if __name__ == "__main__":

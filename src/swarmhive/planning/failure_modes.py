@@ -191,12 +191,14 @@ def cap_closing_speed(
                 speed.take(w.i) + speed.take(w.j) > w.limit)
         else:
             in_work = changed.take(w.i) | changed.take(w.j)
-        excess = -row_dot(w.grad, v.take(w.i, axis=0) - v.take(w.j, axis=0))
+        ends = v.take(w.agents, axis=0)  # v_i of every watched pair, then v_j
+        excess = -row_dot(w.grad, ends[:len(w.i)] - ends[len(w.i):])
         excess -= w.limit
         violated = in_work & (excess > 1e-12)
-        if not violated.any():
+        top = np.max(excess, where=violated, initial=-np.inf)
+        if top == -np.inf:  # none violated
             break
-        largest.append(excess[violated].max())
+        largest.append(top)
         if pass_ >= max(iterations, 2) and (largest[-1] <= _CLOSING_TOLERANCE_MPS
                                             or largest[-1] > _PASS_CONTRACTION * largest[-3]):
             break  # close enough for the check below, or a squeeze: the fallback's

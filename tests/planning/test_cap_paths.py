@@ -35,14 +35,16 @@ def cap_problems(draw, max_agents):
     return velocities, movable, (i, j), grad, gap, options
 
 
-def _cap(problem, small_pairs=fm.SMALL_CAP_PAIRS, skin=fm._WATCH_SKIN_MPS):
-    saved = fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS
-    fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS = small_pairs, skin
+def _cap(problem, small_pairs=fm.SMALL_CAP_PAIRS, skin=fm._WATCH_SKIN_MPS,
+         watch_all_up_to=fm._WATCH_EVERY_PAIR_UP_TO):
+    saved = fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS, fm._WATCH_EVERY_PAIR_UP_TO
+    fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS, fm._WATCH_EVERY_PAIR_UP_TO = (
+        small_pairs, skin, watch_all_up_to)
     try:
         velocities, movable, pairs, grad, gap, options = problem
         return fm.cap_closing_speed(velocities, movable, pairs, grad, gap, **options)
     finally:
-        fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS = saved
+        fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS, fm._WATCH_EVERY_PAIR_UP_TO = saved
 
 
 @settings(max_examples=400, deadline=None)
@@ -57,10 +59,12 @@ def test_plain_arithmetic_cap_is_the_numpy_cap(problem):
 @given(cap_problems(max_agents=40))
 def test_watched_pairs_give_what_every_pair_gives(problem):
     """An infinite skin watches every pair (the rule as written); a tiny one makes the watch
-    look again after nearly every pass."""
-    every_pair = _cap(problem, small_pairs=0, skin=np.inf)
+    look again after nearly every pass; the watch looks at any number of pairs."""
+    every_pair = _cap(problem, small_pairs=0, skin=np.inf, watch_all_up_to=0)
     np.testing.assert_array_equal(_cap(problem, small_pairs=0), every_pair)
-    np.testing.assert_array_equal(_cap(problem, small_pairs=0, skin=1e-3), every_pair)
+    np.testing.assert_array_equal(_cap(problem, small_pairs=0, watch_all_up_to=0), every_pair)
+    np.testing.assert_array_equal(_cap(problem, small_pairs=0, skin=1e-3, watch_all_up_to=0),
+                                  every_pair)
 
 
 def test_the_plain_path_hands_a_squeeze_to_numpy(monkeypatch):
@@ -93,7 +97,11 @@ def test_watch_keeps_every_pair_its_agents_can_close_within_the_skin():
     i, j, grad = np.array([0]), np.array([1]), -unit[None]  # i at the origin, j along +unit
     v = np.zeros((2, 3))
     limit = np.array([1.9 * skin])
-    watch = fm._PairWatch(i, j, grad, limit, v, np.ones(2, bool), None)
+    saved, fm._WATCH_EVERY_PAIR_UP_TO = fm._WATCH_EVERY_PAIR_UP_TO, 0
+    try:
+        watch = fm._PairWatch(i, j, grad, limit, v, np.ones(2, bool), None)
+    finally:
+        fm._WATCH_EVERY_PAIR_UP_TO = saved
     moved = v + 0.99 * skin * np.array([unit, -unit])
     assert watch.current(moved) is watch and watch.reference is not moved
     np.testing.assert_array_equal(watch.reference, v)  # within the skin: no new look

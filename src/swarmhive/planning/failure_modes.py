@@ -43,6 +43,7 @@ SMALL_CAP_PAIRS = 28
 # agent. The margin covers the round-off of an excess (m/s) and its bound.
 _WATCH_SKIN_MPS = 0.1
 _WATCH_MARGIN_MPS = 1e-9
+_WATCH_EVERY_PAIR_UP_TO = 128  # pairs; fewer are all watched (ten agents have 45)
 
 
 def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -372,25 +373,35 @@ class _PairWatch:
     -2 _WATCH_SKIN_MPS max|grad| stays within its limit, and within the fallback's tolerance,
     until one of its agents has moved the skin. `rows` are the kept pairs' indices into the
     caller's, ascending: the order a look at every pair would meet them in; the other arrays
-    are the pairs' own values at those rows."""
+    are the pairs' own values at those rows. Up to _WATCH_EVERY_PAIR_UP_TO pairs it keeps
+    them all: the look would cost more than it saves. `any_violated` False: no pair is closing
+    too fast at `reference` (True may be said of a pair that is not)."""
 
     def __init__(self, i, j, grad, limit, v, movable, weights):
         self._all = (i, j, grad, limit)
         self._movable, self._weights = movable, weights
         self._n = len(v)
-        grad_sq = row_dot(grad, grad)
-        self._slack = -(2.0 * _WATCH_SKIN_MPS * float(np.sqrt(grad_sq.max())) + _WATCH_MARGIN_MPS)
+        self.every = len(i) <= _WATCH_EVERY_PAIR_UP_TO
+        if not self.every:
+            grad_sq = row_dot(grad, grad)
+            self._slack = -(2.0 * _WATCH_SKIN_MPS * float(np.sqrt(grad_sq.max()))
+                            + _WATCH_MARGIN_MPS)
         self._gather(v)
 
     def _gather(self, v: np.ndarray) -> None:
         i, j, grad, limit = self._all
-        excess = -row_dot(grad, v.take(i, axis=0) - v.take(j, axis=0))
-        excess -= limit
-        self.any_violated = bool((excess > 1e-12).any())
         self.reference = v.copy()
-        self.rows = rows = np.flatnonzero(excess > self._slack)
-        self.i, self.j = i.take(rows), j.take(rows)
-        self.grad, self.limit = grad.take(rows, axis=0), limit.take(rows)
+        if self.every:
+            self.any_violated = True
+            self.rows = rows = np.arange(len(i))
+            self.i, self.j, self.grad, self.limit = i, j, grad, limit
+        else:
+            excess = -row_dot(grad, v.take(i, axis=0) - v.take(j, axis=0))
+            excess -= limit
+            self.any_violated = bool((excess > 1e-12).any())
+            self.rows = rows = np.flatnonzero(excess > self._slack)
+            self.i, self.j = i.take(rows), j.take(rows)
+            self.grad, self.limit = grad.take(rows, axis=0), limit.take(rows)
         # The same elementwise numbers as for every pair, gathered.
         self.grad_sq = np.maximum(row_dot(self.grad, self.grad), _TINY)
         # (2, P, 1): each pair's share of its push for agent i, then for agent j.
@@ -405,7 +416,8 @@ class _PairWatch:
     def current(self, v: np.ndarray) -> _PairWatch:
         """Self, gathered again first if an agent's velocity moved the skin since."""
         # Each component within skin / sqrt(3): the vector within the skin.
-        if np.abs(v - self.reference).max(initial=0.0) > _WATCH_SKIN_MPS / np.sqrt(3.0):
+        if (not self.every and np.abs(v - self.reference).max(initial=0.0)
+                > _WATCH_SKIN_MPS / np.sqrt(3.0)):
             self._gather(v)
         return self
 

@@ -48,7 +48,7 @@ def _cap(problem, small_pairs=fm.SMALL_CAP_PAIRS, skin=fm._WATCH_SKIN_MPS,
 
 
 @settings(max_examples=400, deadline=None)
-@given(cap_problems(max_agents=8))
+@given(cap_problems(max_agents=10))
 def test_plain_arithmetic_cap_is_the_numpy_cap(problem):
     plain = _cap(problem)
     np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0))

@@ -34,9 +34,10 @@ _SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dea
 _PASS_CONTRACTION = 0.9
 _MAX_PASSES = 64
 _AXES = np.arange(3)
-# Up to this many pairs cap_closing_speed works in plain arithmetic (_cap_small): the pairs of
-# the planner's plain-arithmetic pair search (apf.SMALL_PAIR_LIMIT agents).
-SMALL_CAP_PAIRS = 28
+# Up to this many pairs cap_closing_speed works in plain arithmetic (_cap_small): ten agents'
+# (the swarm10 scenario). On the benchmark's ticks plain arithmetic took 0.23x numpy's time at
+# 3 pairs, 0.58x at 28, 0.82x at 45 and 1.9x at 190.
+SMALL_CAP_PAIRS = 45
 # cap_closing_speed's _PairWatch: how far (m/s) an agent's velocity may move before the pairs
 # it watches are looked for again among all of them. The passes move the swarm's fastest agent
 # 0.1-0.2 m/s (bench_planning), so one look a call is the rule, and it keeps a few pairs per

@@ -71,3 +71,100 @@ def test_planner_tick_is_the_same_on_either_pair_search(positions, goals):
     for small, dense in zip(*outputs, strict=True):
         for name in ("position", "velocity", "acceleration", "goals", "overridden"):
             np.testing.assert_array_equal(getattr(small, name), getattr(dense, name))
+
+
+@st.composite
+def small_flights(draw):
+    """Up to SMALL_PAIR_LIMIT drones close together (the field and the braking cap both act),
+    some landed, with or without yield weights, ellipsoids, the floor and measured velocities."""
+    n = draw(st.integers(2, apf.SMALL_PAIR_LIMIT))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    spread = draw(st.floats(0.15, 1.5))
+    start = rng.uniform(-spread, spread, (n, 3)) + [0.0, 0.0, 1.0]
+    if draw(st.booleans()):
+        start[1] = start[0]  # coincident centres
+    goals = rng.uniform(-spread, spread, (n, 3)) + [0.0, 0.0, 1.0]
+    radii = np.where(rng.random(n) < 0.3, 0.12, 0.07)
+    weights = rng.choice([0.0, 0.5, 1.0], n) if draw(st.booleans()) else None
+    active = rng.random(n) < 0.9
+    from swarmhive.config import PlannerSpec
+
+    spec = PlannerSpec(vertical_stretch=draw(st.sampled_from([1.0, 1.5])),
+                       goal_aware_influence=draw(st.booleans()))
+    return start, goals, radii, weights, active, spec
+
+
+def _fly_small(flight, small: bool, ticks: int = 12):
+    from swarmhive.planning import failure_modes as fm
+
+    start, goals, radii, weights, active, spec = flight
+    saved = apf.SMALL_PAIR_LIMIT, fm.SMALL_CAP_PAIRS
+    if not small:
+        apf.SMALL_PAIR_LIMIT, fm.SMALL_CAP_PAIRS = 0, 0
+    try:
+        planner, state, velocity, outs = apf.ApfPlanner(spec, radii, weights), start.copy(), \
+            np.zeros_like(start), []
+        for _ in range(ticks):
+            out = planner.step(state, goals, 0.02, active=active, floor_z=0.9,
+                               measured_velocities=velocity)
+            outs.append(out)
+            velocity = 0.8 * out.velocity  # drones that lag their setpoints
+            state = state + velocity * 0.02
+        return outs
+    finally:
+        apf.SMALL_PAIR_LIMIT, fm.SMALL_CAP_PAIRS = saved
+
+
+@settings(max_examples=150, deadline=None)
+@given(small_flights())
+def test_planner_tick_is_the_same_on_every_small_path(flight):
+    """The plain-arithmetic pair search, field and braking cap against numpy's, tick for tick,
+    each output bit for bit."""
+    for small, dense in zip(_fly_small(flight, True), _fly_small(flight, False), strict=True):
+        for name in ("position", "velocity", "acceleration", "goals", "overridden",
+                     "oscillating", "local_minimum", "unreachable"):
+            np.testing.assert_array_equal(getattr(small, name), getattr(dense, name))
+
+
+@settings(max_examples=200, deadline=None)
+@given(small_flights())
+def test_small_field_is_the_numpy_field(flight):
+    """_field's potential, attraction, repulsion and geometry in plain arithmetic and numpy."""
+    start, goals, radii, weights, _, spec = flight
+    scale = metric_scale(spec.vertical_stretch)
+    pairs = apf._near_pairs_dense(start, 1.0, scale)  # wider than d0: the cap's pairs too
+    small = apf._field(start, goals, radii, spec, goals, pairs, weights)
+    limit = apf.SMALL_PAIR_LIMIT
+    apf.SMALL_PAIR_LIMIT = 0
+    try:
+        dense = apf._field(start, goals, radii, spec, goals, pairs, weights)
+    finally:
+        apf.SMALL_PAIR_LIMIT = limit
+    for a, b in zip(small[:3], dense[:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+    for name in ("i", "j", "grad", "clearance"):
+        np.testing.assert_array_equal(getattr(small[3], name), getattr(dense[3], name))
+
+
+def test_small_field_is_the_numpy_field_over_many_close_pairs():
+    """Round-off shows in one operation in a thousand (a square as pow instead of a product,
+    say): 2000 tight swarms of eight, nearly every pair inside d0, 56,000 pairs compared."""
+    from swarmhive.config import PlannerSpec
+
+    rng = np.random.default_rng(17)
+    spec = PlannerSpec()
+    scale = metric_scale(1.0)
+    radii = np.full(8, 0.07)
+    limit = apf.SMALL_PAIR_LIMIT
+    for _ in range(2000):
+        start = rng.uniform(-0.12, 0.12, (8, 3))
+        goals = start + rng.normal(0.0, 0.2, (8, 3))
+        pairs = apf._dense_pairs(8)
+        small = apf._field(start, goals, radii, spec, goals, pairs)
+        apf.SMALL_PAIR_LIMIT = 0
+        try:
+            dense = apf._field(start, goals, radii, spec, goals, pairs)
+        finally:
+            apf.SMALL_PAIR_LIMIT = limit
+        for a, b in zip(small[:3], dense[:3], strict=True):
+            np.testing.assert_array_equal(a, b)

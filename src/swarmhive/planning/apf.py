@@ -32,6 +32,7 @@ within the cut-off; farther pairs contribute exactly nothing: O(N) for a sparse 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -166,6 +167,81 @@ def _scatter3(i: np.ndarray, j: np.ndarray, per_pair: np.ndarray, n: int) -> np.
     return fm.scatter_rows(i, per_pair, n) - fm.scatter_rows(j, per_pair, n)
 
 
+def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale):
+    """_field's pair terms for a few agents in plain arithmetic, where numpy's cost per call is
+    most of the work: pair_geometry, pair_influence, _pair_terms and the scatters, the same
+    operations in the same order (each sum from 0 in pair order, as bincount adds; squares as
+    products, as numpy squares), so the same numbers. Returns (the geometry of every pair,
+    repulsion (N,3), repulsive potential (N,))."""
+    n = len(positions)
+    rows, goal_rows = positions.tolist(), anchors.tolist()
+    r = radii.tolist()
+    sx, sy, sz = scale.tolist()
+    stretched = not (sx == 1.0 and sy == 1.0 and sz == 1.0)
+    pi, pj = pairs[0].tolist(), pairs[1].tolist()
+    grads, clearances = [], []
+    for a, b in zip(pi, pj, strict=True):  # pair_geometry
+        (ax, ay, az), (bx, by, bz) = rows[a], rows[b]
+        dx, dy, dz = ax - bx, ay - by, az - bz
+        if stretched:
+            dx, dy, dz = dx * sx, dy * sy, dz * sz
+        distance = math.sqrt((dx * dx + dz * dz) + dy * dy)
+        if distance > 1e-12:
+            safe = max(distance, 1e-12)
+            if stretched:
+                grads.append([dx * sx / safe, dy * sy / safe, dz * sz / safe])
+            else:
+                grads.append([dx / safe, dy / safe, dz / safe])
+        else:
+            grads.append([1.0, 0.0, 0.0])
+        clearances.append(distance - r[a] - r[b])
+    weights = None if yield_weights is None else np.asarray(yield_weights, float).tolist()
+    on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
+    on_j = [[0.0, 0.0, 0.0] for _ in range(n)]
+    potentials = []  # (i, j, potential) of the field's pairs
+    for p, (a, b) in enumerate(zip(pi, pj, strict=True)):
+        clearance = clearances[p]
+        if clearance > spec.d0_m:  # the braking cap's wider pairs: not the field's
+            continue
+        d0 = spec.d0_m
+        if spec.goal_aware_influence:  # pair_influence
+            (ax, ay, az), (bx, by, bz) = goal_rows[a], goal_rows[b]
+            gx, gy, gz = (ax - bx) * sx, (ay - by) * sy, (az - bz) * sz
+            goal_clearance = math.sqrt((gx * gx + gz * gz) + gy * gy) - r[a] - r[b]
+            d0 = min(max(goal_clearance, 2.0 * RHO_FLOOR_M), spec.d0_m)
+        eta = spec.eta * (d0 / spec.d0_m) ** 4
+        rho = max(clearance, RHO_FLOOR_M)  # _pair_terms
+        excess = 1.0 / rho - 1.0 / d0 if rho <= d0 else 0.0
+        potential = 0.5 * eta * (excess * excess)
+        magnitude = eta * excess / (rho * rho)
+        share_i = share_j = 1.0
+        if weights is not None:  # yield_shares, every agent movable
+            wi, wj = weights[a] * 1.0, weights[b] * 1.0
+            total = wi + wj
+            share_i, share_j = (wi / total, wj / total) if total > 0 else (0.5, 0.5)
+        for k, gk in enumerate(grads[p]):
+            push = magnitude * gk
+            if weights is None:
+                on_i[a][k] += push
+                on_j[b][k] += push
+            else:
+                on_i[a][k] += push * share_i
+                on_j[b][k] += push * share_j
+        potentials.append((a, b, potential))
+    repulsion = np.array(on_i) - np.array(on_j)
+    if weights is not None:
+        repulsion = 2.0 * repulsion
+    # As bincount over the i's then the j's adds: each agent's i-role terms, then its j-role's.
+    u_rep = [0.0] * n
+    for a, _, potential in potentials:
+        u_rep[a] += potential
+    for _, b, potential in potentials:
+        u_rep[b] += potential
+    geometry = PairGeometry(pairs[0], pairs[1], np.array(grads, dtype=float).reshape(-1, 3),
+                            np.array(clearances, dtype=float))
+    return geometry, repulsion, np.array(u_rep)
+
+
 def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None):
     positions = np.asarray(positions, dtype=float)
     goals = np.asarray(goals, dtype=float)
@@ -173,6 +249,13 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     scale = fm.metric_scale(spec.vertical_stretch)
     if pairs is None:
         pairs = candidate_pairs(positions, spec.d0_m + 2.0 * radii.max(initial=0.0), scale)
+    attraction = -2.0 * spec.xi * (positions - goals)
+    n = len(positions)
+    if n <= SMALL_PAIR_LIMIT and np.isfinite(positions).all():
+        geometry_all, repulsion, u_rep = _pair_field_small(
+            positions, radii, spec, np.asarray(anchors, dtype=float), pairs, yield_weights, scale)
+        u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
+        return u_att + u_rep, attraction, repulsion, geometry_all
     geometry = pair_geometry(positions, radii, pairs, scale)
     if (geometry.clearance > spec.d0_m).any():  # the braking cap's wider pairs: not the field's
         near = geometry.clearance <= spec.d0_m
@@ -184,8 +267,6 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     # A shrunken zone keeps the paper's stiffness at its edge: eta scaled by (d0_ij / d0)^4
     # makes the field a scaled copy of the paper's, so the planner's step stays as stable.
     potential, magnitude = _pair_terms(geometry, d0, spec.eta * (d0 / spec.d0_m) ** 4)
-    attraction = -2.0 * spec.xi * (positions - goals)
-    n = len(positions)
     per_pair = magnitude[:, None] * geometry.grad
     if yield_weights is None:
         repulsion = _scatter3(geometry.i, geometry.j, per_pair, n)

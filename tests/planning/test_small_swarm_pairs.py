@@ -153,7 +153,6 @@ def test_small_field_is_the_numpy_field_over_many_close_pairs():
 
     rng = np.random.default_rng(17)
     spec = PlannerSpec()
-    scale = metric_scale(1.0)
     radii = np.full(8, 0.07)
     limit = apf.SMALL_PAIR_LIMIT
     for _ in range(2000):

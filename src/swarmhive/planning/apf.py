@@ -32,6 +32,7 @@ within the cut-off; farther pairs contribute exactly nothing: O(N) for a sparse 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -70,22 +71,38 @@ def _dense_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def candidate_pairs(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     """Index pairs (i, j), i < j, that may lie within `cutoff_m` in the stretched metric."""
-    n = len(points)
-    if n <= SMALL_PAIR_LIMIT:
-        return _near_pairs_loop(points, cutoff_m, scale)
-    if n <= DENSE_PAIR_LIMIT:
-        return _near_pairs_dense(points, cutoff_m, scale)
-    found = cKDTree(points * scale).query_pairs(cutoff_m, output_type="ndarray")
-    if len(found) == 0:
-        return np.zeros(0, np.intp), np.zeros(0, np.intp)
-    return found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
+    return PairSearch(points, scale).pairs(cutoff_m)
+
+
+class PairSearch:
+    """candidate_pairs over the same points at several cut-offs: a KD-tree (large swarms) is
+    built once, and each cut-off's pairs are those candidate_pairs finds, in its order."""
+
+    def __init__(self, points: np.ndarray, scale: np.ndarray):
+        self.points, self.scale = points, scale
+        self._tree: cKDTree | None = None
+
+    def pairs(self, cutoff_m: float) -> tuple:
+        points, scale = self.points, self.scale
+        n = len(points)
+        if n <= SMALL_PAIR_LIMIT:
+            return _near_pairs_loop(points, cutoff_m, scale)
+        if n <= DENSE_PAIR_LIMIT:
+            return _near_pairs_dense(points, cutoff_m, scale)
+        if self._tree is None:
+            self._tree = cKDTree(points * scale)
+        found = self._tree.query_pairs(cutoff_m, output_type="ndarray")
+        if len(found) == 0:
+            return np.zeros(0, np.intp), np.zeros(0, np.intp)
+        i, j = found.astype(np.intp).T.copy()
+        return i, j
 
 
 def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     i, j = _dense_pairs(len(points))
     # Keep only pairs that can interact, so everything downstream is O(close pairs).
     offset = (points.take(i, axis=0) - points.take(j, axis=0)) * scale
-    near = np.einsum("pk,pk->p", offset, offset) <= cutoff_m**2
+    near = fm.row_dot(offset, offset) <= cutoff_m**2
     return i[near], j[near]
 
 
@@ -112,12 +129,16 @@ def pair_geometry(
     i, j = pairs
     # ndarray.take: the same rows as positions[i], at a fraction of fancy indexing's cost.
     offset = positions.take(i, axis=0) - positions.take(j, axis=0)
-    scaled = offset * scale
+    # Unstretched, the products with the scale (x * 1.0 == x) are skipped: the same numbers.
+    stretched = not bool((scale == 1.0).all())
+    scaled = offset * scale if stretched else offset
     distance = fm.row_norm(scaled)
-    # Coincident centres have no direction: push i along +x, deterministic and symmetric.
     safe = np.maximum(distance, 1e-12)[:, None]
-    grad = np.where(distance[:, None] > 1e-12, scaled * scale / safe, [1.0, 0.0, 0.0])
-    return PairGeometry(i, j, grad, distance - radii[i] - radii[j])
+    direction = scaled * scale / safe if stretched else scaled / safe
+    # Coincident centres have no direction: push i along +x, deterministic and symmetric.
+    apart = distance > 1e-12
+    grad = direction if apart.all() else np.where(apart[:, None], direction, [1.0, 0.0, 0.0])
+    return PairGeometry(i, j, grad, distance - radii.take(i) - radii.take(j))
 
 
 def pair_influence(
@@ -146,6 +167,81 @@ def _scatter3(i: np.ndarray, j: np.ndarray, per_pair: np.ndarray, n: int) -> np.
     return fm.scatter_rows(i, per_pair, n) - fm.scatter_rows(j, per_pair, n)
 
 
+def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale):
+    """_field's pair terms for a few agents in plain arithmetic, where numpy's cost per call is
+    most of the work: pair_geometry, pair_influence, _pair_terms and the scatters, the same
+    operations in the same order (each sum from 0 in pair order, as bincount adds; squares as
+    products, as numpy squares), so the same numbers. Returns (the geometry of every pair,
+    repulsion (N,3), repulsive potential (N,))."""
+    n = len(positions)
+    rows, goal_rows = positions.tolist(), anchors.tolist()
+    r = radii.tolist()
+    sx, sy, sz = scale.tolist()
+    stretched = not (sx == 1.0 and sy == 1.0 and sz == 1.0)
+    pi, pj = pairs[0].tolist(), pairs[1].tolist()
+    grads, clearances = [], []
+    for a, b in zip(pi, pj, strict=True):  # pair_geometry
+        (ax, ay, az), (bx, by, bz) = rows[a], rows[b]
+        dx, dy, dz = ax - bx, ay - by, az - bz
+        if stretched:
+            dx, dy, dz = dx * sx, dy * sy, dz * sz
+        distance = math.sqrt((dx * dx + dz * dz) + dy * dy)
+        if distance > 1e-12:
+            safe = max(distance, 1e-12)
+            if stretched:
+                grads.append([dx * sx / safe, dy * sy / safe, dz * sz / safe])
+            else:
+                grads.append([dx / safe, dy / safe, dz / safe])
+        else:
+            grads.append([1.0, 0.0, 0.0])
+        clearances.append(distance - r[a] - r[b])
+    weights = None if yield_weights is None else np.asarray(yield_weights, float).tolist()
+    on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
+    on_j = [[0.0, 0.0, 0.0] for _ in range(n)]
+    potentials = []  # (i, j, potential) of the field's pairs
+    for p, (a, b) in enumerate(zip(pi, pj, strict=True)):
+        clearance = clearances[p]
+        if clearance > spec.d0_m:  # the braking cap's wider pairs: not the field's
+            continue
+        d0 = spec.d0_m
+        if spec.goal_aware_influence:  # pair_influence
+            (ax, ay, az), (bx, by, bz) = goal_rows[a], goal_rows[b]
+            gx, gy, gz = (ax - bx) * sx, (ay - by) * sy, (az - bz) * sz
+            goal_clearance = math.sqrt((gx * gx + gz * gz) + gy * gy) - r[a] - r[b]
+            d0 = min(max(goal_clearance, 2.0 * RHO_FLOOR_M), spec.d0_m)
+        eta = spec.eta * (d0 / spec.d0_m) ** 4
+        rho = max(clearance, RHO_FLOOR_M)  # _pair_terms
+        excess = 1.0 / rho - 1.0 / d0 if rho <= d0 else 0.0
+        potential = 0.5 * eta * (excess * excess)
+        magnitude = eta * excess / (rho * rho)
+        share_i = share_j = 1.0
+        if weights is not None:  # yield_shares, every agent movable
+            wi, wj = weights[a] * 1.0, weights[b] * 1.0
+            total = wi + wj
+            share_i, share_j = (wi / total, wj / total) if total > 0 else (0.5, 0.5)
+        for k, gk in enumerate(grads[p]):
+            push = magnitude * gk
+            if weights is None:
+                on_i[a][k] += push
+                on_j[b][k] += push
+            else:
+                on_i[a][k] += push * share_i
+                on_j[b][k] += push * share_j
+        potentials.append((a, b, potential))
+    repulsion = np.array(on_i) - np.array(on_j)
+    if weights is not None:
+        repulsion = 2.0 * repulsion
+    # As bincount over the i's then the j's adds: each agent's i-role terms, then its j-role's.
+    u_rep = [0.0] * n
+    for a, _, potential in potentials:
+        u_rep[a] += potential
+    for _, b, potential in potentials:
+        u_rep[b] += potential
+    geometry = PairGeometry(pairs[0], pairs[1], np.array(grads, dtype=float).reshape(-1, 3),
+                            np.array(clearances, dtype=float))
+    return geometry, repulsion, np.array(u_rep)
+
+
 def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None):
     positions = np.asarray(positions, dtype=float)
     goals = np.asarray(goals, dtype=float)
@@ -153,6 +249,13 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     scale = fm.metric_scale(spec.vertical_stretch)
     if pairs is None:
         pairs = candidate_pairs(positions, spec.d0_m + 2.0 * radii.max(initial=0.0), scale)
+    attraction = -2.0 * spec.xi * (positions - goals)
+    n = len(positions)
+    if n <= SMALL_PAIR_LIMIT and np.isfinite(positions).all():
+        geometry_all, repulsion, u_rep = _pair_field_small(
+            positions, radii, spec, np.asarray(anchors, dtype=float), pairs, yield_weights, scale)
+        u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
+        return u_att + u_rep, attraction, repulsion, geometry_all
     geometry = pair_geometry(positions, radii, pairs, scale)
     if (geometry.clearance > spec.d0_m).any():  # the braking cap's wider pairs: not the field's
         near = geometry.clearance <= spec.d0_m
@@ -164,8 +267,6 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     # A shrunken zone keeps the paper's stiffness at its edge: eta scaled by (d0_ij / d0)^4
     # makes the field a scaled copy of the paper's, so the planner's step stays as stable.
     potential, magnitude = _pair_terms(geometry, d0, spec.eta * (d0 / spec.d0_m) ** 4)
-    attraction = -2.0 * spec.xi * (positions - goals)
-    n = len(positions)
     per_pair = magnitude[:, None] * geometry.grad
     if yield_weights is None:
         repulsion = _scatter3(geometry.i, geometry.j, per_pair, n)
@@ -179,7 +280,7 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     u_rep = np.bincount(
         np.concatenate([geometry.i, geometry.j]), np.concatenate([potential, potential]), n
     )
-    u_att = spec.xi * np.einsum("nk,nk->n", positions - goals, positions - goals)
+    u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
     return u_att + u_rep, attraction, repulsion, geometry_all
 
 
@@ -317,7 +418,8 @@ class ApfPlanner:
         anchors, unreachable = fm.resolve_unreachable(
             anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
         )
-        pairs = candidate_pairs(positions, cutoff, scale)
+        search = PairSearch(positions, scale)  # the field's pairs, then the cap's wider ones
+        pairs = search.pairs(cutoff)
         _, attraction, repulsion, geometry = _field(
             positions, anchors, radii, spec, anchors, pairs, self.yield_weights
         )
@@ -353,13 +455,14 @@ class ApfPlanner:
         pull = np.where(active[:, None],
                         spec.tracking_gain_per_s * (self._model + velocity * dt - positions), 0.0)
         response = spec.response_time_s
-        geometry = self._cap_pairs(positions, velocity + pull, measured_velocities, geometry,
-                                   cutoff, brake, scale)
+        geometry = self._cap_pairs(search, velocity + pull, measured_velocities, geometry,
+                                   cutoff, brake)
         gap = geometry.clearance - spec.safety_clearance_m
         if measured_velocities is not None:
             measured = np.asarray(measured_velocities, dtype=float).reshape(n, 3)
-            closing = -np.einsum("pk,pk->p", geometry.grad,
-                                 measured[geometry.i] - measured[geometry.j])
+            closing = -fm.row_dot(geometry.grad,
+                                 measured.take(geometry.i, axis=0)
+                                 - measured.take(geometry.j, axis=0))
             gap = gap - response * np.maximum(closing, 0.0)
         uncapped = velocity + pull
         aimed = fm.cap_closing_speed(
@@ -387,8 +490,8 @@ class ApfPlanner:
             unreachable=unreachable & active, goals=anchors, overridden=overridden,
         )
 
-    def _cap_pairs(self, positions, aimed, measured, field_geometry: PairGeometry,
-                   field_cutoff: float, brake: float, scale) -> PairGeometry:
+    def _cap_pairs(self, search: PairSearch, aimed, measured, field_geometry: PairGeometry,
+                   field_cutoff: float, brake: float) -> PairGeometry:
         """Every pair the braking cap must see this tick. A pair closes at most at twice the
         fastest aimed speed v; beyond a gap of 2 v tau + v^2 / a_brake (the cap's limit there
         is 2 v), and the measured closing's 2 v_measured tau on top, no pair can exceed its
@@ -403,8 +506,7 @@ class ApfPlanner:
                   + 2.0 * v_measured * tau)
         if cutoff <= field_cutoff:
             return field_geometry
-        pairs = candidate_pairs(positions, cutoff, scale)
-        return pair_geometry(positions, self.radii, pairs, scale)
+        return pair_geometry(search.points, self.radii, search.pairs(cutoff), search.scale)
 
     def _update_escape(self, positions, goals, feed_forward, active, dt) -> np.ndarray:
         """Local minimum: the last setpoint barely moved the agent relative to its goal's own

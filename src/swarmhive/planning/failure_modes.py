@@ -14,6 +14,8 @@ the planner's state. All positions in the world frame (m), velocities in m/s.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -32,11 +34,29 @@ _SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dea
 _PASS_CONTRACTION = 0.9
 _MAX_PASSES = 64
 _AXES = np.arange(3)
+# Up to this many pairs cap_closing_speed works in plain arithmetic (_cap_small): ten agents'
+# (the swarm10 scenario). On the benchmark's ticks plain arithmetic took 0.23x numpy's time at
+# 3 pairs, 0.58x at 28, 0.82x at 45 and 1.9x at 190.
+SMALL_CAP_PAIRS = 45
+# cap_closing_speed's _PairWatch: how far (m/s) an agent's velocity may move before the pairs
+# it watches are looked for again among all of them. The passes move the swarm's fastest agent
+# 0.1-0.2 m/s (bench_planning), so one look a call is the rule, and it keeps a few pairs per
+# agent. The margin covers the round-off of an excess (m/s) and its bound.
+_WATCH_SKIN_MPS = 0.1
+_WATCH_MARGIN_MPS = 1e-9
+_WATCH_EVERY_PAIR_UP_TO = 128  # pairs; fewer are all watched (ten agents have 45)
+
+
+def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(P,) dot products of rows (P,3), summed as np.einsum("pk,pk->p") sums C-contiguous rows,
+    (x0 y0 + x2 y2) + x1 y1, the same numbers, at half its cost on a few rows."""
+    products = a * b
+    return (products[:, 0] + products[:, 2]) + products[:, 1]
 
 
 def row_norm(vectors: np.ndarray) -> np.ndarray:
     """(P,) Euclidean norms of rows (P,3): np.linalg.norm's result at a fraction of its cost."""
-    return np.sqrt(np.einsum("pk,pk->p", vectors, vectors))
+    return np.sqrt(row_dot(vectors, vectors))
 
 
 def metric_scale(vertical_stretch: float) -> np.ndarray:
@@ -145,59 +165,81 @@ def cap_closing_speed(
     i, j = pairs
     if len(i) == 0:
         return v
+    if len(i) <= SMALL_CAP_PAIRS:
+        small = _cap_small(v, movable, i, j, grad, gap_m, brake_accel, dt, max_speed,
+                           iterations, response_time_s, yield_weights)
+        if small is not None:
+            return small
     limit = braking_speed_limit(gap_m, brake_accel, dt, response_time_s)
     n = len(v)
+    # The passes and the fallback below act on closing-too-fast pairs only, and a far pair
+    # cannot become one without its agents' velocities moving far: they look only at the
+    # pairs _PairWatch keeps (a few per agent), the same pairs in the same order as a look at
+    # every pair would find, so the same numbers.
+    watch = _PairWatch(i, j, grad, limit, v, movable, yield_weights)
+    if not watch.any_violated:
+        return v
     # A pair closes no faster than the sum of its speeds: pairs within their limit at those
     # speeds are skipped, and later passes see only pairs touching an agent just pushed. A
     # pair that touches no changed agent keeps the velocities it was checked with.
-    speed = row_norm(v)
-    work = np.flatnonzero((movable[i] | movable[j]) & (speed[i] + speed[j] > limit))
-    if not len(work):
-        return v
-    # Per pair and fixed over the passes: each pass only gathers them (elementwise, so the
-    # same numbers as computing them for the violated pairs of each pass).
-    grad_sq_all = np.maximum(np.einsum("pk,pk->p", grad, grad), _TINY)
-    share_i_all, share_j_all = yield_shares(i, j, movable, yield_weights)
     changed_any = np.zeros(n, dtype=bool)
+    changed: np.ndarray | None = None  # the agents the last pass pushed
     largest = []  # the largest excess before each pass (pairs outside `work` are within limit)
     for pass_ in range(max(iterations, _MAX_PASSES)):
-        wi, wj = i[work], j[work]
-        excess = (-np.einsum("pk,pk->p", grad.take(work, axis=0),
-                             v.take(wi, axis=0) - v.take(wj, axis=0)) - limit[work])
-        violated = excess > 1e-12
-        if not violated.any():
+        w = watch.current(v)
+        if changed is None:
+            speed = row_norm(v)
+            in_work = (movable.take(w.i) | movable.take(w.j)) & (
+                speed.take(w.i) + speed.take(w.j) > w.limit)
+        else:
+            in_work = changed.take(w.i) | changed.take(w.j)
+        ends = v.take(w.agents, axis=0)  # v_i of every watched pair, then v_j
+        excess = -row_dot(w.grad, ends[:len(w.i)] - ends[len(w.i):])
+        excess -= w.limit
+        violated = in_work & (excess > 1e-12)
+        top = np.max(excess, where=violated, initial=-np.inf)
+        if top == -np.inf:  # none violated
             break
-        largest.append(excess[violated].max())
+        largest.append(top)
         if pass_ >= max(iterations, 2) and (largest[-1] <= _CLOSING_TOLERANCE_MPS
                                             or largest[-1] > _PASS_CONTRACTION * largest[-3]):
             break  # close enough for the check below, or a squeeze: the fallback's
-        k = work[violated]
-        ki, kj = i[k], j[k]
-        push = (excess[violated] / grad_sq_all[k])[:, None] * grad.take(k, axis=0)
-        v += scatter_rows(ki, push * share_i_all[k, None], n)
-        v -= scatter_rows(kj, push * share_j_all[k, None], n)
-        changed = np.zeros(n, dtype=bool)
-        changed[ki] = changed[kj] = True
+        # Every watched pair pushes, the ones within their limit by zero: adding a zero leaves
+        # each agent's sum as it was, so the sums are those of the violated pairs alone.
+        push = (np.where(violated, excess, 0.0) / w.grad_sq)[:, None] * w.grad
+        # v += (pushes on i); v -= (pushes on j): one bincount, its two halves summed apart.
+        summed = np.bincount(w.flat, (push * w.shares).ravel(), 6 * n).reshape(2, n, 3)
+        v += summed[0]
+        v -= summed[1]
+        changed = np.bincount(w.agents, np.concatenate([violated, violated]), n) > 0
         changed_any |= changed
-        work = np.flatnonzero(changed[i] | changed[j])
     if not changed_any.any():
         return v
     # The passes may lengthen v a little where several pushes add up: back to max_speed.
     v *= np.minimum(1.0, max_speed / np.maximum(row_norm(v), _TINY))[:, None]
+    return _squeeze_fallback(v, movable, pairs, grad, limit, changed_any, watch)
+
+
+def _squeeze_fallback(v: np.ndarray, movable: np.ndarray, pairs: tuple, grad: np.ndarray,
+                      limit: np.ndarray, changed_any: np.ndarray, watch: _PairWatch) -> np.ndarray:
+    """cap_closing_speed after its passes, v (N,3) clipped back to max_speed: the squeezes."""
+    i, j = pairs
+    n = len(v)
     # Any pair still closing too fast (a squeeze the passes did not settle): first its agents
     # lose their whole velocity along the pair's line, averaged over their offending pairs, so
     # they can still slide past each other (a chain pressed along a line keeps moving across
     # it: zeroing it would deadlock the swarm); if that is not enough, they stop. Changing one
     # agent may make a neighbour's approach too fast, so repeat until no pair is.
-    check = np.flatnonzero(changed_any[i] | changed_any[j])
+    touched = changed_any
     fallback = v.copy()  # the velocities the fallback averages, fixed so that it converges
     edges = np.zeros(len(i), dtype=bool)
     members = None
     for round_ in range(n + _SLIDE_ROUNDS):
-        ci, cj = i[check], j[check]
-        closing = -np.einsum("pk,pk->p", grad.take(check, axis=0),
-                             v.take(ci, axis=0) - v.take(cj, axis=0))
-        bad = check[closing > limit[check] + _CLOSING_TOLERANCE_MPS]
+        w = watch.current(v)
+        check = np.flatnonzero(touched.take(w.i) | touched.take(w.j))
+        closing = -row_dot(w.grad.take(check, axis=0),
+                             v.take(w.i.take(check), axis=0) - v.take(w.j.take(check), axis=0))
+        bad = w.rows.take(check[closing > w.limit.take(check) + _CLOSING_TOLERANCE_MPS])
         bad = bad[movable[i[bad]] | movable[j[bad]]]
         if not len(bad):
             break
@@ -209,7 +251,7 @@ def cap_closing_speed(
             bi, bj = i[bad], j[bad]
             unit = grad[bad] / np.maximum(row_norm(grad[bad]), _TINY)[:, None]
             si, sj = yield_shares(bi, bj, movable, weights=None)
-            relative = np.einsum("pk,pk->p", v[bi] - v[bj], unit)[:, None] * unit
+            relative = row_dot(v[bi] - v[bj], unit)[:, None] * unit
             count = np.bincount(np.concatenate([bi, bj]), minlength=n).clip(1)[:, None]
             v -= (scatter_rows(bi, relative * si[:, None], n)
                   - scatter_rows(bj, relative * sj[:, None], n)) / count
@@ -227,8 +269,158 @@ def cap_closing_speed(
                 v[cluster & movable] = fallback[fixed if fixed.any() else cluster].mean(axis=0)
         touched = np.zeros(n, dtype=bool)
         touched[i[bad]] = touched[j[bad]] = True
-        check = np.flatnonzero(touched[i] | touched[j])
     return v
+
+
+def _cap_small(v, movable, i, j, grad, gap_m, brake_accel, dt, max_speed, iterations,
+               response_time_s, yield_weights) -> np.ndarray | None:
+    """cap_closing_speed for a few pairs in plain arithmetic, where numpy's cost per call is
+    most of the work: the same operations on the same numbers in the same order (each sum of
+    pushes from 0 in pair order, as bincount adds; each row dot as row_dot), so the same
+    result. A squeeze left after the passes goes on in numpy (_squeeze_fallback); None: an
+    input not finite, left to numpy's rules for it."""
+    rows = v.tolist()
+    gaps = np.asarray(gap_m, dtype=float).tolist()
+    grads = np.asarray(grad, dtype=float).tolist()
+    values = [x for row in rows for x in row] + gaps + [x for g in grads for x in g]
+    if not all(map(math.isfinite, values)):
+        return None
+    pi, pj = i.tolist(), j.tolist()
+    can_move = movable.tolist()
+    n, count = len(rows), len(pi)
+    tau = response_time_s
+    limits = []
+    for g in gaps:  # braking_speed_limit
+        gap = max(g, 0.0)
+        stop = 2.0 * brake_accel * (math.sqrt(tau * tau + gap / brake_accel) - tau)
+        limits.append(g / max(tau, 2.0 * dt) if g < 0.0 else min(stop, gap / (2.0 * dt)))
+    speed = [math.sqrt((x * x + z * z) + y * y) for x, y, z in rows]
+    work = [p for p in range(count) if (can_move[pi[p]] or can_move[pj[p]])
+            and speed[pi[p]] + speed[pj[p]] > limits[p]]
+    if not work:
+        return v
+    grad_sq = [max((gx * gx + gz * gz) + gy * gy, _TINY) for gx, gy, gz in grads]
+    weights = None if yield_weights is None else np.asarray(yield_weights, float).tolist()
+    shares = []
+    for a, b in zip(pi, pj, strict=True):  # yield_shares
+        mi, mj = float(can_move[a]), float(can_move[b])
+        equal_i, equal_j = (0.5 if mj > 0 else 1.0) * mi, (0.5 if mi > 0 else 1.0) * mj
+        if weights is None:
+            shares.append((equal_i, equal_j))
+            continue
+        wi, wj = weights[a] * mi, weights[b] * mj
+        total = wi + wj
+        shares.append((wi / total, wj / total) if total > 0 else (equal_i, equal_j))
+
+    def closing_of(p):  # -row_dot(grad, v_i - v_j)
+        (ax, ay, az), (bx, by, bz) = rows[pi[p]], rows[pj[p]]
+        gx, gy, gz = grads[p]
+        return -((gx * (ax - bx) + gz * (az - bz)) + gy * (ay - by))
+
+    changed_any: set[int] = set()
+    largest: list[float] = []
+    for pass_ in range(max(iterations, _MAX_PASSES)):
+        violated = [(p, e) for p in work if (e := closing_of(p) - limits[p]) > 1e-12]
+        if not violated:
+            break
+        largest.append(max(e for _, e in violated))
+        if pass_ >= max(iterations, 2) and (largest[-1] <= _CLOSING_TOLERANCE_MPS
+                                            or largest[-1] > _PASS_CONTRACTION * largest[-3]):
+            break
+        on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
+        on_j = [[0.0, 0.0, 0.0] for _ in range(n)]
+        changed: set[int] = set()
+        for p, e in violated:
+            ratio = e / grad_sq[p]
+            share_i, share_j = shares[p]
+            a, b = pi[p], pj[p]
+            for k, gk in enumerate(grads[p]):
+                push = ratio * gk
+                on_i[a][k] += push * share_i
+                on_j[b][k] += push * share_j
+            changed.update((a, b))
+        rows = [[(x + di) - dj for x, di, dj in zip(row, si, sj, strict=True)]
+                for row, si, sj in zip(rows, on_i, on_j, strict=True)]
+        changed_any |= changed
+        work = [p for p in range(count) if pi[p] in changed or pj[p] in changed]
+    if not changed_any:
+        return np.array(rows, dtype=float).reshape(v.shape)
+    # The passes may lengthen v a little where several pushes add up: back to max_speed.
+    scaled = []
+    for x, y, z in rows:
+        factor = min(1.0, max_speed / max(math.sqrt((x * x + z * z) + y * y), _TINY))
+        scaled.append([x * factor, y * factor, z * factor])
+    rows = scaled
+    squeezed = any((can_move[pi[p]] or can_move[pj[p]])
+                   and closing_of(p) > limits[p] + _CLOSING_TOLERANCE_MPS
+                   for p in range(count) if pi[p] in changed_any or pj[p] in changed_any)
+    out = np.array(rows, dtype=float).reshape(v.shape)
+    if not squeezed:
+        return out
+    limit = np.array(limits)
+    touched = np.zeros(n, dtype=bool)
+    touched[list(changed_any)] = True
+    return _squeeze_fallback(out, movable, (i, j), grad, limit, touched,
+                             _PairWatch(i, j, grad, limit, out, movable, yield_weights))
+
+
+class _PairWatch:
+    """The pairs of cap_closing_speed that can be closing too fast while no agent's velocity
+    has moved more than _WATCH_SKIN_MPS from `reference`, the velocities they were last
+    measured at; rebuilt from every pair when one has (`current`).
+
+    A pair's excess over its limit, -grad . (v_i - v_j) - limit, grows by at most |grad| (|dv_i|
+    + |dv_j|) when the velocities move by dv: a pair whose excess at `reference` is below
+    -2 _WATCH_SKIN_MPS max|grad| stays within its limit, and within the fallback's tolerance,
+    until one of its agents has moved the skin. `rows` are the kept pairs' indices into the
+    caller's, ascending: the order a look at every pair would meet them in; the other arrays
+    are the pairs' own values at those rows. Up to _WATCH_EVERY_PAIR_UP_TO pairs it keeps
+    them all: the look would cost more than it saves. `any_violated` False: no pair is closing
+    too fast at `reference` (True may be said of a pair that is not)."""
+
+    def __init__(self, i, j, grad, limit, v, movable, weights):
+        self._all = (i, j, grad, limit)
+        self._movable, self._weights = movable, weights
+        self._n = len(v)
+        self.every = len(i) <= _WATCH_EVERY_PAIR_UP_TO
+        if not self.every:
+            grad_sq = row_dot(grad, grad)
+            self._slack = -(2.0 * _WATCH_SKIN_MPS * float(np.sqrt(grad_sq.max()))
+                            + _WATCH_MARGIN_MPS)
+        self._gather(v)
+
+    def _gather(self, v: np.ndarray) -> None:
+        i, j, grad, limit = self._all
+        self.reference = v.copy()
+        if self.every:
+            self.any_violated = True
+            self.rows = rows = np.arange(len(i))
+            self.i, self.j, self.grad, self.limit = i, j, grad, limit
+        else:
+            excess = -row_dot(grad, v.take(i, axis=0) - v.take(j, axis=0))
+            excess -= limit
+            self.any_violated = bool((excess > 1e-12).any())
+            self.rows = rows = np.flatnonzero(excess > self._slack)
+            self.i, self.j = i.take(rows), j.take(rows)
+            self.grad, self.limit = grad.take(rows, axis=0), limit.take(rows)
+        # The same elementwise numbers as for every pair, gathered.
+        self.grad_sq = np.maximum(row_dot(self.grad, self.grad), _TINY)
+        # (2, P, 1): each pair's share of its push for agent i, then for agent j.
+        shares = yield_shares(self.i, self.j, self._movable, self._weights)
+        self.shares = np.stack(shares)[..., None]
+        # scatter_rows' flat bins of (2, P, 3) pushes: agent i's three, then agent j's after all
+        # n agents'; and the agents, i then j.
+        self.agents = np.concatenate([self.i, self.j])
+        self.flat = (3 * (self.agents + np.repeat([0, self._n], len(rows)))[:, None]
+                     + _AXES).ravel()
+
+    def current(self, v: np.ndarray) -> _PairWatch:
+        """Self, gathered again first if an agent's velocity moved the skin since."""
+        # Each component within skin / sqrt(3): the vector within the skin.
+        if (not self.every and np.abs(v - self.reference).max(initial=0.0)
+                > _WATCH_SKIN_MPS / np.sqrt(3.0)):
+            self._gather(v)
+        return self
 
 
 def _clusters(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
@@ -265,7 +457,7 @@ def count_reversals(
     """Decayed count of force reversals (the force turning by more than 90 degrees in a tick).
 
     count (N,), forces (N,3); decay = exp(-dt / window) in (0, 1)."""
-    reversed_ = np.einsum("nk,nk->n", force, previous_force) < 0.0
+    reversed_ = row_dot(force, previous_force) < 0.0
     return count * decay + reversed_
 
 

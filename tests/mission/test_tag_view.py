@@ -117,3 +117,22 @@ def test_a_robot_braking_unseen_does_not_draw_the_leader_over_its_tag():
     worst_without, _, creep_without = _leader_past_the_view(keep_tag_in_view=False)
     assert worst_without > 0.5
     assert creep_without > 1.0
+
+
+@pytest.mark.parametrize("scenario", ["paper", "fast"])
+def test_a_leader_at_its_own_slot_is_never_held_back(scenario):
+    # `fast` flies a level camera: from its slot the tag's lower edge is not the margin inside
+    # the frame, so a stand-off of min_distance_m would hold the swarm behind its slots for
+    # good (it then never descends: fast at 4.2 m/s tracked 60 s and aborted).
+    config = load_scenario(scenario).ground_station
+    view = TagView.from_config(config, 2.0)
+    slot_to_tag = view.tag_ahead_m - view.camera_ahead_m  # the leader's slot is the pad centre
+    for height in (0.1, 0.2, 0.4):
+        assert view.goal_shift_m(0.0, view.tag_ahead_m, height, slot_to_tag) == 0.0
+    # Carried past where the tag may be (a robot that stopped), the goals still come back:
+    # to the stand-off where the slot allows one, else to keep the camera off the tag.
+    ahead = 0.6  # the camera 0.18 m past the tag
+    shift = view.goal_shift_m(ahead, view.tag_ahead_m, 0.2, slot_to_tag)
+    stand_off = view.min_distance_m(0.2) if view.min_distance_m(0.2) <= slot_to_tag else 0.0
+    assert shift == pytest.approx(ahead + view.camera_ahead_m - view.tag_ahead_m + stand_off)
+    assert shift > 0.0

@@ -497,8 +497,11 @@ class GroundStation:
                 pad_along, pad_speed = braked, max(speed - brake * age, 0.0)
         leader = self.leader
         above_pad = float(positions[leader, 2] - estimate.position[2])
-        shift = self.tag_view.goal_shift_m(float(goals[leader, :2] @ heading),
-                                           pad_along + self.tag_view.tag_ahead_m, above_pad)
+        leader_along = float(goals[leader, :2] @ heading)
+        slot_to_tag = (float(estimate.position[:2] @ heading) + self.tag_view.tag_ahead_m
+                       - leader_along - self.tag_view.camera_ahead_m)
+        shift = self.tag_view.goal_shift_m(leader_along, pad_along + self.tag_view.tag_ahead_m,
+                                           above_pad, slot_to_tag)
         if shift <= 0.0:
             return velocity
         self.tag_view_shift_m = shift

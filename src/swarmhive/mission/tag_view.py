@@ -88,11 +88,17 @@ class TagView:
                    self.max_distance_m)
 
     def goal_shift_m(self, leader_goal_along_m: float, tag_along_m: float,
-                     body_height_above_pad_m: float) -> float:
+                     body_height_above_pad_m: float, slot_to_tag_m: float = math.inf) -> float:
         """How far (m, >= 0) to move the goals back along the heading so that the leader's
         camera, at its goal, is `min_distance_m` behind a tag at `tag_along_m` (both
-        coordinates along the platform's heading)."""
+        coordinates along the platform's heading). `slot_to_tag_m` is the camera's distance to
+        the tag with the leader at its own slot: where that is nearer than `min_distance_m`
+        (a level camera, `fast`), the slot itself does not keep the tag's edge inside the
+        margin, and holding the swarm back to it would hold it back for good (a swarm held
+        back never descends); then the goals are only kept from carrying the camera past the
+        tag."""
         camera_along = leader_goal_along_m + self.camera_ahead_m
-        allowed = tag_along_m - self.min_distance_m(body_height_above_pad_m)
-        return max(camera_along - allowed, 0.0)
-
+        stand_off = self.min_distance_m(body_height_above_pad_m)
+        if slot_to_tag_m < stand_off:
+            stand_off = 0.0
+        return max(camera_along - (tag_along_m - stand_off), 0.0)

@@ -67,7 +67,7 @@ def condition_seed(method: str, speed: float, drone: str) -> int:
     return int.from_bytes(hashlib.sha256(key).digest()[:8], "little")
 
 
-def _percentile_interval(samples: np.ndarray) -> list[float]:
+def percentile_interval(samples: np.ndarray) -> list[float]:
     lo, hi = np.percentile(samples, [2.5, 97.5])
     return [float(lo), float(hi)]
 
@@ -90,7 +90,7 @@ def bootstrap_rmse_ci(errors_m: ArrayLike, seed: int,
     rng = np.random.default_rng(seed)
     picks = rng.integers(0, errors.size, size=(resamples, errors.size))
     rmse_cm = np.sqrt(np.mean(np.square(errors)[picks], axis=1)) * 100.0
-    return _percentile_interval(rmse_cm)
+    return percentile_interval(rmse_cm)
 
 
 def bootstrap_mean_rmse_ci(errors_m: ArrayLike, seed: int,
@@ -122,7 +122,7 @@ def bootstrap_mean_rmse_ci(errors_m: ArrayLike, seed: int,
         per_drone_cm = np.sqrt(sums / counts) * 100.0  # NaN where a drone has no landing
     valid = counts > 0
     mean_cm = np.where(valid, per_drone_cm, 0.0).sum(axis=1) / valid.sum(axis=1)
-    return _percentile_interval(mean_cm)
+    return percentile_interval(mean_cm)
 
 
 def summarise(trials: list[dict]) -> list[dict]:

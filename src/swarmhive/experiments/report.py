@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmhive.atomic_files import write_json_atomic
+from swarmhive.experiments.class_tables import class_tables_markdown
 from swarmhive.experiments.metrics import PAPER_TABLE_I, SAFE_LANDING_M, summarise
 
 
@@ -96,6 +97,7 @@ def write_report(document: dict, scenario, out_dir: Path) -> list[Path]:
     write_json_atomic(out_dir / "results.json", document)
     table = table_markdown(document["summary"], methods,
                            beside_paper=document["config"]["scenario"] == "paper")
+    table += class_tables_markdown(document["trials"], methods)
     (out_dir / "table.md").write_text(table)
     plot_rmse(document["summary"], out_dir / "rmse.png", methods)
     written = [out_dir / "results.json", out_dir / "table.md", out_dir / "rmse.png"]
@@ -133,7 +135,8 @@ def results_markdown(folders: list[Path]) -> str:
         config, summary = (document := _read_results(folder))["config"], document["summary"]
         sections.append(f"## `{config['scenario']}`\n\n```\n{_command(config)}\n```\n\n"
                         + table_markdown(summary, config["methods"],
-                                         beside_paper=config["scenario"] == "paper"))
+                                         beside_paper=config["scenario"] == "paper")
+                        + class_tables_markdown(document["trials"], config["methods"]))
     return "\n".join(sections)
 
 
@@ -157,4 +160,5 @@ def pooled_markdown(folders: list[Path]) -> str:
     scenario = configs[0]["scenario"]
     return (f"## `{scenario}`, pooled over base seeds {', '.join(map(str, seeds))} "
             f"({len(trials)} trials)\n\n```\n{commands}\n```\n\n"
-            + table_markdown(summarise(trials), methods, beside_paper=scenario == "paper"))
+            + table_markdown(summarise(trials), methods, beside_paper=scenario == "paper")
+            + class_tables_markdown(trials, methods))

@@ -435,6 +435,18 @@ class MethodSpec(StrictModel):
     # a robot that stopped flies the camera over the tag. False: the paper's goals.
     keep_tag_in_view: bool = False
     tag_view_margin_deg: Annotated[float, Field(ge=0, lt=30)] = 2.0
+    # During the descent, before any motor is cut, compare each decoded fix with where the
+    # estimator's state at the descent's start predicts the pad (its own motion model: a
+    # standing robot stays, a driving one drives on); `manoeuvre_fixes` fixes in a row farther
+    # than this (m) mean the robot manoeuvred (drove off, braked, turned) and the swarm climbs
+    # back to tracking height. A descent lasts 0.5 s: a robot driving off at 2 m/s^2 is 25 cm
+    # away at the cut, out of the drones' reach. None: off (the paper's descent).
+    climb_on_manoeuvre_m: PositiveFloat | None = None
+    manoeuvre_fixes: int = Field(2, ge=1)
+    # A descent begins only with every live drone within this (m) of the tracking height: a
+    # swarm that has just climbed back from a manoeuvre is still low, and a descent begun
+    # there reaches the cut before a fix can show the next one. None: from any height.
+    descend_from_track_height_m: PositiveFloat | None = None
 
 
 def default_methods() -> dict[str, MethodSpec]:
@@ -448,7 +460,8 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
                                  # coordinated-turn prediction still has it within ~0.3 m
                                  coast_when_lost_s=5.0, approach_spread=1.0,
-                                 keep_tag_in_view=True),
+                                 keep_tag_in_view=True,
+                                 climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
@@ -456,7 +469,8 @@ def default_methods() -> dict[str, MethodSpec]:
                           confidence_std_m=0.10,
                           look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
                           coast_when_lost_s=5.0, approach_spread=1.0,
-                          keep_tag_in_view=True),
+                          keep_tag_in_view=True,
+                          climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03),
     }
 
 

@@ -12,12 +12,18 @@ leader's goal and the formation only), and plan the setpoints with the APF.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from swarmhive.config import GroundStationConfig, MethodSpec
-from swarmhive.estimation import PlatformEstimate, PlatformMeasurement, make_estimator
+from swarmhive.estimation import (
+    PlatformEstimate,
+    PlatformEstimator,
+    PlatformMeasurement,
+    make_estimator,
+)
 from swarmhive.geometry import camera_in_body, rot_z, wrap_angle, yaw_of
 from swarmhive.mission.formation_plan import FormationPlan
 from swarmhive.mission.health import PlatformGate, SwarmHealth
@@ -109,6 +115,10 @@ class GroundStation:
         self.tag_view = (TagView.from_config(config, self.method.tag_view_margin_deg)
                          if self.method.keep_tag_in_view else None)
         self.tag_view_shift_m = 0.0  # this tick's move of the goals back along the heading
+        # The estimator as it stood when the descent began, and the run of this descent's
+        # fixes it does not explain (MethodSpec.climb_on_manoeuvre_m).
+        self._descent_reference: PlatformEstimator | None = None
+        self._unexplained_fixes = 0
         # This tick's detections, each with the measurement it gave (None: rejected).
         self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
@@ -185,9 +195,9 @@ class GroundStation:
             elif (self._within(positions, mission.landing_threshold_m)
                   and self._confident(estimate, 1.0, t, positions)
                   and self._settled(t, positions)
+                  and self._at_track_height(positions)
                   and t - self.last_decoded_fix_t <= mission.descent_fix_max_age_s):
-                self.descent_start_z = positions[:, 2].copy()
-                self._enter(t, Phase.DESCEND, "swarm within landing threshold")
+                self._begin_descent(t, positions)
         elif self.phase == Phase.DESCEND:
             above_pad = positions[:, 2] - self._pad_z(estimate)
             live = ~self.cut
@@ -195,6 +205,8 @@ class GroundStation:
                          if live.any() else True)
             if not committed and not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
+            elif not self.cut.any() and self._manoeuvred():
+                self._enter(t, Phase.TRACK, "platform manoeuvring: climbing back")
             elif not committed and not self._within(positions, mission.abort_threshold_m):
                 self._enter(t, Phase.TRACK, "swarm out of threshold: climbing back")
             elif not committed and not self._confident(estimate, mission.unsure_factor, t,
@@ -209,6 +221,34 @@ class GroundStation:
         elif self.phase == Phase.ABORT:
             if self.cut.all():
                 self._enter(t, Phase.DONE, "safe landing away from the robot")
+
+    def _begin_descent(self, t: float, positions: np.ndarray) -> None:
+        self.descent_start_z = positions[:, 2].copy()
+        if self.method.climb_on_manoeuvre_m is not None:
+            self._descent_reference = copy.deepcopy(self.estimator)
+            self._unexplained_fixes = 0
+        self._enter(t, Phase.DESCEND, "swarm within landing threshold")
+
+    def _manoeuvred(self) -> bool:
+        """Whether this tick's decoded fixes, and the ones before them in this descent, show the
+        robot leaving the motion the descent was begun on: `MethodSpec.manoeuvre_fixes` in a
+        row farther than `climb_on_manoeuvre_m` from where the estimator, as it stood at the
+        descent's start, predicts the pad at their capture times. The filter itself would
+        take a few tenths of a second to follow a drive-off (the Kalman filter's constant
+        velocity explains it as noise at first, the IMM weighs the modes over several fixes),
+        about the time left before the cut; the fixes show it as it happens."""
+        limit = self.method.climb_on_manoeuvre_m
+        reference = self._descent_reference
+        if limit is None or reference is None:
+            return False
+        start = reference.newest_time()
+        for det, measurement in self.ingested:
+            if measurement is None or det.predicted or measurement.t_capture <= start:
+                continue
+            expected = reference.estimate(measurement.t_capture).position[:2]
+            off = float(np.linalg.norm(measurement.position[:2] - expected))
+            self._unexplained_fixes = self._unexplained_fixes + 1 if off > limit else 0
+        return self._unexplained_fixes >= self.method.manoeuvre_fixes
 
     def _lose_tag(self, t: float, positions: np.ndarray) -> None:
         self.hold_point = positions.copy()
@@ -232,6 +272,15 @@ class GroundStation:
         live = ~self.cut
         errors = np.linalg.norm(positions[live, :2] - goals[live], axis=1)
         return bool(np.all(errors <= threshold))
+
+    def _at_track_height(self, positions: np.ndarray) -> bool:
+        """Every live drone within the method's `descend_from_track_height_m` of the tracking
+        height (always true without one)."""
+        tolerance = self.method.descend_from_track_height_m
+        if tolerance is None:
+            return True
+        heights = positions[~self.cut, 2]
+        return bool(np.all(np.abs(heights - self._track_z()) <= tolerance))
 
     def _settled(self, t: float, positions: np.ndarray) -> bool:
         """Every live drone moves with its slot: |v_drone - v_slot| <= the method's

@@ -447,6 +447,13 @@ class MethodSpec(StrictModel):
     # swarm that has just climbed back from a manoeuvre is still low, and a descent begun
     # there reaches the cut before a fix can show the next one. None: from any height.
     descend_from_track_height_m: PositiveFloat | None = None
+    # mission.max_search_retries bounds the searches in a row that do not give the track back:
+    # once the swarm has tracked the tag again this long (s), the retries spent are given
+    # back. On a robot that stops every few seconds the leader loses the tag for a moment in
+    # some of the brakes and finds it again each time; counted over the whole flight, three
+    # such moments abort a landing the next stand would have made. The mission's
+    # time_limit_s still bounds the flight. None: counted over the whole flight (the paper's).
+    retries_back_after_track_s: PositiveFloat | None = None
 
 
 def default_methods() -> dict[str, MethodSpec]:
@@ -461,7 +468,8 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # coordinated-turn prediction still has it within ~0.3 m
                                  coast_when_lost_s=5.0, approach_spread=1.0,
                                  keep_tag_in_view=True,
-                                 climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03),
+                                 climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03,
+                                 retries_back_after_track_s=2.0),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
@@ -470,7 +478,8 @@ def default_methods() -> dict[str, MethodSpec]:
                           look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
                           coast_when_lost_s=5.0, approach_spread=1.0,
                           keep_tag_in_view=True,
-                          climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03),
+                          climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03,
+                          retries_back_after_track_s=2.0),
     }
 
 

@@ -119,6 +119,8 @@ class GroundStation:
         # fixes it does not explain (MethodSpec.climb_on_manoeuvre_m).
         self._descent_reference: PlatformEstimator | None = None
         self._unexplained_fixes = 0
+        # Retries spent since the track last held (MethodSpec.retries_back_after_track_s).
+        self._retries_spent = 0
         # This tick's detections, each with the measurement it gave (None: rejected).
         self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
@@ -190,6 +192,9 @@ class GroundStation:
             elif t - self.phase_since > mission.search_timeout_s:
                 self._retry_or_abort(t, "search timed out")
         elif self.phase == Phase.TRACK:
+            back_after = self.method.retries_back_after_track_s
+            if back_after is not None and t - self.phase_since >= back_after:
+                self._retries_spent = 0
             if not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
             elif (self._within(positions, mission.landing_threshold_m)
@@ -257,10 +262,11 @@ class GroundStation:
         self._retry_or_abort(t, "tag lost", next_phase=Phase.HOLD)
 
     def _retry_or_abort(self, t: float, reason: str, next_phase: Phase = Phase.SEARCH) -> None:
-        if self.log.retries >= self.config.mission.max_search_retries:
+        if self._retries_spent >= self.config.mission.max_search_retries:
             self._enter(t, Phase.ABORT, f"{reason}; retries exhausted")
             return
         self.log.retries += 1
+        self._retries_spent += 1
         self.phase = Phase.HOLD if next_phase == Phase.HOLD else Phase.SEARCH
         self.phase_since = t
         self.log.phases.append(PhaseChange(t, self.phase, reason))

@@ -47,3 +47,40 @@ def test_counted_over_the_whole_flight_the_fourth_loss_aborts():
     assert gs.phase == Phase.ABORT
     assert "retries exhausted" in gs.log.phases[-1].reason
     assert gs.log.retries == gs.config.mission.max_search_retries
+
+
+def _glimpse_in_the_hold(t: float) -> bool:
+    """Lost at 8.94 s (a second after the last fix), seen for 0.15 s as the hold begins to
+    climb (8.98-9.13 s), then out of view until 13 s: the search begins (9.94 s) on an
+    estimate still fresh from the glimpse."""
+    return 8.0 <= t < 8.98 or 9.13 <= t < 13.0
+
+
+def _fly_glimpse(found_needs_new_fix: bool):
+    scenario = load_scenario()
+    spec = scenario.methods["predictive"].model_copy(
+        update={"found_needs_new_fix": found_needs_new_fix, "confidence_std_m": 1e-4})
+    scenario = scenario.model_copy(update={"methods": {**scenario.methods, "t": spec}})
+    world = KinematicWorld(scenario, start_line(scenario, distance_m=2.0),
+                           occluded=_glimpse_in_the_hold)
+    gs = GroundStation(scenario.ground_station, "t")
+    dt = 1.0 / scenario.mission.control_rate_hz
+    t = 0.0
+    while t < 14.0:
+        t += dt
+        world.send(gs.tick(world.advance(t)))
+    return gs
+
+
+def test_a_search_finds_the_tag_only_on_a_fix_of_its_own():
+    gs = _fly_glimpse(True)
+    tracks = [p.t for p in gs.log.phases if p.phase == Phase.TRACK]
+    assert not [t for t in tracks if 9.0 < t < 13.0]  # not on the glimpse ...
+    assert tracks[-1] >= 13.0 and gs.phase == Phase.TRACK  # ... on the tag back in view
+    assert gs.log.retries == 1
+    # Found on the glimpse, the swarm tracks a tag out of view until the time-out runs out,
+    # and spends a second retry.
+    gs = _fly_glimpse(False)
+    tracks = [p.t for p in gs.log.phases if p.phase == Phase.TRACK]
+    assert [t for t in tracks if 9.0 < t < 13.0]
+    assert gs.log.retries == 2

@@ -454,6 +454,11 @@ class MethodSpec(StrictModel):
     # such moments abort a landing the next stand would have made. The mission's
     # time_limit_s still bounds the flight. None: counted over the whole flight (the paper's).
     retries_back_after_track_s: PositiveFloat | None = None
+    # A search finds the tag only on a fix captured after it began: not on one the swarm saw
+    # for a moment while holding (the estimate is still fresh when the search starts, a
+    # second after the loss), which tracks for the rest of the time-out on a tag that is
+    # not in view and spends another retry when it runs out. False: any fresh estimate.
+    found_needs_new_fix: bool = False
 
 
 def default_methods() -> dict[str, MethodSpec]:
@@ -469,7 +474,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  coast_when_lost_s=5.0, approach_spread=1.0,
                                  keep_tag_in_view=True,
                                  climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03,
-                                 retries_back_after_track_s=2.0),
+                                 retries_back_after_track_s=2.0, found_needs_new_fix=True),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
@@ -479,7 +484,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           coast_when_lost_s=5.0, approach_spread=1.0,
                           keep_tag_in_view=True,
                           climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03,
-                          retries_back_after_track_s=2.0),
+                          retries_back_after_track_s=2.0, found_needs_new_fix=True),
     }
 
 

@@ -187,7 +187,7 @@ class GroundStation:
             if np.all(positions[:, 2] >= self.home[:, 2] + 0.9 * mission.takeoff_height_m):
                 self._enter(t, Phase.SEARCH, "airborne")
         elif self.phase == Phase.SEARCH:
-            if self._tag_fresh(estimate, t):
+            if self._tag_fresh(estimate, t) and self._found_in_search():
                 self._enter(t, Phase.TRACK, "tag found")
             elif t - self.phase_since > mission.search_timeout_s:
                 self._retry_or_abort(t, "search timed out")
@@ -254,6 +254,13 @@ class GroundStation:
             off = float(np.linalg.norm(measurement.position[:2] - expected))
             self._unexplained_fixes = self._unexplained_fixes + 1 if off > limit else 0
         return self._unexplained_fixes >= self.method.manoeuvre_fixes
+
+    def _found_in_search(self) -> bool:
+        """Whether the search has seen the tag itself: with the method's `found_needs_new_fix`,
+        a fix captured since the search began (always true without)."""
+        if not self.method.found_needs_new_fix:
+            return True
+        return self.last_fix is not None and self.last_fix.t_capture >= self.phase_since
 
     def _lose_tag(self, t: float, positions: np.ndarray) -> None:
         self.hold_point = positions.copy()

@@ -342,7 +342,8 @@ class GroundStation:
         """Seconds the swarm will fly on a prediction no fix corrects: from the commit height
         (or the highest live drone, when lower) down to the cut at mission.descent_rate_mps,
         then the free fall onto the pad. Above the commit height fresh fixes keep correcting
-        the goals, and a lost tag or a manoeuvre there climbs the swarm back."""
+        the goals and a lost tag climbs the swarm back; a manoeuvre the fixes show does so at
+        any height before the cut (`_manoeuvred`)."""
         mission = self.config.mission
         live = ~self.cut
         if not live.any():

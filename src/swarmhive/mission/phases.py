@@ -2,7 +2,7 @@
 
     TAKEOFF -> SEARCH -> TRACK -> DESCEND -> LANDED
                  ^  \\      |  ^     |
-                 |   \\     v  |     v (swarm out of threshold: climb back)
+                 |   \\     v  |     v (out of threshold, platform manoeuvring: climb back)
                  +---- HOLD (tag lost: hold, climb, search again; bounded retries)
     any phase --(time-out, retries exhausted)--> ABORT (safe landing away from the robot)
 

@@ -121,6 +121,9 @@ class GroundStation:
         self._unexplained_fixes = 0
         # Retries spent since the track last held (MethodSpec.retries_back_after_track_s).
         self._retries_spent = 0
+        # This tick's decoded fixes the platform gate let through, whether or not the
+        # estimator took them: its innovation gate refuses the first fixes of a drive-off.
+        self.plausible_fixes: list[PlatformMeasurement] = []
         # This tick's detections, each with the measurement it gave (None: rejected).
         self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
@@ -130,6 +133,7 @@ class GroundStation:
         for frame in obs.mocap:
             self.mocap.add(self.health.screen(frame, ~self.cut))
         self.ingested = []
+        self.plausible_fixes = []
         for det in obs.detections:
             self.ingested.append((det, self._measure(det)))
 
@@ -151,8 +155,10 @@ class GroundStation:
             det.t_capture, position, yaw, det.predicted,
             range_m=float(np.linalg.norm(det.position_m)),
             tag_offset_xy=self.config.tag.position_m[:2])
-        if (self.platform_gate.accept(det.t_capture, position, yaw)
-                and self.estimator.update(measurement)):
+        plausible = self.platform_gate.accept(det.t_capture, position, yaw)
+        if plausible and not det.predicted:
+            self.plausible_fixes.append(measurement)
+        if plausible and self.estimator.update(measurement):
             self.log.measurements.append(measurement)
             if self.last_fix is None or measurement.t_capture >= self.last_fix.t_capture:
                 self.last_fix = measurement
@@ -238,7 +244,8 @@ class GroundStation:
         """Whether this tick's decoded fixes, and the ones before them in this descent, show the
         robot leaving the motion the descent was begun on: `MethodSpec.manoeuvre_fixes` in a
         row farther than `climb_on_manoeuvre_m` from where the estimator, as it stood at the
-        descent's start, predicts the pad at their capture times. The filter itself would
+        descent's start, predicts the pad at their capture times (fixes its innovation gate
+        refused too: the first ones of a drive-off are). The filter itself would
         take a few tenths of a second to follow a drive-off (the Kalman filter's constant
         velocity explains it as noise at first, the IMM weighs the modes over several fixes),
         about the time left before the cut; the fixes show it as it happens."""
@@ -247,8 +254,8 @@ class GroundStation:
         if limit is None or reference is None:
             return False
         start = reference.newest_time()
-        for det, measurement in self.ingested:
-            if measurement is None or det.predicted or measurement.t_capture <= start:
+        for measurement in self.plausible_fixes:
+            if measurement.t_capture <= start:
                 continue
             expected = reference.estimate(measurement.t_capture).position[:2]
             off = float(np.linalg.norm(measurement.position[:2] - expected))

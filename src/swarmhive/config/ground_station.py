@@ -440,7 +440,10 @@ class MethodSpec(StrictModel):
     # standing robot stays, a driving one drives on); `manoeuvre_fixes` fixes in a row farther
     # than this (m) mean the robot manoeuvred (drove off, braked, turned) and the swarm climbs
     # back to tracking height. A descent lasts 0.5 s: a robot driving off at 2 m/s^2 is 25 cm
-    # away at the cut, out of the drones' reach. None: off (the paper's descent).
+    # away at the cut, out of the drones' reach. 1.5 cm: the fixes of descents on a standing,
+    # straight, circling and windy robot stayed within 0.6 cm of the reference (4 flights, 62
+    # fixes); from rest at 2 m/s^2 the robot is 1.5 cm on after 0.12 s. None: off (the
+    # paper's descent).
     climb_on_manoeuvre_m: PositiveFloat | None = None
     manoeuvre_fixes: int = Field(2, ge=1)
     # A descent begins only with every live drone within this (m) of the tracking height: a
@@ -473,7 +476,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # coordinated-turn prediction still has it within ~0.3 m
                                  coast_when_lost_s=5.0, approach_spread=1.0,
                                  keep_tag_in_view=True,
-                                 climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03,
+                                 climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                                  retries_back_after_track_s=2.0, found_needs_new_fix=True),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
@@ -483,7 +486,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
                           coast_when_lost_s=5.0, approach_spread=1.0,
                           keep_tag_in_view=True,
-                          climb_on_manoeuvre_m=0.03, descend_from_track_height_m=0.03,
+                          climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                           retries_back_after_track_s=2.0, found_needs_new_fix=True),
     }
 

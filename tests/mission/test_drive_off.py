@@ -42,13 +42,15 @@ class _DriveOffWorld(KinematicWorld):
 
 
 def _fly(method: str, update: dict, drive_off_after_s: float = 0.1, hop_m: float = np.inf,
-         max_t: float = 25.0):
+         max_t: float = 25.0, estimator_update: dict | None = None):
     """Fly `method` (with `update`) onto the standing pad; the pad drives off this long after
     the first descent begins. Returns the ground station, the world, the time of the drive-off
     and the live drones' heights above the pad at each later descent's start."""
     scenario = load_scenario()
     spec = scenario.methods[method].model_copy(update=update)
-    scenario = scenario.model_copy(update={"methods": {**scenario.methods, "t": spec}})
+    estimator = scenario.estimator.model_copy(update=estimator_update or {})
+    scenario = scenario.model_copy(update={"methods": {**scenario.methods, "t": spec},
+                                           "estimator": estimator})
     world = _DriveOffWorld(scenario, start_line(scenario, distance_m=2.0))
     world.hop_m = hop_m
     gs = GroundStation(scenario.ground_station, "t")
@@ -103,3 +105,12 @@ def test_a_standing_pad_is_landed_on_without_a_climb_back():
     assert gs.phase == Phase.LANDED
     assert not any(p.reason.startswith("platform manoeuvring") for p in gs.log.phases)
     assert np.max(np.linalg.norm(world.touchdown_xy - gs.formation.slots, axis=1)) < 0.05
+
+
+def test_fixes_the_filter_s_innovation_gate_refuses_still_show_the_drive_off():
+    # A tight gate (NIS 1: fixes about 1.5 cm off the prediction refused) refuses the drive-off's
+    # first fixes; the check reads them all the same and climbs back before any cut.
+    gs, _, _ = _fly("predictive", {}, estimator_update={"gate_nis_position": 1.0})
+    climbs = [p for p in gs.log.phases if p.reason.startswith("platform manoeuvring")]
+    assert gs.log.rejected_detections > 0
+    assert climbs and climbs[0].t < min(gs.log.cut_times.values(), default=np.inf)

@@ -435,6 +435,33 @@ class MethodSpec(StrictModel):
     # a robot that stopped flies the camera over the tag. False: the paper's goals.
     keep_tag_in_view: bool = False
     tag_view_margin_deg: Annotated[float, Field(ge=0, lt=30)] = 2.0
+    # During the descent, before any motor is cut, compare each decoded fix with where the
+    # estimator's state at the descent's start predicts the pad (its own motion model: a
+    # standing robot stays, a driving one drives on); `manoeuvre_fixes` fixes in a row farther
+    # than this (m) mean the robot manoeuvred (drove off, braked, turned) and the swarm climbs
+    # back to tracking height. A descent lasts 0.5 s: a robot driving off at 2 m/s^2 is 25 cm
+    # away at the cut, out of the drones' reach. 1.5 cm: the fixes of descents on a standing,
+    # straight, circling and windy robot stayed within 0.6 cm of the reference (4 flights, 62
+    # fixes); from rest at 2 m/s^2 the robot is 1.5 cm on after 0.12 s. None: off (the
+    # paper's descent).
+    climb_on_manoeuvre_m: PositiveFloat | None = None
+    manoeuvre_fixes: int = Field(2, ge=1)
+    # A descent begins only with every live drone within this (m) of the tracking height: a
+    # swarm that has just climbed back from a manoeuvre is still low, and a descent begun
+    # there reaches the cut before a fix can show the next one. None: from any height.
+    descend_from_track_height_m: PositiveFloat | None = None
+    # mission.max_search_retries bounds the searches in a row that do not give the track back:
+    # once the swarm has tracked the tag again this long (s), the retries spent are given
+    # back. On a robot that stops every few seconds the leader loses the tag for a moment in
+    # some of the brakes and finds it again each time; counted over the whole flight, three
+    # such moments abort a landing the next stand would have made. The mission's
+    # time_limit_s still bounds the flight. None: counted over the whole flight (the paper's).
+    retries_back_after_track_s: PositiveFloat | None = None
+    # A search finds the tag only on a fix captured after it began: not on one the swarm saw
+    # for a moment while holding (the estimate is still fresh when the search starts, a
+    # second after the loss), which tracks for the rest of the time-out on a tag that is
+    # not in view and spends another retry when it runs out. False: any fresh estimate.
+    found_needs_new_fix: bool = False
 
 
 def default_methods() -> dict[str, MethodSpec]:
@@ -448,7 +475,9 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
                                  # coordinated-turn prediction still has it within ~0.3 m
                                  coast_when_lost_s=5.0, approach_spread=1.0,
-                                 keep_tag_in_view=True),
+                                 keep_tag_in_view=True,
+                                 climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
+                                 retries_back_after_track_s=2.0, found_needs_new_fix=True),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
@@ -456,7 +485,9 @@ def default_methods() -> dict[str, MethodSpec]:
                           confidence_std_m=0.10,
                           look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
                           coast_when_lost_s=5.0, approach_spread=1.0,
-                          keep_tag_in_view=True),
+                          keep_tag_in_view=True,
+                          climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
+                          retries_back_after_track_s=2.0, found_needs_new_fix=True),
     }
 
 

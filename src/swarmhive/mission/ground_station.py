@@ -12,12 +12,18 @@ leader's goal and the formation only), and plan the setpoints with the APF.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from swarmhive.config import GroundStationConfig, MethodSpec
-from swarmhive.estimation import PlatformEstimate, PlatformMeasurement, make_estimator
+from swarmhive.estimation import (
+    PlatformEstimate,
+    PlatformEstimator,
+    PlatformMeasurement,
+    make_estimator,
+)
 from swarmhive.geometry import camera_in_body, rot_z, wrap_angle, yaw_of
 from swarmhive.mission.formation_plan import FormationPlan
 from swarmhive.mission.health import PlatformGate, SwarmHealth
@@ -109,6 +115,15 @@ class GroundStation:
         self.tag_view = (TagView.from_config(config, self.method.tag_view_margin_deg)
                          if self.method.keep_tag_in_view else None)
         self.tag_view_shift_m = 0.0  # this tick's move of the goals back along the heading
+        # The estimator as it stood when the descent began, and the run of this descent's
+        # fixes it does not explain (MethodSpec.climb_on_manoeuvre_m).
+        self._descent_reference: PlatformEstimator | None = None
+        self._unexplained_fixes = 0
+        # Retries spent since the track last held (MethodSpec.retries_back_after_track_s).
+        self._retries_spent = 0
+        # This tick's decoded fixes the platform gate let through, whether or not the
+        # estimator took them: its innovation gate refuses the first fixes of a drive-off.
+        self.plausible_fixes: list[PlatformMeasurement] = []
         # This tick's detections, each with the measurement it gave (None: rejected).
         self.ingested: list[tuple[TagDetection, PlatformMeasurement | None]] = []
 
@@ -118,6 +133,7 @@ class GroundStation:
         for frame in obs.mocap:
             self.mocap.add(self.health.screen(frame, ~self.cut))
         self.ingested = []
+        self.plausible_fixes = []
         for det in obs.detections:
             self.ingested.append((det, self._measure(det)))
 
@@ -139,8 +155,10 @@ class GroundStation:
             det.t_capture, position, yaw, det.predicted,
             range_m=float(np.linalg.norm(det.position_m)),
             tag_offset_xy=self.config.tag.position_m[:2])
-        if (self.platform_gate.accept(det.t_capture, position, yaw)
-                and self.estimator.update(measurement)):
+        plausible = self.platform_gate.accept(det.t_capture, position, yaw)
+        if plausible and not det.predicted:
+            self.plausible_fixes.append(measurement)
+        if plausible and self.estimator.update(measurement):
             self.log.measurements.append(measurement)
             if self.last_fix is None or measurement.t_capture >= self.last_fix.t_capture:
                 self.last_fix = measurement
@@ -175,19 +193,22 @@ class GroundStation:
             if np.all(positions[:, 2] >= self.home[:, 2] + 0.9 * mission.takeoff_height_m):
                 self._enter(t, Phase.SEARCH, "airborne")
         elif self.phase == Phase.SEARCH:
-            if self._tag_fresh(estimate, t):
+            if self._tag_fresh(estimate, t) and self._found_in_search():
                 self._enter(t, Phase.TRACK, "tag found")
             elif t - self.phase_since > mission.search_timeout_s:
                 self._retry_or_abort(t, "search timed out")
         elif self.phase == Phase.TRACK:
+            back_after = self.method.retries_back_after_track_s
+            if back_after is not None and t - self.phase_since >= back_after:
+                self._retries_spent = 0
             if not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
             elif (self._within(positions, mission.landing_threshold_m)
                   and self._confident(estimate, 1.0, t, positions)
                   and self._settled(t, positions)
+                  and self._at_track_height(positions)
                   and t - self.last_decoded_fix_t <= mission.descent_fix_max_age_s):
-                self.descent_start_z = positions[:, 2].copy()
-                self._enter(t, Phase.DESCEND, "swarm within landing threshold")
+                self._begin_descent(t, positions)
         elif self.phase == Phase.DESCEND:
             above_pad = positions[:, 2] - self._pad_z(estimate)
             live = ~self.cut
@@ -195,6 +216,8 @@ class GroundStation:
                          if live.any() else True)
             if not committed and not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
+            elif not self.cut.any() and self._manoeuvred():
+                self._enter(t, Phase.TRACK, "platform manoeuvring: climbing back")
             elif not committed and not self._within(positions, mission.abort_threshold_m):
                 self._enter(t, Phase.TRACK, "swarm out of threshold: climbing back")
             elif not committed and not self._confident(estimate, mission.unsure_factor, t,
@@ -210,6 +233,42 @@ class GroundStation:
             if self.cut.all():
                 self._enter(t, Phase.DONE, "safe landing away from the robot")
 
+    def _begin_descent(self, t: float, positions: np.ndarray) -> None:
+        self.descent_start_z = positions[:, 2].copy()
+        if self.method.climb_on_manoeuvre_m is not None:
+            self._descent_reference = copy.deepcopy(self.estimator)
+            self._unexplained_fixes = 0
+        self._enter(t, Phase.DESCEND, "swarm within landing threshold")
+
+    def _manoeuvred(self) -> bool:
+        """Whether this tick's decoded fixes, and the ones before them in this descent, show the
+        robot leaving the motion the descent was begun on: `MethodSpec.manoeuvre_fixes` in a
+        row farther than `climb_on_manoeuvre_m` from where the estimator, as it stood at the
+        descent's start, predicts the pad at their capture times (fixes its innovation gate
+        refused too: the first ones of a drive-off are). The filter itself would
+        take a few tenths of a second to follow a drive-off (the Kalman filter's constant
+        velocity explains it as noise at first, the IMM weighs the modes over several fixes),
+        about the time left before the cut; the fixes show it as it happens."""
+        limit = self.method.climb_on_manoeuvre_m
+        reference = self._descent_reference
+        if limit is None or reference is None:
+            return False
+        start = reference.newest_time()
+        for measurement in self.plausible_fixes:
+            if measurement.t_capture <= start:
+                continue
+            expected = reference.estimate(measurement.t_capture).position[:2]
+            off = float(np.linalg.norm(measurement.position[:2] - expected))
+            self._unexplained_fixes = self._unexplained_fixes + 1 if off > limit else 0
+        return self._unexplained_fixes >= self.method.manoeuvre_fixes
+
+    def _found_in_search(self) -> bool:
+        """Whether the search has seen the tag itself: with the method's `found_needs_new_fix`,
+        a fix captured since the search began (always true without)."""
+        if not self.method.found_needs_new_fix:
+            return True
+        return self.last_fix is not None and self.last_fix.t_capture >= self.phase_since
+
     def _lose_tag(self, t: float, positions: np.ndarray) -> None:
         self.hold_point = positions.copy()
         self.hold_point[:, 2] = (np.maximum(positions[:, 2], self._track_z())
@@ -217,10 +276,11 @@ class GroundStation:
         self._retry_or_abort(t, "tag lost", next_phase=Phase.HOLD)
 
     def _retry_or_abort(self, t: float, reason: str, next_phase: Phase = Phase.SEARCH) -> None:
-        if self.log.retries >= self.config.mission.max_search_retries:
+        if self._retries_spent >= self.config.mission.max_search_retries:
             self._enter(t, Phase.ABORT, f"{reason}; retries exhausted")
             return
         self.log.retries += 1
+        self._retries_spent += 1
         self.phase = Phase.HOLD if next_phase == Phase.HOLD else Phase.SEARCH
         self.phase_since = t
         self.log.phases.append(PhaseChange(t, self.phase, reason))
@@ -232,6 +292,15 @@ class GroundStation:
         live = ~self.cut
         errors = np.linalg.norm(positions[live, :2] - goals[live], axis=1)
         return bool(np.all(errors <= threshold))
+
+    def _at_track_height(self, positions: np.ndarray) -> bool:
+        """Every live drone within the method's `descend_from_track_height_m` of the tracking
+        height (always true without one)."""
+        tolerance = self.method.descend_from_track_height_m
+        if tolerance is None:
+            return True
+        heights = positions[~self.cut, 2]
+        return bool(np.all(np.abs(heights - self._track_z()) <= tolerance))
 
     def _settled(self, t: float, positions: np.ndarray) -> bool:
         """Every live drone moves with its slot: |v_drone - v_slot| <= the method's
@@ -280,7 +349,8 @@ class GroundStation:
         """Seconds the swarm will fly on a prediction no fix corrects: from the commit height
         (or the highest live drone, when lower) down to the cut at mission.descent_rate_mps,
         then the free fall onto the pad. Above the commit height fresh fixes keep correcting
-        the goals, and a lost tag or a manoeuvre there climbs the swarm back."""
+        the goals and a lost tag climbs the swarm back; a manoeuvre the fixes show does so at
+        any height before the cut (`_manoeuvred`)."""
         mission = self.config.mission
         live = ~self.cut
         if not live.any():

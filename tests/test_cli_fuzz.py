@@ -154,12 +154,7 @@ def test_scenario_files(capfd, tmp_path, text):
     path.write_bytes(text)
     for argv in (["scenario", "check", str(path)], ["scenario", "show", "--resolved", str(path)]):
         code = main(argv)
-        captured = capfd.readouterr()
-        assert "Traceback" not in captured.err + captured.out
-        assert code in (0, 2), captured.err
-        if code == 2:
-            assert len(captured.err.splitlines()) == 1, captured.err
-            assert captured.err.startswith("swarmhive: error: ")
+        _check(code, capfd.readouterr(), None)
 
 
 @pytest.fixture(scope="module")
@@ -230,13 +225,10 @@ def test_campaign_folders(capfd, campaign_folder, damage):
     try:
         code = main(["campaign", "--resume", str(folder), "--quiet"])
         captured = capfd.readouterr()
-        assert "Traceback" not in captured.err + captured.out
-        assert code in (0, 2), captured.err
+        _check(code, captured, None)
         if code == 2:
-            assert len(captured.err.splitlines()) == 1, captured.err
-            assert captured.err.startswith("swarmhive: error: --resume")
+            assert captured.err.startswith("swarmhive: error: --resume"), captured.err
         else:
-            assert captured.err == ""
             assert (folder / "results.json").exists()
         assert not [p for p in scratch.rglob("*") if ".partial" in p.name
                     or ".staging-" in p.name]

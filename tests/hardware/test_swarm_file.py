@@ -49,6 +49,16 @@ def test_swarm_file_gives_drones_in_order_with_types_and_safety(tmp_path):
     assert swarm.safety.breach_action == "land"
 
 
+def _refusal(folder, text: str) -> tuple[str, str]:
+    """(the one-line error loading `text` as a swarm file gives, the file's path)."""
+    path = folder / "crazyflies.yaml"
+    path.write_text(text)
+    with pytest.raises(SwarmFileError) as err:
+        load_swarm_file(path)
+    assert "\n" not in str(err.value)
+    return str(err.value), str(path)
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     (("radio://0/80/2M/E7E7E7E702", "serial:/dev/tty"), "robots.cf2.uri"),
     (("type: cf21\n    rigid", "type: cf99\n    rigid"), "robots.cf2.type: 'cf99' is not in"),
@@ -61,13 +71,8 @@ def test_swarm_file_gives_drones_in_order_with_types_and_safety(tmp_path):
     (("breach_action: land", "max_sped_mps: 2"), "unknown key 'max_sped_mps'"),
 ])
 def test_a_bad_swarm_file_is_one_line_naming_the_field(tmp_path, edit, message):
-    path = tmp_path / "crazyflies.yaml"
-    path.write_text(GOOD.replace(*edit))
-    with pytest.raises(SwarmFileError) as err:
-        load_swarm_file(path)
-    assert message in str(err.value)
-    assert "\n" not in str(err.value)
-    assert str(path) in str(err.value)
+    error, path = _refusal(tmp_path, GOOD.replace(*edit))
+    assert message in error and path in error
 
 
 def test_unreadable_and_non_yaml_files_are_explained(tmp_path):
@@ -114,9 +119,5 @@ def test_firmware_params_merge_all_then_robot_type_then_robot(tmp_path):
     (("controller: 2", "controller: .nan"), "must be a finite number"),
 ])
 def test_bad_firmware_params_are_one_line_naming_the_key(tmp_path, edit, message):
-    path = tmp_path / "crazyflies.yaml"
-    path.write_text(PARAMS.replace(*edit))
-    with pytest.raises(SwarmFileError) as err:
-        load_swarm_file(path)
-    assert message in str(err.value)
-    assert "\n" not in str(err.value)
+    error, _ = _refusal(tmp_path, PARAMS.replace(*edit))
+    assert message in error

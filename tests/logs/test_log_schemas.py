@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from swarmhive.config import load_scenario
 from swarmhive.experiments.fly import fly_sim
-from swarmhive.logs.scene import SLOT_TOLERANCE_M
+from swarmhive.experiments.metrics import SAFE_LANDING_M
 from swarmhive.logs.topics import JSON_SCHEMAS
 from swarmhive.vision.tags import tag_corners_tag_frame, tag_in_platform
 from tests.logs.protobuf_wire import decode
@@ -177,7 +177,7 @@ def test_scene_draws_each_slot_where_the_record_says_with_its_tolerance_ring(fli
     for i, drone in enumerate(record["drones"]):
         slot = np.array(drone["slot_xy"])
         found = [r for c, r in circles if np.linalg.norm(c - slot) < 1e-3]
-        assert sorted(found) == pytest.approx(sorted([radii[i], SLOT_TOLERANCE_M]), rel=0.01)
+        assert sorted(found) == pytest.approx(sorted([radii[i], SAFE_LANDING_M]), rel=0.01)
     ids = {e["id"][0] for e in last_scene["entities"]}
     assert ids == {"robot", "pad"} | {f"drone/{d.name}" for d in scenario.drones}
 

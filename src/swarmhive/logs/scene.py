@@ -30,6 +30,7 @@ from foxglove.messages import (
 )
 
 from swarmhive.config import GroundStationConfig
+from swarmhive.experiments.metrics import SAFE_LANDING_M  # the success rule's 15 cm rings
 from swarmhive.geometry import camera_in_body
 from swarmhive.vision.camera import Camera
 from swarmhive.vision.tags import tag_corners_tag_frame, tag_in_platform
@@ -37,7 +38,6 @@ from swarmhive.vision.tags import tag_corners_tag_frame, tag_in_platform
 CAMERA_FRAME = "leader_camera"
 # The paper's landing criterion: a touchdown within 15 cm of the slot (paper, section V,
 # "the RMSE threshold of 15 cm"); drawn as a ring around each slot.
-SLOT_TOLERANCE_M = 0.15
 PAD_THICKNESS_M = 0.01  # drawn just below the pad surface, so drones resting on it stay visible
 _CIRCLE_SEGMENTS = 48
 
@@ -134,7 +134,7 @@ def scene_update(config: GroundStationConfig, slots_xy: np.ndarray, stamp: Times
     for name, slot, radius in zip((d.name for d in config.drones), np.asarray(slots_xy, float),
                                   radii, strict=True):
         lines.append(_loop(_circle(slot, float(radius), 0.001), _SLOT_COLOR, 2.0))
-        lines.append(_loop(_circle(slot, SLOT_TOLERANCE_M, 0.001), _TOLERANCE_COLOR, 1.0))
+        lines.append(_loop(_circle(slot, SAFE_LANDING_M, 0.001), _TOLERANCE_COLOR, 1.0))
         texts.append(TextPrimitive(pose=_pose((slot[0], slot[1], 0.02)), billboard=True,
                                    font_size=12.0, scale_invariant=True, color=_TEXT_COLOR,
                                    text=f"slot {name}"))

@@ -68,11 +68,13 @@ def test_one_metre_step_settles_like_a_crazyflie():
     progress = (x - x0) / 1.0
     for i in range(world.n):  # leader and both followers
         rise = t[np.argmax(progress[:, i] >= 0.9)] - t[np.argmax(progress[:, i] >= 0.1)]
-        assert 0.6 < rise < 1.3
-        assert progress[:, i].max() < 1.10  # overshoot below 10 %
-        outside = np.flatnonzero(np.abs(progress[:, i] - 1.0) > 0.05)
-        assert t[outside[-1]] < 2.0  # within 5 cm after 2 s
-        assert abs(progress[-1, i] - 1.0) < 0.01
+        # docs/simulation.md: rises in 0.9 s, under 1 % overshoot, within 2 % in 1.4-1.5 s
+        # (measured 0.86-0.88 s, 0.13-0.19 %, 1.43-1.48 s)
+        assert 0.8 < rise < 1.0
+        assert progress[:, i].max() < 1.01
+        outside = np.flatnonzero(np.abs(progress[:, i] - 1.0) > 0.02)
+        assert t[outside[-1]] < 1.6
+        assert abs(progress[-1, i] - 1.0) < 0.005
 
 
 def test_yaw_step_of_90_degrees_turns_without_drifting():

@@ -1,9 +1,10 @@
 """A small kinematic world for testing the ground station's logic without rendering or physics.
 
 Drones are points that follow their setpoints with a first-order lag; the robot drives a line;
-the leader's "camera" reports the tag's exact pose in its camera frame whenever the tag is in
-its field of view, late by a fixed latency. It implements the Backend interface, so it is also a
-second backend that `check_backend` must accept.
+motion capture is exact, optionally late; the leader's "camera" reports the tag's exact pose in
+its camera frame whenever the tag is in its field of view, late by a fixed latency. It
+implements the Backend interface, so it is also a second backend that `check_backend` must
+accept.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ TRACKING_GAIN = 6.0  # 1/s: how fast a point closes on its position setpoint
 class KinematicWorld:
     def __init__(self, scenario: Scenario, start_positions: np.ndarray, latency_s: float = 0.05,
                  detection_rate_hz: float = 15.0, occluded=lambda t: False,
-                 robot_speed_mps: float = 0.0):
+                 robot_speed_mps: float = 0.0, mocap_latency_s: float = 0.0):
         self.scenario = scenario
         self.drone_names = [d.name for d in scenario.drones]
         self.n = len(self.drone_names)
@@ -40,7 +41,8 @@ class KinematicWorld:
         self.speed = robot_speed_mps
         self.pending: list[TagDetection] = []
         self.next_mocap = 0.0
-        self.mocap: list[MocapFrame] = []
+        self.mocap: list[MocapFrame] = []  # captured, delivered mocap_latency_s later
+        self.mocap_latency_s = mocap_latency_s
         self.landed = np.zeros(self.n, dtype=bool)
         self.touchdown_xy = np.full((self.n, 2), np.nan)
         vehicle = scenario.vehicles[scenario.drones[self.leader].vehicle]
@@ -108,7 +110,8 @@ class KinematicWorld:
                 self.next_detection += self.detection_period
         arrived = [d for d in self.pending if d.t_arrival <= self.t]
         self.pending = [d for d in self.pending if d.t_arrival > self.t]
-        mocap, self.mocap = self.mocap, []
+        mocap = [f for f in self.mocap if f.t_capture + self.mocap_latency_s <= self.t + 1e-12]
+        self.mocap = self.mocap[len(mocap):]
         return Observations(self.t, mocap, arrived, np.ones(self.n, dtype=bool))
 
     def close(self) -> None:

@@ -337,9 +337,10 @@ class MissionSpec(StrictModel):
     look_at_tag_near_m: NonNegativeFloat = 0.3
     look_at_tag_far_m: PositiveFloat = 1.0
     # Drone velocities (the settle check, the braking cap) are differences of mocap poses
-    # this far apart, ending this long before the tick (the newest frame is a few ms old).
+    # this far apart, ending at each drone's newest frame; unknown while a newest frame is
+    # older than velocity_max_age_s (a dropout).
     velocity_baseline_s: PositiveFloat = 0.04
-    velocity_end_lag_s: NonNegativeFloat = 0.01
+    velocity_max_age_s: PositiveFloat = 0.06
     # The flight loop ends this long after time_limit_s: room for an abort's safe landing.
     abort_landing_margin_s: NonNegativeFloat = 40.0
     # Without ground truth (a lab), a cut drone whose last pose is this close to the pad's

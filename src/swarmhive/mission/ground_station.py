@@ -318,17 +318,24 @@ class GroundStation:
         return bool(np.all(relative[~self.cut] <= limit))
 
     def _measured_velocities(self, t: float) -> np.ndarray | None:
-        """(N,3) m/s: differences of mocap poses 40 ms apart, both ends interpolated in the
-        history (the newest frame is a few ms older than t); None until the history has them."""
+        """(N,3) m/s: each drone's displacement over mission.velocity_baseline_s ending at its
+        newest frame's capture time, the start interpolated in the history. Ending at the
+        newest frame, not at a fixed lag before the tick, keeps the speed unbiased whatever the
+        motion capture's latency: past the newest frame the history can only hold it, which
+        shortens the true baseline (a 23 ms latency read 1 m/s as 0.5). None while any drone's
+        newest frame is older than mission.velocity_max_age_s, or its history is too short."""
         mission = self.config.mission
-        end = t - mission.velocity_end_lag_s
-        start = t - (mission.velocity_end_lag_s + mission.velocity_baseline_s)
-        ends = [(self.mocap.pose_at(i, start), self.mocap.pose_at(i, end))
-                for i in range(self.n)]
-        known = [(a, b) for a, b in ends if a is not None and b is not None]
-        if len(known) < len(ends):
+        baseline = mission.velocity_baseline_s
+        ends = self.mocap.last_seen
+        if np.any(t - ends > mission.velocity_max_age_s):
             return None
-        return np.array([(b[0] - a[0]) / mission.velocity_baseline_s for a, b in known])
+        velocities = np.empty((self.n, 3))
+        for i in range(self.n):
+            start = self.mocap.pose_at(i, float(ends[i]) - baseline)
+            if start is None:
+                return None
+            velocities[i] = (self.mocap.positions[i] - start[0]) / baseline
+        return velocities
 
     def _confident(self, estimate: PlatformEstimate | None, factor: float = 1.0,
                    t: float | None = None, positions: np.ndarray | None = None) -> bool:

@@ -3,8 +3,10 @@
 `fly_hardware(...)` is what the CLI calls; it builds the backend from the swarm file, the
 motion-capture spec and the camera address, then `run_hardware_trial` runs the same
 flight loop as the simulator's trial (mission.runner) and writes `trial.json`.
-On hardware the platform is not tracked, so `touchdown_xy` and `landing_error_m` are null;
-`landed` is "on the floor or pad with motors off", from motion capture. Unless `quiet`, a
+Unless the swarm file declares the platform's rigid body (`platform:`), the platform is not
+tracked, so `touchdown_xy` and `landing_error_m` are null and `landed` is "on the floor or pad
+with motors off", from motion capture; with it, a `PlatformScorer` scores the trial as in
+simulation (hardware.platform_scoring). Unless `quiet`, a
 live status line runs while the swarm flies and a summary is printed at the end
 (hardware.status).
 
@@ -32,6 +34,7 @@ from swarmhive.hardware.dry_run import dry_run
 from swarmhive.hardware.link import LinkError, default_toc_cache
 from swarmhive.hardware.mocap import MocapError, MotionCaptureSource, PoseSource
 from swarmhive.hardware.mocap_zmq import ZmqPoseSource
+from swarmhive.hardware.platform_scoring import PlatformScorer
 from swarmhive.hardware.status import FlightStatusLine, print_summary
 from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
 from swarmhive.mission.ground_station import GroundStation
@@ -51,24 +54,15 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
         raise HardwareInputError("--crazyflies: the cflib backend needs a swarm file")
     if mocap is None:
         raise HardwareInputError("--mocap: the cflib backend needs TYPE:HOST motion capture")
-    logging.getLogger("cflib").setLevel(logging.ERROR)  # link errors are reported by us, once
-    poses = receiver = None
-    try:
-        swarm = _match_scenario(load_swarm_file(crazyflies), scenario)
-        poses = pose_source_from_spec(mocap, [d.rigid_body for d in swarm.drones])
-        receiver = DetectionReceiver(camera) if camera else None
-        backend = CflibBackend(swarm, poses, receiver, rw_cache=default_toc_cache())
-    except (SwarmFileError, MocapError, LinkError, CameraError) as err:
-        for source in (poses, receiver):
-            if source is not None:
-                source.close()  # the mocap thread must end before the interpreter does
-        raise HardwareInputError(str(err)) from None
+    backend, scorer = connect_lab(scenario, crazyflies, mocap, camera)
     out.mkdir(parents=True, exist_ok=True)
     if dry_run_only:
         try:
             report = dry_run(backend)
         finally:
             backend.close()
+            if scorer is not None:
+                scorer.close()
         if not quiet:
             print(report.text())
         (out / "dry_run.txt").write_text(report.text() + "\n")
@@ -80,17 +74,51 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
         backend.prepare()
     except LinkError as err:
         backend.close()
+        if scorer is not None:
+            scorer.close()
         raise HardwareInputError(str(err)) from None
     status = None if quiet else FlightStatusLine(backend.batteries)
     try:
         record = run_hardware_trial(backend, scenario, method, out, tick_sink=tick_sink,
-                                    sinks=[] if status is None else [status])
+                                    sinks=[] if status is None else [status], scorer=scorer)
     finally:
         if status is not None:
             status.stop()
+        if scorer is not None:
+            scorer.close()
     if not quiet:
         print_summary(record)
     return record
+
+
+def connect_lab(scenario: Scenario, crazyflies: Path, mocap: str, camera: str | None
+                ) -> tuple[CflibBackend, PlatformScorer | None]:
+    """Open the swarm file's links, the motion capture and the camera (HardwareInputError, one
+    line, for what is wrong or unreachable). With the swarm file's `platform:`, also the
+    scorer, on a motion-capture stream of its own: the backend's holds the drones only."""
+    logging.getLogger("cflib").setLevel(logging.ERROR)  # link errors are reported by us, once
+    poses = receiver = scoring = None
+    try:
+        swarm = _match_scenario(load_swarm_file(crazyflies), scenario)
+        bodies = [d.rigid_body for d in swarm.drones]
+        poses = pose_source_from_spec(mocap, bodies)
+        if swarm.platform is not None:
+            scoring = pose_source_from_spec(mocap, [*bodies, swarm.platform.rigid_body])
+        receiver = DetectionReceiver(camera) if camera else None
+        backend = CflibBackend(swarm, poses, receiver, rw_cache=default_toc_cache())
+    except (SwarmFileError, MocapError, LinkError, CameraError) as err:
+        for source in (poses, scoring, receiver):
+            if source is not None:
+                source.close()  # the mocap thread must end before the interpreter does
+        raise HardwareInputError(str(err)) from None
+    if scoring is None or swarm.platform is None:
+        return backend, None
+    if hasattr(scoring, "bind_clock"):
+        scoring.bind_clock(backend.now)
+    gs_config = scenario.ground_station
+    return backend, PlatformScorer(scoring, swarm.platform, len(swarm.drones), gs_config.pad,
+                                   gs_config.mission.on_pad_height_tolerance_m,
+                                   backend.starts[:, 2])
 
 
 def pose_source_from_spec(spec: str, body_names: list[str]) -> PoseSource:
@@ -120,7 +148,8 @@ def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:
 def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
                        out: Path | None = None, seed: int = 0,
                        tick_sink: FlightSink | None = None, *,
-                       sinks: Iterable[FlightSink] = (), keep_open: bool = False) -> dict:
+                       sinks: Iterable[FlightSink] = (), keep_open: bool = False,
+                       scorer: PlatformScorer | None = None) -> dict:
     """The one flight loop (mission.runner.fly) on a prepared backend; writes `out/trial.json`
     when given. `tick_sink(gs, obs, command)` is called after every tick: the flight log
     (logs.recorder.FlightLogFile; hardware may not import logs, so it is passed in); `sinks`
@@ -128,17 +157,23 @@ def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
 
     Closes the backend at the end (landing whoever is still airborne), or with `keep_open`
     only ends the flight (the same landing, motors stopped, links open for the next trial).
-    The platform is not tracked: landing errors are null, and separations come from motion
-    capture."""
+    Without a `scorer` the platform is not tracked: landing errors are null, and separations
+    come from the ground station's motion capture. With one (hardware.platform_scoring) the
+    trial is scored as in simulation, in the platform frame."""
     gs = GroundStation(scenario.ground_station, method)
     all_sinks = [*([] if tick_sink is None else [tick_sink]), *sinks]
-    result = fly(backend, gs, sinks=all_sinks, close=not keep_open)
+    if scorer is not None:
+        scorer.begin()
+        all_sinks.append(scorer)
+    result = fly(backend, gs, sinks=all_sinks, truth=scorer, close=not keep_open)
     if keep_open:
         backend.end_flight()
     result.extra.update(backend="cflib", safety_events=[
         {"t": round(ts, 3), "reason": r} for ts, r in backend.safety.events],
         **backend.flight_stats())
     record = result.record(scenario.name, method, seed, scenario.robot.path.speed_mps)
+    if scorer is not None:
+        record.update(scorer.record_fields(record))
     if out is not None:
         write_json_atomic(out / "trial.json", record)
     return record

@@ -22,6 +22,14 @@
       fence_min_m: [-2.5, -2.5, -0.1]
       fence_max_m: [2.5, 2.5, 2.0]
       breach_action: land
+    platform:                       # swarmhive, optional: the robot's rigid body, for scoring
+      rigid_body: robot             # its name in motion capture
+      pad_offset_m: [0.0, 0.0, 0.70]  # the pad centre on its surface, in the body's frame
+      yaw_offset_rad: 0.0           # the pad's +x (the robot's forward) from the body's +x
+
+`platform` is read only by the lab's scorer (hardware.platform_scoring): landing errors in
+the platform frame, as in simulation. The ground station never sees it: its motion capture
+holds the drones' rigid bodies only, whether or not the platform is declared.
 
 `radio://` and `udp://` URIs are flown by the same code. Errors are `SwarmFileError`, one line
 naming the robot and the field. Of crazyswarm2's `all:` section only `firmware_params` is
@@ -63,9 +71,19 @@ class CrazyflieEntry:
 
 
 @dataclass(frozen=True)
+class PlatformBody:
+    """The ground robot's motion-capture rigid body and where its pad is on it."""
+
+    rigid_body: str
+    pad_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # pad centre, body frame
+    yaw_offset_rad: float = 0.0  # the pad's +x from the body's +x, about z
+
+
+@dataclass(frozen=True)
 class SwarmFile:
     drones: list[CrazyflieEntry]
     safety: SafetyLimits = field(default_factory=SafetyLimits)
+    platform: PlatformBody | None = None  # tracked for scoring only; None: not tracked
 
     @property
     def names(self) -> list[str]:
@@ -150,7 +168,38 @@ def parse_swarm(document: Any, source: str = "swarm file") -> SwarmFile:
             raise _fail(source, f"two robots share the {field_name} {duplicates[0]!r}")
     if [d.role for d in drones].count("leader") != 1:
         raise _fail(source, "exactly one robot must have role: leader")
-    return SwarmFile(drones, _parse_safety(document.get("safety") or {}, f"{source}: safety"))
+    platform = _parse_platform(document.get("platform"), f"{source}: platform")
+    if platform is not None and platform.rigid_body in {d.rigid_body for d in drones}:
+        raise _fail(f"{source}: platform.rigid_body",
+                    f"{platform.rigid_body!r} is also a drone's rigid body")
+    return SwarmFile(drones, _parse_safety(document.get("safety") or {}, f"{source}: safety"),
+                     platform)
+
+
+def _parse_platform(section: Any, where: str) -> PlatformBody | None:
+    if section is None:
+        return None
+    if not isinstance(section, dict):
+        raise _fail(where, "must be a mapping with rigid_body (and pad_offset_m, "
+                           "yaw_offset_rad)")
+    unknown = sorted(set(section) - {"rigid_body", "pad_offset_m", "yaw_offset_rad"})
+    if unknown:
+        raise _fail(where, f"unknown key {unknown[0]!r} (known: pad_offset_m, rigid_body, "
+                           "yaw_offset_rad)")
+    name = section.get("rigid_body")
+    if not isinstance(name, str) or not name.strip():
+        raise _fail(f"{where}.rigid_body", f"must name the robot's rigid body, got {name!r}")
+    offset = _float3(section.get("pad_offset_m", (0, 0, 0)), f"{where}.pad_offset_m")
+    if not all(math.isfinite(v) and abs(v) <= 5.0 for v in offset):
+        raise _fail(f"{where}.pad_offset_m", f"must be finite and within 5 m, got {offset}")
+    try:
+        yaw = float(section.get("yaw_offset_rad", 0.0))
+    except (TypeError, ValueError):
+        raise _fail(f"{where}.yaw_offset_rad",
+                    f"must be a number, got {section.get('yaw_offset_rad')!r}") from None
+    if not math.isfinite(yaw) or abs(yaw) > 2 * math.pi:
+        raise _fail(f"{where}.yaw_offset_rad", f"must be within -2 pi to 2 pi rad, got {yaw}")
+    return PlatformBody(name, offset, yaw)
 
 
 def _parse_firmware_params(section: Any, where: str) -> dict[str, float]:

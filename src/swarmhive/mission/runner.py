@@ -148,7 +148,7 @@ def decide_outcome(gs: GroundStation, landed: np.ndarray, crashed: np.ndarray | 
     return "timeout"
 
 
-class _MocapWatch:
+class MocapWatch:
     """Separations and the last valid pose of every drone, from the frames the ground station
     received: the record of a flight without ground truth."""
 
@@ -193,7 +193,7 @@ def fly(backend: Backend, gs: GroundStation, *, sinks: Iterable[FlightSink] = ()
     t_start = backend.now()
     t = t_start
     deadline = t_start + mission.time_limit_s + mission.abort_landing_margin_s
-    watch = _MocapWatch(gs.radii)
+    watch = MocapWatch(gs.radii)
     sinks = [watch, *sinks]
     ticks = overruns = 0
     stop_reason = exception = None

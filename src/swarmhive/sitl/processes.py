@@ -11,7 +11,8 @@
 
 The world process steps the World in real time and serves its drones as Crazyflies over UDP
 (`sim.crtp.sitl.SitlSimulator`); it publishes its motion capture on ZeroMQ
-(`mission.mocap_stream`) and, at the camera's frame rate, the leader's and the platform's
+(`mission.mocap_stream`: the drones' bodies and the robot's, `PLATFORM_BODY`, which only a
+lab's scorer subscribes to) and, at the camera's frame rate, the leader's and the platform's
 state. The camera process renders the leader's view from that state and runs the camera node
 (`hardware.camera_node.CameraNode`, the code the leader's Pi runs), publishing detections on
 ZeroMQ. The ground station reaches both only through these transports, as it reaches a lab,
@@ -37,6 +38,18 @@ from swarmhive.sim.crtp.sitl import crazyflies_document
 
 _SPAWN = multiprocessing.get_context("spawn")  # no inherited threads or sockets
 _START_TIMEOUT_S = 60.0  # a cold interpreter importing numpy, OpenCV and AprilTag, loaded
+
+
+# The robot's rigid body on the world's motion-capture stream, as a lab tracks its robot: the
+# body's origin where its markers are (on the chassis, behind and below the pad centre), so a
+# scorer must apply the swarm file's pad offset to find the pad.
+PLATFORM_BODY = "robot"
+_BODY_BEHIND_PAD_M = 0.10
+
+
+def platform_body_offset(scenario: Scenario) -> np.ndarray:
+    """(3,) m: the pad centre (on its surface) in the robot body's frame."""
+    return np.array([_BODY_BEHIND_PAD_M, 0.0, scenario.ground_station.pad.height_m])
 
 
 class SitlError(RuntimeError):
@@ -84,8 +97,13 @@ class SitlProcesses:
         return [uri_for(i, self.host, self.base_port) for i in range(len(self.scenario.drones))]
 
     def crazyflies_document(self) -> dict:
-        """A crazyflies.yaml document (as parsed YAML) naming the simulated drones."""
-        return crazyflies_document(self.scenario, self.uris, self.start_positions)
+        """A crazyflies.yaml document (as parsed YAML) naming the simulated drones, and the
+        robot's rigid body the world streams (`platform:`, for the lab's scorer)."""
+        document = crazyflies_document(self.scenario, self.uris, self.start_positions)
+        document["platform"] = {"rigid_body": PLATFORM_BODY,
+                                "pad_offset_m": platform_body_offset(self.scenario).tolist(),
+                                "yaw_offset_rad": 0.0}
+        return document
 
     # --- lifecycle -------------------------------------------------------------------------
     def __enter__(self) -> SitlProcesses:
@@ -162,11 +180,15 @@ class _WorldPublisher:
     """On every server tick: the world's new motion-capture frames on one PUB socket; the
     leader's and platform's state at the camera's frame rate on another."""
 
-    def __init__(self, sim, context, host: str, camera_fps: float):
+    def __init__(self, sim, context, host: str, camera_fps: float, seed: int = 0):
         import zmq
 
         self._sim = sim
-        self._names = [d.name for d in sim.scenario.drones]  # the swarm file's rigid bodies
+        # the swarm file's rigid bodies: the drones', then the robot's
+        self._names = [*(d.name for d in sim.scenario.drones), PLATFORM_BODY]
+        self._body_offset = platform_body_offset(sim.scenario)
+        # the robot body's measurement noise: its own draws, the world's unchanged
+        self._body_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
         self._leader = sim.scenario.leader_index
         self._period = 1.0 / camera_fps
         self._next_frame_t = 0.0
@@ -186,7 +208,11 @@ class _WorldPublisher:
         sim = self._sim
         wall_minus_sim = time.time() - sim.server.sim_time()
         for frame in sim.server.pop_mocap():
-            message = _mocap_message(frame, self._names, frame.t_capture + wall_minus_sim)
+            position, quaternion = self._robot_body(frame.t_capture)
+            message = _mocap_message(
+                self._names, frame.t_capture + wall_minus_sim,
+                np.vstack([frame.positions, position]),
+                np.vstack([frame.quaternions, quaternion]), np.append(frame.valid, True))
             try:
                 self.mocap.send(message, zmq.NOBLOCK)
                 self.frames_published += 1
@@ -204,10 +230,24 @@ class _WorldPublisher:
                 pass
 
 
-def _mocap_message(frame, names: list[str], t_wall: float) -> bytes:
+    def _robot_body(self, t_capture: float) -> tuple[np.ndarray, np.ndarray]:
+        """The robot body's measured pose at `t_capture` (sim s): the platform's true pose
+        less the pad offset, with the drones' position and attitude noise (MocapSpec)."""
+        from swarmhive.geometry import quat_from_yaw, rot_z
+
+        spec = self._sim.scenario.mocap
+        platform = self._sim.world.platform_state(t_capture)
+        noise = self._body_rng.standard_normal(4)
+        position = (platform.position - rot_z(platform.yaw) @ self._body_offset
+                    + noise[:3] * spec.position_noise_m)
+        return position, quat_from_yaw(platform.yaw + noise[3] * spec.attitude_noise_rad)
+
+
+def _mocap_message(names: list[str], t_wall: float, positions: np.ndarray,
+                   quaternions: np.ndarray, valid: np.ndarray) -> bytes:
     from swarmhive.mission.mocap_stream import encode_frame
 
-    return encode_frame(t_wall, names, frame.positions, frame.quaternions, frame.valid)
+    return encode_frame(t_wall, names, positions, quaternions, valid)
 
 
 def _bind_any_port(sock, host: str) -> str:
@@ -258,7 +298,7 @@ def _world_main(pipe: Connection, args: WorldArgs) -> None:
     try:
         sim = SitlSimulator(args.scenario, args.seed, args.start_positions, args.start_yaws,
                             args.host, args.base_port, args.vbat_v, args.mocap_bridge)
-        publisher = _WorldPublisher(sim, context, args.host, args.camera_fps)
+        publisher = _WorldPublisher(sim, context, args.host, args.camera_fps, args.seed)
         publisher.niceness = niceness
         sim.server.tick_listener = publisher
         sim.__enter__()

@@ -348,10 +348,23 @@ def campaign(
     quiet: Annotated[bool, typer.Option(help="No progress bar, no table.")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
+    backend: Annotated[BackendName, typer.Option(help="sim, or cflib: fly the trials in the "
+                                                      "lab.")] = BackendName.sim,
+    crazyflies: Annotated[Path | None, typer.Option(help="cflib: the swarm file, with the "
+                                                         "robot's platform: body.")] = None,
+    mocap: Annotated[str | None, typer.Option(help="cflib: TYPE:HOST of motion capture, or "
+                                                   "zmq:tcp://HOST:PORT.")] = None,
+    camera: Annotated[str | None, typer.Option(help="cflib: ZeroMQ address of the leader's "
+                                                    "camera node.")] = None,
+    pause_s: Annotated[float | None, typer.Option(help="cflib: wait this long before each "
+                                                       "trial instead of Enter (no pause "
+                                                       "without a terminal).")] = None,
 ) -> None:
     """Run every (method, speed, trial) with vision in the loop; write the Table I report."""
     from swarmhive.experiments.run_campaign import CampaignRequest, run_campaign_command
 
+    _check_campaign_backend(backend, crazyflies, mocap, camera, pause_s, workers, dask, faults,
+                            resume)
     if seed is not None:
         _check_seed(seed)
     loaded = (_apply_sets(_load(scenario), set_)
@@ -385,13 +398,56 @@ def campaign(
         method_list = method_list or ["paper"]
         for m in method_list:
             _method(loaded, m)
-        request = CampaignRequest(loaded, method_list,
-                                  speed_list or _parse_list("--speeds", DEFAULT_SPEEDS, float),
-                                  trials or DEFAULT_TRIALS, seed or 0, out, workers, dask, faults,
-                                  force=force)
+        speed_list = speed_list or _parse_list("--speeds", DEFAULT_SPEEDS, float)
+        if backend == BackendName.cflib:
+            assert crazyflies is not None and mocap is not None  # _check_campaign_backend
+            _lab_campaign(loaded, method_list, speed_list, trials or DEFAULT_TRIALS, seed or 0,
+                          out, crazyflies, mocap, camera, pause_s, force, quiet)
+            return
+        request = CampaignRequest(loaded, method_list, speed_list, trials or DEFAULT_TRIALS,
+                                  seed or 0, out, workers, dask, faults, force=force)
     _output_folder(request.out)
     try:
         run_campaign_command(request, quiet=quiet)
+    except Interrupted as err:
+        raise _interrupted(err) from None
+
+
+def _check_campaign_backend(backend: BackendName, crazyflies: Path | None, mocap: str | None,
+                            camera: str | None, pause_s: float | None, workers: int,
+                            dask: str | None, faults: str | None, resume: Path | None) -> None:
+    """The options each backend takes: the lab's only with cflib, none of the simulator's
+    parallel or simulated-fault options with it."""
+    if backend == BackendName.sim:
+        given = [name for name, value in (("--crazyflies", crazyflies), ("--mocap", mocap),
+                                          ("--camera", camera), ("--pause-s", pause_s))
+                 if value is not None]
+        if given:
+            raise BadInput(f"{given[0]}: only with --backend cflib (a lab campaign)")
+        return
+    for name, value in (("--dask", dask), ("--workers", workers or None),
+                        ("--faults", faults), ("--resume", resume)):
+        if value is not None:
+            raise BadInput(f"{name}: not with --backend cflib (the lab flies one trial at a "
+                           "time on one swarm, with its own faults)")
+    if crazyflies is None:
+        raise BadInput("--crazyflies: --backend cflib needs the swarm file")
+    if mocap is None:
+        raise BadInput("--mocap: --backend cflib needs TYPE:HOST motion capture")
+    if pause_s is not None and not 0 <= pause_s <= 3600:
+        raise BadInput(f"--pause-s: must be from 0 to 3600 s, got {pause_s}")
+
+
+def _lab_campaign(scenario: Scenario, methods: list[str], speeds: list[float], trials: int,
+                  seed: int, out: Path, crazyflies: Path, mocap: str, camera: str | None,
+                  pause_s: float | None, force: bool, quiet: bool) -> None:
+    from swarmhive.experiments.lab_campaign import LabCampaignRequest, run_lab_campaign
+
+    request = LabCampaignRequest(scenario, methods, speeds, trials, seed, out, crazyflies,
+                                 mocap, camera, pause_s, force)
+    _output_folder(out)
+    try:
+        run_lab_campaign(request, quiet=quiet)
     except Interrupted as err:
         raise _interrupted(err) from None
 

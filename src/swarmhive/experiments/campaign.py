@@ -144,9 +144,11 @@ def load_finished(out_dir: Path) -> list[dict]:
     return finished
 
 
-def _append(out_dir: Path, record: dict) -> None:
+def append_trial(out_dir: Path, record: dict) -> None:
+    """One finished trial onto `trials.jsonl`, flushed and synced."""
     with open(out_dir / TRIALS_FILE, "a") as stream:
-        stream.write(json.dumps(_public(record), allow_nan=False, default=_json_default) + "\n")
+        stream.write(json.dumps(public_record(record), allow_nan=False,
+                                default=_json_default) + "\n")
         stream.flush()
         os.fsync(stream.fileno())
 
@@ -157,7 +159,9 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def _public(record: dict) -> dict:
+def public_record(record: dict) -> dict:
+    """The record as written: private keys (`_...`) left out, a separation never measured
+    (NaN) as -1."""
     clean = {k: v for k, v in record.items() if not k.startswith("_")}
     if isinstance(clean.get("min_separation_m"), float) and not np.isfinite(
             clean["min_separation_m"]):
@@ -286,8 +290,8 @@ def run_campaign(scenario: Scenario, methods: list[str], speeds: list[float], tr
     def on_done(record: dict) -> None:
         if "_trajectory" in record:
             trajectories_by_key[job_key(record)] = record["_trajectory"]
-        _append(out_dir, record)
-        results.append(_public(record))
+        append_trial(out_dir, record)
+        results.append(public_record(record))
         if on_progress is not None:
             on_progress(record, len(results), len(jobs))
 

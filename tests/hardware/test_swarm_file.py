@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from swarmhive.hardware.swarm_file import SwarmFileError, load_swarm_file, parse_swarm
 
@@ -121,3 +122,42 @@ def test_firmware_params_merge_all_then_robot_type_then_robot(tmp_path):
 def test_bad_firmware_params_are_one_line_naming_the_key(tmp_path, edit, message):
     error, _ = _refusal(tmp_path, PARAMS.replace(*edit))
     assert message in error
+
+
+PLATFORM = GOOD + """
+platform:
+  rigid_body: robot
+  pad_offset_m: [0.1, 0.0, 0.7]
+  yaw_offset_rad: 0.25
+"""
+
+
+def test_the_platform_body_is_optional_and_read_with_its_offsets(tmp_path):
+    assert parse_swarm(yaml.safe_load(GOOD)).platform is None
+    path = tmp_path / "crazyflies.yaml"
+    path.write_text(PLATFORM)
+    platform = load_swarm_file(path).platform
+    assert platform is not None
+    assert (platform.rigid_body, platform.pad_offset_m, platform.yaw_offset_rad) == (
+        "robot", (0.1, 0.0, 0.7), 0.25)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (("rigid_body: robot", "rigid_body: cf2_markers"),
+     "platform.rigid_body: 'cf2_markers' is also a drone's rigid body"),
+    (("rigid_body: robot", "rigid_body: leader"), "platform.rigid_body: 'leader' is also"),
+    (("rigid_body: robot", "rigid_bdy: robot"), "platform: unknown key 'rigid_bdy'"),
+    (("  rigid_body: robot\n", ""), "platform.rigid_body: must name the robot's rigid body"),
+    (("[0.1, 0.0, 0.7]", "[0.1, 0.7]"), "platform.pad_offset_m: must be three numbers"),
+    (("[0.1, 0.0, 0.7]", "[0.1, .nan, 0.7]"), "platform.pad_offset_m: must be finite"),
+    (("yaw_offset_rad: 0.25", "yaw_offset_rad: ninety"), "platform.yaw_offset_rad: must be a"),
+    (("yaw_offset_rad: 0.25", "yaw_offset_rad: 90"), "platform.yaw_offset_rad: must be within"),
+])
+def test_a_bad_platform_section_is_one_line_naming_the_field(tmp_path, edit, message):
+    error, path = _refusal(tmp_path, PLATFORM.replace(*edit))
+    assert message in error and path in error
+
+
+def test_a_platform_that_is_not_a_mapping_is_refused(tmp_path):
+    error, _ = _refusal(tmp_path, GOOD + "platform: robot\n")
+    assert "platform: must be a mapping" in error

@@ -186,6 +186,7 @@ def test_the_ground_stations_inputs_are_the_same_with_or_without_the_platform_bo
     assert poses_with.body_names == poses_without.body_names == NAMES
     assert len(without) == len(with_body) == len(frames)
     for (p0, q0, v0), (p1, q1, v1), (p, q) in zip(without, with_body, frames, strict=True):
+        np.testing.assert_allclose(q1, q[:3])
         assert p1.shape == (3, 3) and q1.shape == (3, 4)  # the drones only
         np.testing.assert_array_equal(p0, p1)
         np.testing.assert_array_equal(q0, q1)

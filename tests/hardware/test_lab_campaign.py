@@ -1,0 +1,142 @@
+"""`swarmhive campaign --backend cflib`: Table I in the lab, flown against the software-in-the-
+loop world (its own processes, motion capture over ZeroMQ, the camera node) through cflib."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("cflib")
+pytest.importorskip("zmq")
+
+from swarmhive.cli import main  # noqa: E402
+from swarmhive.config import load_scenario  # noqa: E402
+from swarmhive.experiments.campaign import (
+    plan_jobs,  # noqa: E402
+    scenario_for_speed,  # noqa: E402
+)
+from swarmhive.experiments.lab_campaign import (  # noqa: E402
+    LabCampaignRequest,
+    lab_order,
+    run_lab_campaign,
+)
+from swarmhive.sitl import SitlProcesses  # noqa: E402
+from tests.hardware.conftest import free_base_port, time_bound  # noqa: E402
+
+START = np.array([[-2.5, 0.0, 0.0], [-2.5, 0.4, 0.0], [-2.5, -0.4, 0.0]])  # m
+SPEED = 0.3  # m/s: the robot circles (2 m radius), so the platform frame turns under the pad
+# The scorer's touchdown point against the world's: both drone and pad from the same frames,
+# 1 mm of noise each, medians over 0.3 s.
+AGREE_M = 0.005
+
+
+@pytest.fixture
+def time_limit():
+    """Two interpreters started, two missions and the flight back between them."""
+    with time_bound(150.0):
+        yield
+
+
+def _at_rest(sitl: SitlProcesses) -> dict:
+    deadline = time.monotonic() + 1.5  # cut drones drop the last centimetres
+    while True:
+        truth = sitl.report()
+        if all(s == "LANDED_PAD" for s in truth["status"]) or time.monotonic() > deadline:
+            return truth
+        time.sleep(0.05)
+
+
+@pytest.mark.slow
+def test_a_two_trial_lab_campaign_scores_landings_as_the_world_saw_them(tmp_path):
+    scenario = load_scenario("circle")
+    world = scenario_for_speed(scenario, SPEED)  # the robot the operator set going
+    out = tmp_path / "lab"
+    with SitlProcesses(world, seed=3, start_positions=START, base_port=free_base_port(3)) as sitl:
+        swarm_file = tmp_path / "crazyflies.yaml"
+        swarm_file.write_text(yaml.safe_dump(sitl.crazyflies_document()))
+        paused, truths = [], []
+        request = LabCampaignRequest(scenario, ["paper"], [SPEED], 2, 0, out, swarm_file,
+                                     f"zmq:{sitl.mocap_address}", sitl.camera_address)
+        document = run_lab_campaign(
+            request, quiet=True, pause=lambda job, n, total: paused.append((n, total)),
+            on_trial=lambda record, n, total: truths.append(_at_rest(sitl)))
+        assert sitl.report()["server_error"] is None
+    assert paused == [(1, 2), (2, 2)], "the operator's pause before each trial"
+    results = json.loads((out / "results.json").read_text())
+    assert results["config"]["backend"] == "cflib" and results["config"]["trials"] == 2
+    assert results["summary"] == document["summary"]
+    assert len((out / "trials.jsonl").read_text().splitlines()) == 2
+    table = (out / "table.md").read_text()
+    assert "### Method `paper`" in table and "| trials | 2 |" in table
+    compared = 0
+    for trial, truth in zip(results["trials"], truths, strict=True):
+        context = {"outcome": trial["outcome"], "overruns": trial["tick_overruns"],
+                   "world": truth["status"], "safety": trial["safety_events"]}
+        measured = trial["platform_tracked"]["measured_speed_mps"]
+        assert measured == pytest.approx(SPEED, rel=0.1), context  # what the robot drove
+        for drone, status, world_xy in zip(trial["drones"], truth["status"],
+                                           truth["touchdown_xy"], strict=True):
+            assert drone["landed"] == (status == "LANDED_PAD"), (drone["name"], context)
+            if drone["landed"]:
+                assert np.isfinite(drone["landing_error_m"])
+                np.testing.assert_allclose(drone["touchdown_xy"], world_xy, atol=AGREE_M)
+                compared += 1
+        assert trial["success"] == (trial["outcome"] == "landed" and all(
+            d["landing_error_m"] <= 0.15 for d in trial["drones"]))
+    # A loaded machine can make a real-time trial abort; one must land to be compared.
+    assert compared >= 3, [t["outcome"] for t in results["trials"]]
+    rows = {r["drone"]: r for r in results["summary"]}
+    assert rows["mean"]["rmse_cm"] is not None and np.isfinite(rows["mean"]["rmse_cm"])
+
+
+def test_the_lab_flies_each_speed_once_and_every_method_side_by_side():
+    jobs = lab_order(plan_jobs(["paper", "predictive"], [0.0, 0.5], 2, 7), [0.0, 0.5])
+    assert [(j.speed_mps, j.index, j.method) for j in jobs] == [
+        (0.0, 0, "paper"), (0.0, 0, "predictive"), (0.0, 1, "paper"), (0.0, 1, "predictive"),
+        (0.5, 0, "paper"), (0.5, 0, "predictive"), (0.5, 1, "paper"), (0.5, 1, "predictive")]
+    assert len({j.key for j in jobs}) == 8
+
+
+def _swarm_file(folder, platform: bool = True):
+    document = {"robots": {
+        name: {"uri": f"udp://127.0.0.1:{1 + k}", "type": "crazyflie21", "role": role,
+               "initial_position": [0.0, 0.3 * k, 0.0]}
+        for k, (name, role) in enumerate([("leader", "leader"), ("follower_2L", "follower"),
+                                          ("follower_3R", "follower")])},
+        "robot_types": {"crazyflie21": {"vehicle": "crazyflie21"}}}
+    if platform:
+        document["platform"] = {"rigid_body": "robot"}
+    path = folder / "swarm.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+@pytest.mark.parametrize(("args", "field"), [
+    (["--dask", "local"], "--dask"),
+    (["--workers", "2"], "--workers"),
+    (["--faults", "mocap"], "--faults"),
+    (["--pause-s", "-1"], "--pause-s"),
+    (["--pause-s", "nan"], "--pause-s"),
+    (["--no-crazyflies"], "--crazyflies"),
+    (["--no-mocap"], "--mocap"),
+    (["--no-platform"], "--crazyflies: "),
+    (["--backend", "sim"], "--crazyflies: only with --backend cflib"),
+])
+def test_bad_lab_campaign_arguments_exit_2_with_one_line(tmp_path, capsys, args, field):
+    out = tmp_path / "lab"
+    swarm = _swarm_file(tmp_path, platform="--no-platform" not in args)
+    command = ["campaign", "--out", str(out), "--backend", "cflib", "--trials", "1",
+               "--speeds", "0"]
+    if "--no-crazyflies" not in args:
+        command += ["--crazyflies", str(swarm)]
+    if "--no-mocap" not in args:
+        command += ["--mocap", "zmq:tcp://127.0.0.1:9"]
+    command += [a for a in args if not a.startswith("--no-")]
+    assert main(command) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and field in err, err
+    assert not out.exists()

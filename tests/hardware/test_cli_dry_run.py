@@ -66,6 +66,24 @@ def test_dry_run_fails_naming_the_missing_rigid_body_and_camera(sitl, tmp_path):
     assert "\n" not in message
 
 
+def test_dry_run_checks_the_robots_rigid_body_when_the_swarm_file_declares_it(sitl, tmp_path):
+    scenario = load_scenario()
+    names = [d.name for d in scenario.drones]
+    swarm = _swarm_file(sitl, tmp_path, platform={"rigid_body": "robot"})
+    camera = CameraHeartbeats()
+    try:
+        seen = fly_hardware(scenario, "paper", tmp_path / "seen", swarm,
+                            _mock_bodies([*names, "robot"], [*START, (1.0, 0.0, 0.0)]),
+                            camera.address, True, quiet=True)
+        with pytest.raises(HardwareInputError) as err:
+            fly_hardware(scenario, "paper", tmp_path / "unseen", swarm,
+                         _mock_bodies(names, START), camera.address, True, quiet=True)
+    finally:
+        camera.close()
+    assert "[ok] platform robot: " in "\n".join(seen["dry_run"]), seen["dry_run"]
+    assert "platform robot: 0 frames of rigid body 'robot'" in str(err.value)
+
+
 def test_firmware_params_reach_each_drones_param_table_over_cflib(sitl, tmp_path):
     """crazyswarm2's all.firmware_params, overridden per robot, written at connect and read
     back from each drone over cflib's param port."""

@@ -4,8 +4,13 @@ loop world (its own processes, motion capture over ZeroMQ, the camera node) thro
 from __future__ import annotations
 
 import json
+import os
+import signal
+import threading
 import time
+from importlib import resources
 
+import jsonschema
 import numpy as np
 import pytest
 import yaml
@@ -15,15 +20,13 @@ pytest.importorskip("zmq")
 
 from swarmhive.cli import main  # noqa: E402
 from swarmhive.config import load_scenario  # noqa: E402
-from swarmhive.experiments.campaign import (
-    plan_jobs,  # noqa: E402
-    scenario_for_speed,  # noqa: E402
-)
+from swarmhive.experiments.campaign import plan_jobs, scenario_for_speed  # noqa: E402
 from swarmhive.experiments.lab_campaign import (  # noqa: E402
     LabCampaignRequest,
     lab_order,
     run_lab_campaign,
 )
+from swarmhive.experiments.report_folder import Interrupted  # noqa: E402
 from swarmhive.sitl import SitlProcesses  # noqa: E402
 from tests.hardware.conftest import free_base_port, time_bound  # noqa: E402
 
@@ -36,44 +39,60 @@ AGREE_M = 0.005
 
 @pytest.fixture
 def time_limit():
-    """Two interpreters started, two missions and the flight back between them."""
-    with time_bound(150.0):
+    """Two interpreters started, three missions and the flights back between them."""
+    with time_bound(180.0):
         yield
 
 
-def _at_rest(sitl: SitlProcesses) -> dict:
+def _at_rest(sitl: SitlProcesses, where: str = "LANDED_PAD") -> dict:
     deadline = time.monotonic() + 1.5  # cut drones drop the last centimetres
     while True:
         truth = sitl.report()
-        if all(s == "LANDED_PAD" for s in truth["status"]) or time.monotonic() > deadline:
+        if all(s == where for s in truth["status"]) or time.monotonic() > deadline:
             return truth
         time.sleep(0.05)
 
 
 @pytest.mark.slow
-def test_a_two_trial_lab_campaign_scores_landings_as_the_world_saw_them(tmp_path):
+def test_a_lab_campaign_scores_landings_as_the_world_saw_them_and_keeps_them_on_ctrl_c(
+        tmp_path):
+    """Three trials planned: two fly and land; Ctrl-C three seconds into the third lands the
+    swarm, drops that trial and writes the report of the two."""
     scenario = load_scenario("circle")
     world = scenario_for_speed(scenario, SPEED)  # the robot the operator set going
     out = tmp_path / "lab"
+    paused, truths = [], []
+
+    def pause(job, number, total):
+        paused.append((number, total))
+        if number == 3:  # the operator's Ctrl-C, in flight
+            threading.Timer(3.0, os.kill, (os.getpid(), signal.SIGINT)).start()
+
     with SitlProcesses(world, seed=3, start_positions=START, base_port=free_base_port(3)) as sitl:
         swarm_file = tmp_path / "crazyflies.yaml"
         swarm_file.write_text(yaml.safe_dump(sitl.crazyflies_document()))
-        paused, truths = [], []
-        request = LabCampaignRequest(scenario, ["paper"], [SPEED], 2, 0, out, swarm_file,
+        request = LabCampaignRequest(scenario, ["paper"], [SPEED], 3, 0, out, swarm_file,
                                      f"zmq:{sitl.mocap_address}", sitl.camera_address)
-        document = run_lab_campaign(
-            request, quiet=True, pause=lambda job, n, total: paused.append((n, total)),
-            on_trial=lambda record, n, total: truths.append(_at_rest(sitl)))
-        assert sitl.report()["server_error"] is None
-    assert paused == [(1, 2), (2, 2)], "the operator's pause before each trial"
+        with pytest.raises(Interrupted, match="2 of 3 trials kept"):
+            run_lab_campaign(request, quiet=True, pause=pause,
+                             on_trial=lambda record, n, total: truths.append(_at_rest(sitl)))
+        after = _at_rest(sitl, "LANDED_FLOOR")
+    assert paused == [(1, 3), (2, 3), (3, 3)], "the operator's pause before each trial"
+    assert after["server_error"] is None
+    # Ctrl-C landed the swarm where it was (on the floor), motors stopped, not locked
+    assert after["status"] == ["LANDED_FLOOR"] * 3, after["status"]
+    assert not any(after["locked"]) and not any(after["flying"])
     results = json.loads((out / "results.json").read_text())
-    assert results["config"]["backend"] == "cflib" and results["config"]["trials"] == 2
-    assert results["summary"] == document["summary"]
+    assert results["config"]["backend"] == "cflib" and results["config"]["trials"] == 3
+    assert len(results["trials"]) == 2 and len(truths) == 2
     assert len((out / "trials.jsonl").read_text().splitlines()) == 2
     table = (out / "table.md").read_text()
     assert "### Method `paper`" in table and "| trials | 2 |" in table
+    schema = json.loads(resources.files("swarmhive.schemas").joinpath("trial.schema.json")
+                        .read_text())
     compared = 0
     for trial, truth in zip(results["trials"], truths, strict=True):
+        jsonschema.validate(trial, schema)
         context = {"outcome": trial["outcome"], "overruns": trial["tick_overruns"],
                    "world": truth["status"], "safety": trial["safety_events"]}
         measured = trial["platform_tracked"]["measured_speed_mps"]

@@ -173,8 +173,6 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
     backend, scorer = connect_lab(request.scenario, request.crazyflies, request.mocap,
                                   request.camera)
     assert scorer is not None  # check_lab_swarm: the platform is declared
-    clear_report(request.out)
-    request.out.mkdir(parents=True, exist_ok=True)
     results: list[dict] = []
     stopped: str | None = None
     interrupted = False
@@ -205,6 +203,9 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
                 interrupted = True  # the operator stopped it: not a trial of the campaign
                 break
             record["trial_index"] = job.index
+            if not results:  # the folder is made (an older report cleared) by a first trial
+                clear_report(request.out)
+                request.out.mkdir(parents=True, exist_ok=True)
             append_trial(request.out, record)
             results.append(public_record(record))
             if not quiet:
@@ -218,6 +219,11 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
             backend.close()
         finally:
             scorer.close()
+    if not results:
+        if interrupted:
+            raise Interrupted("interrupted: the drones landed; no trial finished, nothing "
+                              "written")
+        raise LabStopped(f"campaign stopped {stopped}; no trial finished, nothing written")
     order = {job.key: n for n, job in enumerate(planned)}
     results.sort(key=lambda r: order.get(job_key(r), len(order)))
     document = {"config": request.config(), "trials": results,

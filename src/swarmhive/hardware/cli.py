@@ -58,7 +58,7 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
     out.mkdir(parents=True, exist_ok=True)
     if dry_run_only:
         try:
-            report = dry_run(backend)
+            report = dry_run(backend, scorer=scorer)
         finally:
             backend.close()
             if scorer is not None:

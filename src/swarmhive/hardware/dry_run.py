@@ -3,7 +3,8 @@
 Checks, each one line in the report: every radio link answers and streams its log; every
 battery (pm.vbat, V) is above its `voltage_warning` from the swarm file; every drone's rigid
 body is in the motion-capture frames; the leader's camera stream is alive (any message,
-detection or heartbeat). Nothing is armed and no setpoint is sent.
+detection or heartbeat); with the swarm file's `platform:`, the robot's rigid body is in the
+scorer's frames. Nothing is armed and no setpoint is sent.
 """
 
 from __future__ import annotations
@@ -36,17 +37,20 @@ class DryRunReport:
         return "\n".join(c.line() for c in self.checks)
 
 
-def dry_run(backend, wait_s: float = 2.0) -> DryRunReport:
-    """Watch `backend` (a connected CflibBackend, not flying) for `wait_s` and report."""
+def dry_run(backend, wait_s: float = 2.0, scorer=None) -> DryRunReport:
+    """Watch `backend` (a connected CflibBackend, not flying) for `wait_s` and report;
+    `scorer` (hardware.platform_scoring.PlatformScorer): also the robot's body."""
     assert not backend.safety.flying, "dry run on a flying swarm"
     deadline = time.monotonic() + wait_s
     valid_seen = np.zeros(len(backend.links), dtype=bool)
-    frames = 0
+    frames = platform_frames = 0
     while time.monotonic() < deadline:
         obs = backend.advance(backend.now() + 0.05)
         for frame in obs.mocap:
             frames += 1
             valid_seen |= frame.valid
+        if scorer is not None:
+            platform_frames += sum(bool(f.valid[-1]) for f in scorer.poses.poll())
     checks = []
     link_ok = backend.link_ok()
     for link, ok in zip(backend.links, link_ok, strict=True):
@@ -66,6 +70,11 @@ def dry_run(backend, wait_s: float = 2.0) -> DryRunReport:
                             f"{frames} frames in {wait_s:.1f} s"
                             + (f"; rigid bodies not seen: {', '.join(missing)}" if missing else
                                "; every rigid body seen")))
+    if scorer is not None:
+        body = scorer.body.rigid_body
+        checks.append(Check(f"platform {body}", platform_frames > 0,
+                            f"{platform_frames} frames of rigid body {body!r} in {wait_s:.1f} s"
+                            + ("" if platform_frames else " (is the robot tracked?)")))
     receiver = backend.detections
     if receiver is None:
         checks.append(Check("leader camera", False, "no camera stream configured"))

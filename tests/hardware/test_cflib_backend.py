@@ -267,3 +267,30 @@ def test_a_battery_under_voltage_critical_for_the_hold_time_is_reported_flat(sit
         assert not obs.battery_critical.any()
     finally:
         backend.close()
+
+
+def test_fly_to_start_layers_the_drones_so_mirrored_paths_back_do_not_collide(sitl):
+    """The followers rest mirrored (as on a pad the robot turned round while they rode it):
+    their straight paths back cross. Flown at one height they would meet head on."""
+    from swarmhive.hardware.cflib_backend import transit_heights
+
+    document = sitl.crazyflies_document()
+    robots = document["robots"]
+    robots["follower_2L"]["initial_position"], robots["follower_3R"]["initial_position"] = (
+        robots["follower_3R"]["initial_position"], robots["follower_2L"]["initial_position"])
+    swarm = parse_swarm(document)
+    backend = CflibBackend(swarm, sitl.pose_source(), None,
+                           replace(swarm.safety, land_speed_mps=0.5), install_sigint=False,
+                           t0_monotonic=sitl.clock_origin_monotonic)
+    try:
+        backend.prepare(timeout_s=5.0)
+        backend.fly_to_start()
+    finally:
+        backend.close()
+    assert sitl.world.collisions == [], sitl.world.collisions
+    np.testing.assert_allclose(sitl.world.positions[:, :2], backend.starts[:, :2], atol=0.15)
+    layers = transit_heights(1.1, 3, 0.25, 2.4)
+    np.testing.assert_allclose(layers, [1.1, 1.35, 1.6])
+    squeezed = transit_heights(1.1, 11, 0.25, 2.4)  # ten layers would reach 3.6 m
+    assert squeezed[0] == 1.1 and squeezed[-1] == pytest.approx(2.4)
+    assert np.all(np.diff(squeezed) == pytest.approx(0.13))

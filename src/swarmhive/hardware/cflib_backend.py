@@ -51,6 +51,17 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 
+_CEILING_MARGIN_M = 0.1  # fly_to_start's highest layer stays this far under the fence's top
+
+
+def transit_heights(lowest_m: float, n: int, layer_m: float, ceiling_m: float) -> np.ndarray:
+    """(n,) m: the heights `fly_to_start` flies each drone back at, `layer_m` apart from
+    `lowest_m` up, the layers squeezed (never under `lowest_m`) to stay below `ceiling_m`."""
+    if n > 1 and lowest_m + layer_m * (n - 1) > ceiling_m:
+        layer_m = max(0.0, ceiling_m - lowest_m) / (n - 1)
+    return lowest_m + layer_m * np.arange(n)
+
+
 class SafetyStop(BackendStop):
     """Every drone is down after a safety landing or cut; `reason` says what triggered it."""
 
@@ -167,14 +178,16 @@ class CflibBackend:
                 "link_drops": drops}
 
     def fly_to_start(self, height_m: float = 0.4, speed_mps: float = 0.5,
-                     tolerance_m: float = 0.15) -> None:
+                     tolerance_m: float = 0.15, layer_m: float = 0.25) -> None:
         """Fly every drone from where it rests back to its swarm file's `initial_position`
-        and land it there, with the onboard high-level commander: straight up `height_m` above
-        the highest of its rest and start points, level at `speed_mps`, down at the landing
-        speed, motors stopped. What a lab does between two trials when nobody carries the
-        swarm back. The safety watchdogs run throughout; one that fires lands the swarm where
-        it is and raises SafetyStop. LinkError if a drone ends farther than `tolerance_m` from
-        its start (or is not seen)."""
+        and land it there, with the onboard high-level commander: straight up to `height_m`
+        above the highest of the rest and start points, each drone `layer_m` above the one
+        before it (a robot that turned while they rode it leaves them mirrored, and their
+        straight paths back would cross), level at `speed_mps`, down at the landing speed,
+        motors stopped. What a lab does between two trials when nobody carries the swarm
+        back. The safety watchdogs run throughout; one that fires lands the swarm where it is
+        and raises SafetyStop. LinkError if a drone ends farther than `tolerance_m` from its
+        start (or is not seen)."""
         resting = self.resting_positions()
         if not np.all(np.isfinite(resting)):
             raise LinkError("fly_to_start: not every drone is seen by motion capture")
@@ -184,18 +197,20 @@ class CflibBackend:
         self.ground_z = self.starts[:, 2].copy()  # a safety landing on the way: to the floor
         with self._lock:
             self.safety.start_flight(self.now())
-        transit_z = float(max(resting[:, 2].max(), self.starts[:, 2].max()) + height_m)
+        transit_z = transit_heights(float(max(resting[:, 2].max(), self.starts[:, 2].max())
+                                          + height_m), len(self.links), layer_m,
+                                    self.limits.fence_max_m[2] - _CEILING_MARGIN_M)
         yaws = self._yaws()
-        rise = max(1.0, (transit_z - float(resting[:, 2].min())) / speed_mps)
-        for link, yaw in zip(self.links, yaws, strict=True):
-            link.takeoff(transit_z, rise, float(yaw))
+        rise = max(1.0, float((transit_z - resting[:, 2]).max()) / speed_mps)
+        for link, z, yaw in zip(self.links, transit_z, yaws, strict=True):
+            link.takeoff(float(z), rise, float(yaw))
         self._fly_for(rise + 0.3)
         travel = max(1.0, float(np.linalg.norm(self.starts[:, :2] - resting[:, :2], axis=1)
                                 .max()) / speed_mps)
-        for link, start, yaw in zip(self.links, self.starts, yaws, strict=True):
-            link.go_to([start[0], start[1], transit_z], float(yaw), travel)
+        for link, start, z, yaw in zip(self.links, self.starts, transit_z, yaws, strict=True):
+            link.go_to([start[0], start[1], float(z)], float(yaw), travel)
         self._fly_for(travel + 0.3)
-        descent = max(1.0, (transit_z - float(self.starts[:, 2].min()))
+        descent = max(1.0, float((transit_z - self.starts[:, 2]).max())
                       / self.limits.land_speed_mps)
         for link, start in zip(self.links, self.starts, strict=True):
             link.land(float(start[2]), descent)

@@ -229,7 +229,6 @@ class _WorldPublisher:
             except zmq.Again:
                 pass
 
-
     def _robot_body(self, t_capture: float) -> tuple[np.ndarray, np.ndarray]:
         """The robot body's measured pose at `t_capture` (sim s): the platform's true pose
         less the pad offset, with the drones' position and attitude noise (MocapSpec)."""

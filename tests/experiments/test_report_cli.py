@@ -31,6 +31,18 @@ def test_report_prints_each_campaigns_table_and_its_command(tmp_path, capsys):
     assert out.read_text().startswith("## `paper`")
 
 
+def test_a_lab_campaigns_command_says_it_flew_in_the_lab(tmp_path, capsys):
+    _results(tmp_path / "lab", "paper", [0.5], 6.0)
+    path = tmp_path / "lab" / "results.json"
+    document = json.loads(path.read_text())
+    document["config"].update(backend="cflib", crazyflies="lab.yaml", mocap="vicon:10.0.0.5",
+                              camera="tcp://pi:5556")
+    path.write_text(json.dumps(document))
+    assert main(["report", str(tmp_path / "lab")]) == 0
+    assert ("--seed 100 --backend cflib --crazyflies lab.yaml --mocap vicon:10.0.0.5 "
+            "--camera tcp://pi:5556") in capsys.readouterr().out
+
+
 def test_report_on_a_folder_without_results_is_one_line_exit_2(tmp_path, capsys):
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err

@@ -120,10 +120,14 @@ def _read_results(folder: Path) -> dict:
 
 def _command(config: dict) -> str:
     speeds = ",".join(f"{v:g}" for v in config["speeds"])
+    lab = ""
+    if config.get("backend") == "cflib":  # a lab campaign (experiments.lab_campaign)
+        lab = (f" --backend cflib --crazyflies {config['crazyflies']} --mocap {config['mocap']}"
+               + (f" --camera {config['camera']}" if config.get("camera") else ""))
     return (f"swarmhive campaign --scenario {config['scenario']} --speeds {speeds} "
             f"--methods {','.join(config['methods'])} --trials {config['trials']} "
             f"--seed {config['seed']}"
-            + (f" --faults {config['faults']}" if config.get("faults") else ""))
+            + (f" --faults {config['faults']}" if config.get("faults") else "") + lab)
 
 
 def results_markdown(folders: list[Path]) -> str:

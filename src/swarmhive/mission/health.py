@@ -37,6 +37,7 @@ Every threshold is a field of `config.HealthSpec`, in the ground station's confi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,6 +46,9 @@ from swarmhive.config import HealthSpec, PlatformPrior
 from swarmhive.geometry import wrap_angle
 from swarmhive.mission.awake_clock import AwakeClock
 from swarmhive.mission.interface import MocapFrame, Mode, SwarmCommand
+
+# Up to this many drones `screen` works on plain floats (ten: the swarm10 scenario).
+SMALL_SCREEN = 10
 
 
 @dataclass
@@ -91,6 +95,12 @@ class SwarmHealth:
         """The frame with implausible samples (jumps, frozen poses) marked invalid. `flown`
         (N,) bool: the drones still flown (motors on); only their samples must follow their
         velocity (a touchdown's slide on the pad moves a cut drone a few cm at once)."""
+        if self.n <= SMALL_SCREEN:
+            return self._screen_floats(frame, flown)
+        return self._screen_arrays(frame, flown)
+
+    def _screen_arrays(self, frame: MocapFrame, flown: np.ndarray | None) -> MocapFrame:
+        """screen, vectorised over the swarm."""
         valid = frame.valid.copy()
         p = frame.positions
         dt = frame.t_capture - self._accepted_t
@@ -131,6 +141,70 @@ class SwarmHealth:
         if not bad.any():
             return frame
         return MocapFrame(frame.t_capture, frame.positions, frame.quaternions, valid)
+
+    def _screen_floats(self, frame: MocapFrame, flown: np.ndarray | None) -> MocapFrame:
+        """_screen_arrays drone by drone on plain floats, for the few drones where numpy's
+        cost per call is most of the work: the same operations in the same order (norms
+        summed as numpy's row reductions sum them), so the same numbers and states."""
+        spec = self.spec
+        t = frame.t_capture
+        positions = np.asarray(frame.positions, dtype=float).tolist()
+        valid = np.asarray(frame.valid, dtype=bool).tolist()
+        accepted_p = self._accepted_p.tolist()
+        accepted_t = self._accepted_t.tolist()
+        accepted_v = self._accepted_v.tolist()
+        repeats = self._repeats.tolist()
+        steered = [True] * self.n if flown is None else np.asarray(flown, bool).tolist()
+        setpoints = None if self._setpoints is None else self._setpoints.tolist()
+        gap = 1e-6 if spec.mocap_position_noise_m > 0 else spec.frozen_setpoint_gap_m
+        jump_limit_speed, margin = spec.max_plausible_speed_mps, spec.jump_margin_m
+        half_accel = 0.5 * spec.max_plausible_accel_mps2
+        rejected = 0
+        for i, p in enumerate(positions):
+            dt = t - accepted_t[i]
+            a = accepted_p[i]
+            seen = math.isfinite(a[0])
+            last = a if seen else p
+            d = [p[k] - last[k] for k in range(3)]
+            jump = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            jumped = seen and jump > jump_limit_speed * dt + margin
+            span = dt if math.isfinite(dt) else 0.0
+            v = accepted_v[i]
+            c0, c1 = p[0] - (last[0] + v[0] * span), p[1] - (last[1] + v[1] * span)
+            off_course = math.sqrt(c0 * c0 + c1 * c1)
+            jumped = jumped or (seen and steered[i]
+                                and off_course > half_accel * (span * span) + margin)
+            same = seen and p[0] == a[0] and p[1] == a[1] and p[2] == a[2]
+            repeats[i] = repeats[i] + 1 if valid[i] and same else 0
+            frozen = repeats[i] >= spec.frozen_frames
+            if setpoints is None:
+                frozen = False
+            elif frozen:
+                s = [setpoints[i][k] - p[k] for k in range(3)]
+                frozen = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) > gap
+            bad = valid[i] and (jumped or frozen)
+            if valid[i] and jumped:
+                self._jumped[i] = True
+            if valid[i] and frozen:
+                self._frozen[i] = True
+            if bad:
+                rejected += 1
+                valid[i] = False
+            if valid[i] and seen and span > 0:
+                smoothing = spec.velocity_smoothing
+                accepted_v[i] = [v[k] + smoothing * ((p[k] - a[k]) / span - v[k])
+                                 for k in range(3)]
+            if valid[i]:
+                accepted_p[i], accepted_t[i] = p, t
+        self._repeats = np.array(repeats, dtype=self._repeats.dtype)
+        self._accepted_p = np.array(accepted_p, dtype=float).reshape(self.n, 3)
+        self._accepted_t = np.array(accepted_t, dtype=float)
+        self._accepted_v = np.array(accepted_v, dtype=float).reshape(self.n, 3)
+        self.mocap_rejected += rejected
+        if not rejected:
+            return frame
+        return MocapFrame(frame.t_capture, frame.positions, frame.quaternions,
+                          np.array(valid, dtype=bool))
 
     def update(self, t: float, last_seen: np.ndarray, positions: np.ndarray,
                link_ok: np.ndarray | None, watch: np.ndarray,

@@ -167,3 +167,80 @@ def test_small_field_is_the_numpy_field_over_many_close_pairs():
             apf.SMALL_PAIR_LIMIT = limit
         for a, b in zip(small[:3], dense[:3], strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+PLANNER_STATE = ("_model", "_velocity", "_previous_force", "_reversals", "_oscillating",
+                 "_stalled_s", "_escape_left_s", "_escape_side", "_escaped_before")
+
+
+@st.composite
+def stalling_flights(draw):
+    """Drone 0's goal straight behind a landed blocker (the field's local minimum: the
+    escape's push; stiff enough at 3 m to oscillate), the other drones scattered with moving
+    goals (feed-forward) or landed, the floor or none."""
+    n = draw(st.integers(2, apf.SMALL_PAIR_LIMIT))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    start = np.vstack([[0.0, 0.0, 1.0], [0.5, 0.0, 1.0],
+                       rng.uniform(-2.0, 2.0, (n - 2, 3)) + [0.0, 3.0, 1.0]])
+    goals = np.vstack([[draw(st.sampled_from([1.2, 3.0])), 0.0, 1.0], start[1],
+                       rng.uniform(-2.0, 2.0, (n - 2, 3)) + [0.0, 3.0, 1.0]])
+    goal_v = rng.normal(0.0, 0.3, (n, 3)) if draw(st.booleans()) else None
+    if goal_v is not None:
+        goal_v[:2] = 0.0
+    active = np.concatenate([[True, False], rng.random(n - 2) < 0.85])
+    from swarmhive.config import PlannerSpec
+
+    spec = PlannerSpec(escape_gain=draw(st.sampled_from([0.0, 2.0])),
+                       response_time_s=draw(st.sampled_from([0.0, 0.3])))
+    return start, goals, goal_v, active, spec, draw(st.booleans())
+
+
+def _fly_stalling(flight, small: bool, ticks: int = 150):
+    start, goals, goal_v, active, spec, floor = flight
+    saved = apf.SMALL_PAIR_LIMIT
+    if not small:
+        apf.SMALL_PAIR_LIMIT = 0
+    try:
+        planner = apf.ApfPlanner(spec, np.full(len(start), 0.07))
+        state, ticks_out = start.copy(), []
+        for _ in range(ticks):
+            out = planner.step(state, goals, 0.02, goal_velocities=goal_v, active=active,
+                               floor_z=0.99 if floor else None)
+            ticks_out.append((out, {name: getattr(planner, name).copy()
+                                    for name in PLANNER_STATE}))
+            state = state + 0.9 * out.velocity * 0.02
+        return ticks_out
+    finally:
+        apf.SMALL_PAIR_LIMIT = saved
+
+
+@settings(max_examples=40, deadline=None)
+@given(stalling_flights())
+def test_small_steer_and_settle_are_numpys_with_escapes_and_oscillation(flight):
+    """ApfPlanner.step's per-agent float path against numpy's, with the planner's whole state
+    bit for bit after every tick; the flights do reach escapes and oscillation."""
+    small, dense = _fly_stalling(flight, True), _fly_stalling(flight, False)
+    for (out_s, state_s), (out_d, state_d) in zip(small, dense, strict=True):
+        for name in ("position", "velocity", "acceleration", "overridden", "oscillating",
+                     "local_minimum"):
+            a, b = getattr(out_s, name), getattr(out_d, name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        for name in PLANNER_STATE:
+            a, b = state_s[name], state_d[name]
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+
+
+def test_stalling_flights_reach_escapes_and_oscillation():
+    """The flights above are not vacuous: behind the blocker drone 0 escapes (1.2 m) and,
+    pulled from 3 m without the escape or a response time, oscillates."""
+    from swarmhive.config import PlannerSpec
+
+    start = np.array([[0.0, 0.0, 1.0], [0.5, 0.0, 1.0]])
+    active = np.array([True, False])
+    for goal_x, spec, flag in ((1.2, PlannerSpec(), "local_minimum"),
+                               (3.0, PlannerSpec(escape_gain=0.0, response_time_s=0.0),
+                                "oscillating")):
+        goals = np.array([[goal_x, 0.0, 1.0], start[1]])
+        outs = [out for out, _ in _fly_stalling((start, goals, None, active, spec, False),
+                                                True)]
+        assert any(getattr(out, flag)[0] for out in outs), flag

@@ -423,37 +423,17 @@ class ApfPlanner:
         _, attraction, repulsion, geometry = _field(
             positions, anchors, radii, spec, anchors, pairs, self.yield_weights
         )
-        force = attraction + repulsion
-        local_minimum = self._update_escape(positions, anchors, feed_forward, active, dt)
-        if spec.escape_gain > 0:
-            push = spec.escape_gain * fm.row_norm(attraction)[:, None]
-            side = (local_minimum * self._escape_side)[:, None]
-            force += side * push * fm.escape_direction(attraction)
-        gain = spec.velocity_gain * np.where(self._update_oscillation(force, active, dt),
-                                             spec.oscillation_damping, 1.0)
-
-        desired = _clip_norm(feed_forward + gain[:, None] * force, spec.max_velocity_mps)
-        velocity = self._velocity + _clip_norm(desired - self._velocity, spec.max_accel_mps2 * dt)
-        floor = None
-        climbed = np.zeros(n, dtype=bool)
-        if floor_z is not None:
-            floor = np.broadcast_to(np.asarray(floor_z, float), (n,))
-            # Below the floor (pushed there by a drone above): climb back, at least at
-            # FLOOR_CLIMB_GAIN x the depth, before the cap sees the velocities.
-            climb = np.minimum(FLOOR_CLIMB_GAIN * (floor - positions[:, 2]), FLOOR_CLIMB_MPS)
-            climbed = active & (climb > 0) & (climb > velocity[:, 2])
-            velocity[:, 2] = np.where(climbed, climb, velocity[:, 2])
-        # The cap must see inactive agents as they move: standing still, or measured (a drone
-        # landed on the moving pad rides it). Their setpoints do not change (zeroed below).
-        velocity[~active] = 0.0
-        if measured_velocities is not None:
-            velocity[~active] = np.asarray(measured_velocities, float).reshape(n, 3)[~active]
-        # The drones chase their modelled points (the position setpoints), which lead them by
-        # up to max_lead: onboard, the velocity each drone aims at is v + kp_pos (point - p).
-        # The cap must limit that velocity, not v alone, or a pair whose points lead them
-        # together closes faster than the cap allowed; its correction is then taken off v.
-        pull = np.where(active[:, None],
-                        spec.tracking_gain_per_s * (self._model + velocity * dt - positions), 0.0)
+        floor = None if floor_z is None else np.broadcast_to(np.asarray(floor_z, float), (n,))
+        measured = (None if measured_velocities is None
+                    else np.asarray(measured_velocities, dtype=float).reshape(n, 3))
+        small = _SmallSwarm.of(n, positions, anchors, feed_forward, measured, floor,
+                               attraction, repulsion, self)
+        if small is not None:
+            velocity, pull, climbed, local_minimum = small.steer(self, active, dt)
+        else:
+            velocity, pull, climbed, local_minimum = self._steer(
+                positions, anchors, feed_forward, active, dt, floor, measured,
+                attraction, repulsion)
         response = spec.response_time_s
         geometry = self._cap_pairs(search, velocity + pull, measured_velocities, geometry,
                                    cutoff, brake)
@@ -470,6 +450,60 @@ class ApfPlanner:
             brake, dt, max_speed=np.inf, response_time_s=response,
             yield_weights=self.yield_weights,
         )
+        if small is not None:
+            velocity, acceleration, overridden = small.settle(self, aimed, uncapped, pull,
+                                                              climbed, active, dt)
+        else:
+            velocity, acceleration, overridden = self._settle(
+                positions, aimed, uncapped, pull, climbed, active, dt, floor)
+        return PlannerOutput(
+            position=self._model.copy(), velocity=velocity.copy(), acceleration=acceleration,
+            oscillating=self._oscillating.copy(), local_minimum=local_minimum,
+            unreachable=unreachable & active, goals=anchors, overridden=overridden,
+        )
+
+    def _steer(self, positions, anchors, feed_forward, active, dt, floor, measured,
+               attraction, repulsion):
+        """The tick's velocities before the braking cap: the field's force (with the escape's
+        push and the oscillation's damping) through the speed and acceleration limits and the
+        floor's climb; inactive agents at rest or as measured. Returns (velocity (N,3), the
+        pull of the modelled points (N,3), climbed (N,), local_minimum (N,))."""
+        spec, n = self.spec, len(self.radii)
+        force = attraction + repulsion
+        local_minimum = self._update_escape(positions, anchors, feed_forward, active, dt)
+        if spec.escape_gain > 0:
+            push = spec.escape_gain * fm.row_norm(attraction)[:, None]
+            side = (local_minimum * self._escape_side)[:, None]
+            force += side * push * fm.escape_direction(attraction)
+        gain = spec.velocity_gain * np.where(self._update_oscillation(force, active, dt),
+                                             spec.oscillation_damping, 1.0)
+
+        desired = _clip_norm(feed_forward + gain[:, None] * force, spec.max_velocity_mps)
+        velocity = self._velocity + _clip_norm(desired - self._velocity, spec.max_accel_mps2 * dt)
+        climbed = np.zeros(n, dtype=bool)
+        if floor is not None:
+            # Below the floor (pushed there by a drone above): climb back, at least at
+            # FLOOR_CLIMB_GAIN x the depth, before the cap sees the velocities.
+            climb = np.minimum(FLOOR_CLIMB_GAIN * (floor - positions[:, 2]), FLOOR_CLIMB_MPS)
+            climbed = active & (climb > 0) & (climb > velocity[:, 2])
+            velocity[:, 2] = np.where(climbed, climb, velocity[:, 2])
+        # The cap must see inactive agents as they move: standing still, or measured (a drone
+        # landed on the moving pad rides it). Their setpoints do not change (zeroed below).
+        velocity[~active] = 0.0
+        if measured is not None:
+            velocity[~active] = measured[~active]
+        # The drones chase their modelled points (the position setpoints), which lead them by
+        # up to max_lead: onboard, the velocity each drone aims at is v + kp_pos (point - p).
+        # The cap must limit that velocity, not v alone, or a pair whose points lead them
+        # together closes faster than the cap allowed; its correction is then taken off v.
+        pull = np.where(active[:, None],
+                        spec.tracking_gain_per_s * (self._model + velocity * dt - positions), 0.0)
+        return velocity, pull, climbed, local_minimum
+
+    def _settle(self, positions, aimed, uncapped, pull, climbed, active, dt, floor):
+        """After the braking cap: the setpoints' velocity (N,3), acceleration (N,3) and the
+        overridden flags (N,); the planner's velocity and modelled points advanced."""
+        spec = self.spec
         # The cap returns the rows it leaves alone bit for bit.
         overridden = active & (climbed | (aimed != uncapped).any(axis=1))
         velocity = _clip_norm(aimed - pull, spec.max_velocity_mps)
@@ -484,11 +518,7 @@ class ApfPlanner:
         model = self._model + velocity * dt
         model = positions + _clip_norm(model - positions, spec.max_lead_m)
         self._model = np.where(active[:, None], model, self._model)
-        return PlannerOutput(
-            position=self._model.copy(), velocity=velocity.copy(), acceleration=acceleration,
-            oscillating=self._oscillating.copy(), local_minimum=local_minimum,
-            unreachable=unreachable & active, goals=anchors, overridden=overridden,
-        )
+        return velocity, acceleration, overridden
 
     def _cap_pairs(self, search: PairSearch, aimed, measured, field_geometry: PairGeometry,
                    field_cutoff: float, brake: float) -> PairGeometry:
@@ -542,3 +572,157 @@ class ApfPlanner:
                              spec.oscillation_flips)
         self._oscillating = active & (self._reversals >= threshold)
         return self._oscillating
+
+
+def _row_norm(x: list[float]) -> float:
+    """fm.row_norm of one row: the same sum order, (x0^2 + x2^2) + x1^2."""
+    return math.sqrt((x[0] * x[0] + x[2] * x[2]) + x[1] * x[1])
+
+
+def _clip_row(x: list[float], limit: float) -> list[float]:
+    """_clip_norm of one row, the same operations."""
+    factor = min(1.0, limit / max(_row_norm(x), 1e-12))
+    return [x[0] * factor, x[1] * factor, x[2] * factor]
+
+
+class _SmallSwarm:
+    """ApfPlanner.step's per-agent arithmetic (`_steer` before the braking cap, `_settle`
+    after it) on plain floats, for up to SMALL_PAIR_LIMIT agents, where numpy's fixed cost per
+    call is most of the work: the same operations on the same numbers in the same order (rows'
+    norms as fm.row_norm sums them, numpy's minimum and maximum as min and max with the same
+    argument order), so the same setpoints and the same planner state.
+    tests/planning/test_small_swarm_pairs.py compares every tick with the numpy path's."""
+
+    def __init__(self, rows: dict[str, list], floor: list[float] | None):
+        self.rows, self.floor = rows, floor
+
+    @staticmethod
+    def of(n, positions, anchors, feed_forward, measured, floor, attraction, repulsion,
+           planner: ApfPlanner) -> _SmallSwarm | None:
+        """The float path for this tick, or None: too many agents, or a value not finite
+        (numpy's rules for those are not min's and max's)."""
+        if n > SMALL_PAIR_LIMIT:
+            return None
+        arrays = {"p": positions, "anchor": anchors, "ff": feed_forward, "att": attraction,
+                  "rep": repulsion, "model": planner._model, "v": planner._velocity,
+                  "prev": planner._previous_force}
+        if measured is not None:
+            arrays["measured"] = measured
+        rows = {name: a.tolist() for name, a in arrays.items()}
+        floor_rows = None if floor is None else np.asarray(floor, dtype=float).tolist()
+        values = [x for table in rows.values() for row in table for x in row]
+        if not all(map(math.isfinite, values + (floor_rows or []))):
+            return None
+        return _SmallSwarm(rows, floor_rows)
+
+    def steer(self, planner: ApfPlanner, active: np.ndarray, dt: float):
+        """ApfPlanner._steer, drone by drone."""
+        spec, rows = planner.spec, self.rows
+        act = active.tolist()
+        stalled_s, left_s = planner._stalled_s.tolist(), planner._escape_left_s.tolist()
+        sides, before = planner._escape_side.tolist(), planner._escaped_before.tolist()
+        reversals, previous = planner._reversals.tolist(), rows["prev"]
+        oscillating = planner._oscillating.tolist()
+        strong = spec.local_min_speed_mps / spec.velocity_gain
+        decay = float(np.exp(-dt / spec.oscillation_window_s))
+        accel_step = spec.max_accel_mps2 * dt
+        velocities, pulls, climbed, local_minimum = [], [], [], []
+        for i, (p, v, ff) in enumerate(zip(rows["p"], rows["v"], rows["ff"], strict=True)):
+            att, rep = rows["att"][i], rows["rep"][i]
+            force = [att[k] + rep[k] for k in range(3)]
+            # _update_escape
+            slow = _row_norm([v[k] - ff[k] for k in range(3)]) < spec.local_min_speed_mps
+            away = _row_norm([p[k] - rows["anchor"][i][k] for k in range(3)]) > \
+                spec.local_min_goal_distance_m
+            stalled = act[i] and slow and away and left_s[i] <= 0
+            stalled_s[i] = stalled_s[i] + dt if stalled else 0.0
+            trigger = stalled_s[i] >= spec.local_min_time_s
+            left_s[i] = spec.escape_hold_s if trigger else max(left_s[i] - dt, 0.0)
+            if trigger:
+                stalled_s[i] = 0.0
+            sides[i] = 1.0 if not away else (-sides[i] if trigger and before[i] else sides[i])
+            before[i] = (before[i] or trigger) and away
+            escaping = act[i] and left_s[i] > 0
+            local_minimum.append(escaping)
+            if spec.escape_gain > 0:
+                push = spec.escape_gain * _row_norm(att)
+                side = float(escaping) * sides[i]
+                turned = [-att[1], att[0], 0.0]  # fm.escape_direction
+                norm = math.sqrt((turned[0] * turned[0] + 0.0 * 0.0) + turned[1] * turned[1])
+                if norm > fm._TINY:
+                    unit = [x / max(norm, fm._TINY) for x in turned]
+                else:
+                    unit = [1.0, 0.0, 0.0]
+                force = [force[k] + side * push * unit[k] for k in range(3)]
+            # _update_oscillation
+            significant = _row_norm(force) > strong
+            prev = previous[i]
+            dot = (force[0] * prev[0] + force[2] * prev[2]) + force[1] * prev[1]
+            counted = reversals[i] * decay + (1.0 if dot < 0.0 else 0.0)
+            reversals[i] = counted if act[i] and significant else reversals[i] * decay
+            if significant:
+                previous[i] = force
+            threshold = 0.5 * spec.oscillation_flips if oscillating[i] else spec.oscillation_flips
+            oscillating[i] = act[i] and reversals[i] >= threshold
+            gain = spec.velocity_gain * (spec.oscillation_damping if oscillating[i] else 1.0)
+            desired = _clip_row([ff[k] + gain * force[k] for k in range(3)],
+                                spec.max_velocity_mps)
+            change = _clip_row([desired[k] - v[k] for k in range(3)], accel_step)
+            velocity = [v[k] + change[k] for k in range(3)]
+            rose = False
+            if self.floor is not None:
+                climb = min(FLOOR_CLIMB_GAIN * (self.floor[i] - p[2]), FLOOR_CLIMB_MPS)
+                rose = act[i] and climb > 0 and climb > velocity[2]
+                if rose:
+                    velocity[2] = climb
+            climbed.append(rose)
+            if not act[i]:
+                velocity = list(rows["measured"][i]) if "measured" in rows else [0.0, 0.0, 0.0]
+            model = rows["model"][i]
+            pulls.append([spec.tracking_gain_per_s * ((model[k] + velocity[k] * dt) - p[k])
+                          for k in range(3)] if act[i] else [0.0, 0.0, 0.0])
+            velocities.append(velocity)
+        planner._stalled_s, planner._escape_left_s = np.array(stalled_s), np.array(left_s)
+        planner._escape_side = np.array(sides)
+        planner._escaped_before = np.array(before, dtype=bool)
+        planner._reversals = np.array(reversals)
+        planner._previous_force = np.array(previous, dtype=float).reshape(-1, 3)
+        planner._oscillating = np.array(oscillating, dtype=bool)
+        return (np.array(velocities, dtype=float).reshape(-1, 3),
+                np.array(pulls, dtype=float).reshape(-1, 3),
+                np.array(climbed, dtype=bool), np.array(local_minimum, dtype=bool))
+
+    def settle(self, planner: ApfPlanner, aimed, uncapped, pull, climbed, active, dt):
+        """ApfPlanner._settle, drone by drone."""
+        spec, rows = planner.spec, self.rows
+        act, rose = active.tolist(), climbed.tolist()
+        aimed_rows, uncapped_rows, pull_rows = aimed.tolist(), uncapped.tolist(), pull.tolist()
+        velocities, accelerations, overridden, models = [], [], [], []
+        for i, (p, v, model) in enumerate(zip(rows["p"], rows["v"], rows["model"],
+                                              strict=True)):
+            a = aimed_rows[i]
+            flagged = act[i] and (rose[i] or a != uncapped_rows[i])
+            velocity = _clip_row([a[k] - pull_rows[i][k] for k in range(3)],
+                                 spec.max_velocity_mps)
+            if not act[i]:
+                velocity = [0.0, 0.0, 0.0]
+            if self.floor is not None:
+                sinking = model[2] + velocity[2] * dt < self.floor[i] and velocity[2] < 0
+                if sinking:
+                    velocity[2] = 0.0
+                flagged = flagged or (act[i] and sinking)
+            overridden.append(flagged)
+            if act[i]:
+                accelerations.append([(velocity[k] - v[k]) / dt for k in range(3)])
+                moved = [model[k] + velocity[k] * dt for k in range(3)]
+                lead = _clip_row([moved[k] - p[k] for k in range(3)], spec.max_lead_m)
+                models.append([p[k] + lead[k] for k in range(3)])
+            else:
+                accelerations.append([0.0, 0.0, 0.0])
+                models.append(model)
+            velocities.append(velocity)
+        velocity_array = np.array(velocities, dtype=float).reshape(-1, 3)
+        planner._velocity = velocity_array
+        planner._model = np.array(models, dtype=float).reshape(-1, 3)
+        return (velocity_array, np.array(accelerations, dtype=float).reshape(-1, 3),
+                np.array(overridden, dtype=bool))

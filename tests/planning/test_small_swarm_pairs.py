@@ -244,3 +244,30 @@ def test_stalling_flights_reach_escapes_and_oscillation():
         outs = [out for out, _ in _fly_stalling((start, goals, None, active, spec, False),
                                                 True)]
         assert any(getattr(out, flag)[0] for out in outs), flag
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(2, apf.SMALL_PAIR_LIMIT), st.integers(0, 2**32 - 1),
+       st.floats(1.0, 3.0), st.floats(0.05, 0.4))
+def test_small_goal_conflicts_are_resolved_as_numpy_resolves_them(n, seed, stretch, spread):
+    """resolve_unreachable's plain-arithmetic path against numpy's: goals crowded into one
+    another's clearance (several blockers per mover, coincident goals, fixed agents)."""
+    from swarmhive.planning import failure_modes as fm
+
+    rng = np.random.default_rng(seed)
+    anchors = rng.uniform(-spread, spread, (n, 3))
+    if rng.random() < 0.3:
+        anchors[1] = anchors[0]
+    radii = np.where(rng.random(n) < 0.3, 0.12, 0.07)
+    movable = rng.random(n) < 0.8
+    scale = metric_scale(stretch)
+    pairs = apf._dense_pairs(n)
+    small = fm.resolve_unreachable(anchors, radii, movable, 0.1, scale, pairs)
+    saved = fm.SMALL_CAP_PAIRS
+    fm.SMALL_CAP_PAIRS = 0
+    try:
+        dense = fm.resolve_unreachable(anchors, radii, movable, 0.1, scale, pairs)
+    finally:
+        fm.SMALL_CAP_PAIRS = saved
+    assert small[0].tobytes() == dense[0].tobytes()
+    np.testing.assert_array_equal(small[1], dense[1])

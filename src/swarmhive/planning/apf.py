@@ -126,6 +126,11 @@ def _near_pairs_loop(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> 
 def pair_geometry(
     positions: np.ndarray, radii: np.ndarray, pairs: tuple, scale: np.ndarray
 ) -> PairGeometry:
+    if len(positions) <= SMALL_PAIR_LIMIT and np.isfinite(positions).all():
+        grads, clearances = _pair_geometry_small(positions.tolist(), radii.tolist(),
+                                                 scale.tolist(), pairs)
+        return PairGeometry(pairs[0], pairs[1], np.array(grads, dtype=float).reshape(-1, 3),
+                            np.array(clearances, dtype=float))
     i, j = pairs
     # ndarray.take: the same rows as positions[i], at a fraction of fancy indexing's cost.
     offset = positions.take(i, axis=0) - positions.take(j, axis=0)
@@ -167,20 +172,13 @@ def _scatter3(i: np.ndarray, j: np.ndarray, per_pair: np.ndarray, n: int) -> np.
     return fm.scatter_rows(i, per_pair, n) - fm.scatter_rows(j, per_pair, n)
 
 
-def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale):
-    """_field's pair terms for a few agents in plain arithmetic, where numpy's cost per call is
-    most of the work: pair_geometry, pair_influence, _pair_terms and the scatters, the same
-    operations in the same order (each sum from 0 in pair order, as bincount adds; squares as
-    products, as numpy squares), so the same numbers. Returns (the geometry of every pair,
-    repulsion (N,3), repulsive potential (N,))."""
-    n = len(positions)
-    rows, goal_rows = positions.tolist(), anchors.tolist()
-    r = radii.tolist()
-    sx, sy, sz = scale.tolist()
+def _pair_geometry_small(rows: list, r: list, scale: list, pairs: tuple) -> tuple[list, list]:
+    """pair_geometry in plain arithmetic (rows, radii r and the scale as lists): each pair's
+    d rho/d p_i and clearance, the same operations in the same order, so the same numbers."""
+    sx, sy, sz = scale
     stretched = not (sx == 1.0 and sy == 1.0 and sz == 1.0)
-    pi, pj = pairs[0].tolist(), pairs[1].tolist()
     grads, clearances = [], []
-    for a, b in zip(pi, pj, strict=True):  # pair_geometry
+    for a, b in zip(pairs[0].tolist(), pairs[1].tolist(), strict=True):
         (ax, ay, az), (bx, by, bz) = rows[a], rows[b]
         dx, dy, dz = ax - bx, ay - by, az - bz
         if stretched:
@@ -195,6 +193,21 @@ def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, sca
         else:
             grads.append([1.0, 0.0, 0.0])
         clearances.append(distance - r[a] - r[b])
+    return grads, clearances
+
+
+def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale):
+    """_field's pair terms for a few agents in plain arithmetic, where numpy's cost per call is
+    most of the work: pair_geometry, pair_influence, _pair_terms and the scatters, the same
+    operations in the same order (each sum from 0 in pair order, as bincount adds; squares as
+    products, as numpy squares), so the same numbers. Returns (the geometry of every pair,
+    repulsion (N,3), repulsive potential (N,))."""
+    n = len(positions)
+    goal_rows = anchors.tolist()
+    r = radii.tolist()
+    sx, sy, sz = scale.tolist()
+    pi, pj = pairs[0].tolist(), pairs[1].tolist()
+    grads, clearances = _pair_geometry_small(positions.tolist(), r, [sx, sy, sz], pairs)
     weights = None if yield_weights is None else np.asarray(yield_weights, float).tolist()
     on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
     on_j = [[0.0, 0.0, 0.0] for _ in range(n)]

@@ -87,6 +87,8 @@ def resolve_unreachable(
     i, j = pairs
     if len(i) == 0:
         return anchors, unreachable
+    if len(i) <= SMALL_CAP_PAIRS and np.isfinite(anchors).all():
+        return _resolve_small(anchors, radii, movable, clearance_m, scale, pairs, iterations)
     required = radii[i] + radii[j] + clearance_m
     for _ in range(iterations):
         offset = (anchors[i] - anchors[j]) * scale
@@ -108,6 +110,43 @@ def resolve_unreachable(
         anchors[mover] = target
         unreachable[mover] = True
     return anchors, unreachable
+
+
+def _resolve_small(anchors, radii, movable, clearance_m, scale, pairs, iterations):
+    """resolve_unreachable in plain arithmetic for a few pairs: the same operations in the
+    same order, every conflict of an iteration measured before any anchor moves, movers
+    written in pair order (numpy's assignment: the last one stays), so the same numbers."""
+    rows, r, can_move = anchors.tolist(), radii.tolist(), movable.tolist()
+    sx, sy, sz = scale.tolist()
+    pi, pj = pairs[0].tolist(), pairs[1].tolist()
+    unreachable = [False] * len(rows)
+    required = [r[a] + r[b] + clearance_m for a, b in zip(pi, pj, strict=True)]
+    for _ in range(iterations):
+        moves = []
+        for p, (a, b) in enumerate(zip(pi, pj, strict=True)):
+            (ax, ay, az), (bx, by, bz) = rows[a], rows[b]
+            ox, oy, oz = (ax - bx) * sx, (ay - by) * sy, (az - bz) * sz
+            distance = math.sqrt((ox * ox + oz * oz) + oy * oy)
+            if not (distance < required[p] * (1.0 - 1e-9) and (can_move[a] or can_move[b])):
+                continue
+            mover, other = (b, a) if can_move[b] else (a, b)
+            sign = 1.0 if mover == a else -1.0
+            if distance > _TINY:
+                safe = max(distance, _TINY)
+                unit = [sign * ox / safe, sign * oy / safe, sign * oz / safe]
+            else:
+                unit = [0.0, 1.0, 0.0]
+            base = rows[other]
+            moves.append((mover, [base[0] + unit[0] * required[p] / sx,
+                                  base[1] + unit[1] * required[p] / sy,
+                                  base[2] + unit[2] * required[p] / sz]))
+        if not moves:
+            break
+        for mover, target in moves:
+            rows[mover] = target
+            unreachable[mover] = True
+    return (np.array(rows, dtype=float).reshape(anchors.shape),
+            np.array(unreachable, dtype=bool))
 
 
 def braking_speed_limit(

@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmhive.config import HealthSpec
+from swarmhive.mission import health as health_module
 from swarmhive.mission.health import SMALL_SCREEN, SwarmHealth
 from swarmhive.mission.interface import MocapFrame
 
@@ -69,3 +70,39 @@ def test_screen_takes_the_float_path_up_to_small_screen(monkeypatch):
                            np.ones(n, bool))
         SwarmHealth(n, HealthSpec()).screen(frame)
     assert taken == ["f", "f", "a"]
+
+
+UPDATE_STATES = ("_link_lost_since", "_resting_since", "_last_seen", "_frozen_at_seen",
+                 "unreachable", "retired")
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, SMALL_SCREEN), st.integers(0, 2**32 - 1))
+def test_small_swarm_update_is_the_numpy_update(n, seed):
+    """SwarmHealth.update's float clocks against numpy's over a stream of ticks: links lost
+    and back, drones unseen (never, or for long), the ground station's own stalls (gaps
+    beyond max_tick_gap_s), resting and moving drones; the same retirements and states."""
+    rng = np.random.default_rng(seed)
+    spec = HealthSpec()
+    floats, arrays = SwarmHealth(n, spec), SwarmHealth(n, spec)
+    t, last_seen = 0.0, np.full(n, -np.inf)
+    for _ in range(60):
+        t += rng.choice([0.02, 0.02, 0.5, 1.5])
+        seen = rng.random(n) < 0.8
+        last_seen = np.where(seen, t - rng.uniform(0.0, 0.01, n), last_seen)
+        link_ok = rng.random(n) < 0.9
+        velocity = rng.normal(0.0, 0.05, (n, 3)) * (rng.random((n, 1)) < 0.5)
+        watch = ~floats.retired
+        results = []
+        for health, limit in ((floats, SMALL_SCREEN), (arrays, 0)):
+            health._accepted_v = velocity.copy()
+            health_module.SMALL_SCREEN = limit  # 0: the numpy path
+            try:
+                results.append(health.update(t, last_seen.copy(), np.zeros((n, 3)), link_ok,
+                                             watch.copy()))
+            finally:
+                health_module.SMALL_SCREEN = SMALL_SCREEN
+        assert results[0] == results[1]
+        for name in UPDATE_STATES:
+            a, b = getattr(floats, name), getattr(arrays, name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name

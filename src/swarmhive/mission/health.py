@@ -220,24 +220,15 @@ class SwarmHealth:
             link_ok = np.ones(self.n, dtype=bool)
         lost = ~np.asarray(link_ok, bool)
         self.unreachable = lost
-        self._link_lost_since = np.where(lost, np.where(np.isnan(self._link_lost_since), t,
-                                                        self._link_lost_since), np.nan)
-        spec = self.spec
-        self._awake.tick(t)
-        resting = np.linalg.norm(self._accepted_v, axis=1) < spec.resting_speed_mps
-        self._resting_since = np.where(resting, np.where(np.isnan(self._resting_since), t,
-                                                         self._resting_since), np.nan)
-        seen_anew = last_seen > self._last_seen
-        self._frozen_at_seen[seen_anew] = self._awake.frozen_s
-        self._last_seen = np.maximum(self._last_seen, last_seen)
-        # Unseen for mocap_stale_s of the ground station's own awake time: a stall of its own
-        # process (the frames may be waiting to be read) does not retire the swarm.
-        stale = ((t - last_seen > spec.mocap_stale_s)
-                 & (self._awake.silence(t, last_seen, self._frozen_at_seen) > spec.mocap_stale_s))
-        silent = lost & (t - self._link_lost_since >= spec.link_failsafe_s)
+        if self.n <= SMALL_SCREEN and not np.isnan(last_seen).any():
+            candidates = self._update_floats(t, np.asarray(last_seen, dtype=float), lost)
+        else:
+            candidates = self._update_arrays(t, last_seen, lost)
         flat = (np.zeros(self.n, dtype=bool) if battery_critical is None
                 else np.asarray(battery_critical, bool))
+        stale, silent = candidates
         newly = watch & ~self.retired & (stale | silent | self._jumped | self._frozen | flat)
+        spec = self.spec
         for i in np.flatnonzero(newly):
             reason = ("motion capture jump" if self._jumped[i] else
                       "motion capture frozen" if self._frozen[i] else
@@ -267,6 +258,61 @@ class SwarmHealth:
             self.retirements[int(i)] = Retirement(t, reason, last.copy(), spot, move_s)
         self.retired |= newly
         return [int(i) for i in np.flatnonzero(newly)]
+
+    def _update_arrays(self, t: float, last_seen: np.ndarray,
+                       lost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """update's clocks (link losses, rests, sightings), vectorised over the swarm; returns
+        (stale (N,), silent (N,))."""
+        self._link_lost_since = np.where(lost, np.where(np.isnan(self._link_lost_since), t,
+                                                        self._link_lost_since), np.nan)
+        spec = self.spec
+        self._awake.tick(t)
+        resting = np.linalg.norm(self._accepted_v, axis=1) < spec.resting_speed_mps
+        self._resting_since = np.where(resting, np.where(np.isnan(self._resting_since), t,
+                                                         self._resting_since), np.nan)
+        seen_anew = last_seen > self._last_seen
+        self._frozen_at_seen[seen_anew] = self._awake.frozen_s
+        self._last_seen = np.maximum(self._last_seen, last_seen)
+        # Unseen for mocap_stale_s of the ground station's own awake time: a stall of its own
+        # process (the frames may be waiting to be read) does not retire the swarm.
+        stale = ((t - last_seen > spec.mocap_stale_s)
+                 & (self._awake.silence(t, last_seen, self._frozen_at_seen) > spec.mocap_stale_s))
+        silent = lost & (t - self._link_lost_since >= spec.link_failsafe_s)
+        return stale, silent
+
+    def _update_floats(self, t: float, last_seen: np.ndarray,
+                       lost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """_update_arrays drone by drone on plain floats (`last_seen` without NaN: numpy's
+        maximum keeps a NaN, max may not), the same operations, so the same states."""
+        spec = self.spec
+        self._awake.tick(t)
+        frozen_s = self._awake.frozen_s
+        lost_rows, seen_rows = lost.tolist(), last_seen.tolist()
+        lost_since, resting_since = self._link_lost_since.tolist(), self._resting_since.tolist()
+        previous_seen, frozen_at = self._last_seen.tolist(), self._frozen_at_seen.tolist()
+        stale, silent = [], []
+        for i, (v0, v1, v2) in enumerate(self._accepted_v.tolist()):
+            if lost_rows[i]:
+                lost_since[i] = t if math.isnan(lost_since[i]) else lost_since[i]
+            else:
+                lost_since[i] = math.nan
+            if math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) < spec.resting_speed_mps:
+                resting_since[i] = t if math.isnan(resting_since[i]) else resting_since[i]
+            else:
+                resting_since[i] = math.nan
+            seen = seen_rows[i]
+            if seen > previous_seen[i]:
+                frozen_at[i] = frozen_s
+            previous_seen[i] = max(previous_seen[i], seen)
+            # AwakeClock.silence: (t - since) - (frozen_s - frozen at since)
+            stale.append(t - seen > spec.mocap_stale_s
+                         and (t - seen) - (frozen_s - frozen_at[i]) > spec.mocap_stale_s)
+            silent.append(lost_rows[i] and t - lost_since[i] >= spec.link_failsafe_s)
+        self._link_lost_since = np.array(lost_since, dtype=float)
+        self._resting_since = np.array(resting_since, dtype=float)
+        self._last_seen = np.array(previous_seen, dtype=float)
+        self._frozen_at_seen = np.array(frozen_at, dtype=float)
+        return np.array(stale, dtype=bool), np.array(silent, dtype=bool)
 
     def _robot_passed_s(self, offset: np.ndarray, velocity: np.ndarray) -> float:
         """Seconds until the disc of radius keep_out_m about the pad's centre, now `offset`

@@ -4,11 +4,14 @@ real-time factor; beside it, where the time of one trial goes (render, detect, g
 physics, logging, the rest).
 
     .venv/bin/python benchmarks/bench_campaign.py [--trials 10] [--workers 2] [--no-dask]
-        [--against SRC]
+        [--against SRC] [--cpu] [--breakdown-only]
 
 --against SRC runs the same measurement with the package at SRC (another checkout's `src`
 folder, e.g. the previous commit's) in a subprocess of this command, before this code's, and
-prints each figure's ratio: the reference measured in the same run.
+prints each figure's ratio: the reference measured in the same run. --cpu times the
+breakdown's parts in the process's CPU time (time.process_time), steadier than wall time on
+a machine shared with other jobs (the campaigns stay in wall time: their work is in other
+processes); --breakdown-only measures the breakdown alone.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from pathlib import Path
 
 SPEEDS = [0.0, 0.5, 1.0, 1.5]
 BREAKDOWN_SPEED_MPS = 1.0
+clock = time.perf_counter  # of the breakdown; --cpu: time.process_time
 # (part, module, class, method) timed in the breakdown. Nested calls count in the innermost
 # part only: the ground station's tick is timed without the detector it never calls, the
 # backend's camera frame is split into render and detect, and "other" is what is left (the
@@ -70,11 +74,11 @@ def trial_breakdown(method: str, seed: int) -> dict[str, float]:
     def wrap(part, original):
         def timed(*args, **kwargs):
             stack.append(0.0)
-            start = time.perf_counter()
+            start = clock()
             try:
                 return original(*args, **kwargs)
             finally:
-                total = time.perf_counter() - start
+                total = clock() - start
                 inner = stack.pop()
                 spent[part] += total - inner
                 if stack:
@@ -90,11 +94,11 @@ def trial_breakdown(method: str, seed: int) -> dict[str, float]:
         scenario = scenario_for_speed(load_scenario(), BREAKDOWN_SPEED_MPS)
         with tempfile.TemporaryDirectory() as folder:
             names = [d.name for d in scenario.drones]
-            start = time.perf_counter()
+            start = clock()
             with FlightLog(Path(folder) / "flight.mcap", names,
                            camera_every_n=CAMERA_LOG_EVERY) as log:
                 record = run_trial(scenario, method, seed, flight_log=log)
-            wall = time.perf_counter() - start
+            wall = clock() - start
     finally:
         for cls, method_name, original in originals:
             setattr(cls, method_name, original)
@@ -104,10 +108,10 @@ def trial_breakdown(method: str, seed: int) -> dict[str, float]:
     return parts
 
 
-def measure(trials: int, workers: int, dask: bool) -> dict:
+def measure(trials: int, workers: int, dask: bool, campaigns: bool = True) -> dict:
     figures: dict = {"breakdown": {m: trial_breakdown(m, 0) for m in ("paper", "predictive")}}
-    runs = [("1 worker", 1, False), (f"{workers} workers", workers, False)]
-    if dask:
+    runs = [("1 worker", 1, False), (f"{workers} workers", workers, False)] if campaigns else []
+    if dask and campaigns:
         runs.append((f"Dask LocalCluster, {workers} workers", workers, True))
     for label, count, on_dask in runs:
         wall, sim, n = timed_campaign(count, trials, on_dask)
@@ -122,7 +126,8 @@ def report(figures: dict, reference: dict | None) -> None:
     for method, parts in figures["breakdown"].items():
         wall, sim = parts["_wall"], parts["_sim"]
         ref = reference["breakdown"][method] if reference else None
-        print(f"one {method} trial at {BREAKDOWN_SPEED_MPS} m/s, seed 0: {wall:.2f} s wall for "
+        kind = "CPU" if clock is time.process_time else "wall"
+        print(f"one {method} trial at {BREAKDOWN_SPEED_MPS} m/s, seed 0: {wall:.2f} s {kind} for "
               f"{sim:.2f} s simulated ({sim / wall:.1f}x real time)"
               + (f", reference {ref['_wall']:.2f} s: {ref['_wall'] / wall:.2f}x" if ref else ""))
         for part in ("render", "detect", "ground station", "physics", "logging", "other"):
@@ -140,6 +145,8 @@ def report(figures: dict, reference: dict | None) -> None:
         if reference and label in reference:
             line += ratio(label, wall, reference[label]["wall_s"])
         print(line)
+    if "1 worker" not in figures:
+        return
     one, many = figures["1 worker"]["wall_s"], [r for k, r in figures.items()
                                                 if k.endswith(" workers")][0]["wall_s"]
     print(f"speed-up of the workers over 1 worker: {one / many:.2f}x")
@@ -151,17 +158,24 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster run")
     parser.add_argument("--against", type=Path, help="a package source folder to compare with")
+    parser.add_argument("--cpu", action="store_true", help="the breakdown in CPU time")
+    parser.add_argument("--breakdown-only", action="store_true", help="no campaign runs")
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    global clock
+    if args.cpu:
+        clock = time.process_time
+    flags = ([f for f, on in (("--no-dask", args.no_dask), ("--cpu", args.cpu),
+                              ("--breakdown-only", args.breakdown_only)) if on])
     reference = None
     if args.against is not None:
         command = [sys.executable, __file__, "--json", "--trials", str(args.trials),
-                   "--workers", str(args.workers)] + (["--no-dask"] if args.no_dask else [])
+                   "--workers", str(args.workers), *flags]
         env = dict(os.environ, PYTHONPATH=str(args.against.resolve()))
         done = subprocess.run(command, env=env, check=True, capture_output=True, text=True)
         reference = json.loads(done.stdout.splitlines()[-1])
         print(f"reference: the package at {args.against}, measured first in this run")
-    figures = measure(args.trials, args.workers, not args.no_dask)
+    figures = measure(args.trials, args.workers, not args.no_dask, not args.breakdown_only)
     if args.json:
         print(json.dumps(figures))
         return

@@ -158,13 +158,14 @@ class _MocapWatch:
         self.collisions = 0
         self._touching: np.ndarray | None = None
         self.last_positions = np.full((len(radii), 3), np.nan)
+        self._pairs = np.triu_indices(len(radii), 1)  # every frame's pairs: built once
 
     def __call__(self, gs: GroundStation, obs: Observations, command: SwarmCommand) -> None:
         for frame in obs.mocap:
             self.last_positions[frame.valid] = frame.positions[frame.valid]
             if len(self.radii) < 2:
                 continue
-            i, j = np.triu_indices(len(self.radii), 1)
+            i, j = self._pairs
             gaps = np.linalg.norm(frame.positions[i] - frame.positions[j], axis=1)
             clearance = gaps - self.radii[i] - self.radii[j]
             seen = frame.valid[i] & frame.valid[j]

@@ -517,6 +517,7 @@ class ApfPlanner:
         """After the braking cap: the setpoints' velocity (N,3), acceleration (N,3) and the
         overridden flags (N,); the planner's velocity and modelled points advanced."""
         spec = self.spec
+        assert self._model is not None  # set by step before
         # The cap returns the rows it leaves alone bit for bit.
         overridden = active & (climbed | (aimed != uncapped).any(axis=1))
         velocity = _clip_norm(aimed - pull, spec.max_velocity_mps)

@@ -53,10 +53,9 @@ def platform_from_detection(det_position_m: np.ndarray, det_rotation: np.ndarray
     # Pose.compose: the child's position rotated into the parent, plus the parent's; the
     # rotations' product normalised. The rotations do not depend on the positions, so the four
     # products with a vector are one matmul of (4, 3, 3) by (4, 3, 1).
-    q_world_cam = _normalized(_compose(q_world_body, q_body_cam))
-    q_world_tag = _normalized(_compose(q_world_cam, q_cam_tag))
-    q_world_platform = _normalized(_compose(q_world_tag, q_tag_platform))
-    assert q_world_cam and q_world_tag and q_world_platform  # products of unit quaternions
+    q_world_cam = _unit(_compose(q_world_body, q_body_cam))
+    q_world_tag = _unit(_compose(q_world_cam, q_cam_tag))
+    q_world_platform = _unit(_compose(q_world_tag, q_tag_platform))
     matrices = np.array([_matrix(q_world_body), _matrix(q_world_cam), _matrix(q_world_tag),
                          _matrix(q_world_platform)])
     vectors = np.array([p_body_cam, det_p, p_tag_platform, (1.0, 0.0, 0.0)])
@@ -98,13 +97,20 @@ def _vector(values) -> Vec | None:
 
 def _normalized(q) -> Quat | None:
     """scipy's normalisation of a quaternion (x, y, z, w); None for a zero one."""
-    if q is None:
+    if q is None or _norm4(q) == 0.0:
         return None
+    return _unit(q)
+
+
+def _norm4(q) -> float:
     x, y, z, w = q
-    norm = math.sqrt((x * x + y * y + z * z) + w * w)
-    if norm == 0.0:
-        return None
-    return (x / norm, y / norm, z / norm, w / norm)
+    return math.sqrt((x * x + y * y + z * z) + w * w)
+
+
+def _unit(q) -> Quat:
+    """scipy's normalisation of a quaternion that is not zero (a product of unit ones)."""
+    norm = _norm4(q)
+    return (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
 
 
 def _compose(p: Quat, q: Quat) -> Quat:

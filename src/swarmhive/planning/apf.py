@@ -448,11 +448,9 @@ class ApfPlanner:
                 positions, anchors, feed_forward, active, dt, floor, measured,
                 attraction, repulsion)
         response = spec.response_time_s
-        geometry = self._cap_pairs(search, velocity + pull, measured_velocities, geometry,
-                                   cutoff, brake)
+        geometry = self._cap_pairs(search, velocity + pull, measured, geometry, cutoff, brake)
         gap = geometry.clearance - spec.safety_clearance_m
-        if measured_velocities is not None:
-            measured = np.asarray(measured_velocities, dtype=float).reshape(n, 3)
+        if measured is not None:
             closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)
                                  - measured.take(geometry.j, axis=0))

@@ -178,11 +178,8 @@ def _pose_floats(pose: Pose) -> tuple[Quat, Vec]:
     return (x, y, z, w), (px, py, pz)
 
 
-def _platform_in_tag(tag: TagSpec) -> tuple[Quat, Vec]:
-    """tag_in_platform(tag).inverse() as floats, computed by scipy once per tag position."""
-    return _platform_in_tag_at(tuple(np.asarray(tag.position_m, dtype=float).tolist()), tag)
-
-
 @lru_cache(maxsize=16)
-def _platform_in_tag_at(position_m: tuple[float, ...], tag: TagSpec) -> tuple[Quat, Vec]:
+def _platform_in_tag(tag: TagSpec) -> tuple[Quat, Vec]:
+    """tag_in_platform(tag).inverse() as floats, computed by scipy once per tag (a frozen
+    config: equal tags are one key)."""
     return _pose_floats(tag_in_platform(tag).inverse())

@@ -303,6 +303,8 @@ class MissionSpec(StrictModel):
     search_timeout_s: PositiveFloat = 20.0
     time_limit_s: PositiveFloat = 60.0
     safe_landing_offset_m: Vector3 = (-2.0, 0.0, 0.0)  # from the swarm, away from the robot
+    # An abort lands where the robot's predicted track over this long passes farthest.
+    abort_clear_horizon_s: NonNegativeFloat = 5.0
     # While the tag is lost (HOLD) the swarm climbs this much above where it is (or the
     # tracking height), to widen the camera's view.
     hold_climb_m: NonNegativeFloat = 0.3

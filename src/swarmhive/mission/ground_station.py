@@ -645,16 +645,7 @@ class GroundStation:
         """Fly clear of the robot, then descend to the floor."""
         assert self.home is not None  # set by tick() first
         if self.safe_spot is None:
-            centroid = positions.mean(axis=0)
-            away = np.array(self.config.mission.safe_landing_offset_m)
-            if self.last_estimate is not None:
-                heading = self.last_estimate.yaw
-                away = rot_z(heading) @ away
-                # Never towards the robot: flip if the offset points at it.
-                to_robot = self.last_estimate.position - centroid
-                if np.dot(away[:2], to_robot[:2]) > 0:
-                    away[:2] = -away[:2]
-            self.safe_spot = positions + away
+            self.safe_spot = positions + self._safe_landing_offset(positions.mean(axis=0))
         goals = self.safe_spot.copy()
         mission = self.config.mission
         arrived = np.linalg.norm(positions[:, :2] - goals[:, :2], axis=1) < mission.abort_arrival_m
@@ -662,6 +653,29 @@ class GroundStation:
         floor_z = self.home[:, 2]
         goals[:, 2] = np.where(arrived, floor_z - mission.descent_below_pad_m, descend_from)
         return goals
+
+    def _safe_landing_offset(self, centroid: np.ndarray) -> np.ndarray:
+        """Where an abort lands the swarm, from where it is: mission.safe_landing_offset_m
+        turned to the platform's last heading, or that offset reversed or turned by 90 degrees,
+        whichever keeps the landing spot farthest from where the robot will drive in the next
+        mission.abort_clear_horizon_s (the last estimate carried at its velocity). Judged from
+        the robot's last position alone, a swarm tracking a little ahead of a moving pad
+        turned its landing spot forward, onto the robot's path, and was run over."""
+        offset = np.array(self.config.mission.safe_landing_offset_m, dtype=float)
+        e = self.last_estimate
+        if e is None:
+            return offset
+        away = rot_z(e.yaw) @ offset
+        candidates = [away, rot_z(np.pi) @ away, rot_z(np.pi / 2) @ away,
+                      rot_z(-np.pi / 2) @ away]
+        horizon = np.linspace(0.0, self.config.mission.abort_clear_horizon_s, 26)
+        track = e.position[:2] + horizon[:, None] * e.velocity[:2]
+
+        def clearance(candidate: np.ndarray) -> float:
+            spot = centroid[:2] + candidate[:2]
+            return float(np.min(np.linalg.norm(track - spot, axis=1)))
+
+        return max(candidates, key=clearance)  # the first of equals: the configured direction
 
     def _cut_touchdowns(self, t: float, positions: np.ndarray,
                         estimate: PlatformEstimate | None) -> None:

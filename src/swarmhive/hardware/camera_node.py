@@ -4,11 +4,21 @@ Node: grab a frame (picamera2 where installed, else an OpenCV capture device, or
 to replay a recorded or rendered flight), run the vision pipeline (`LeaderTracker.process`),
 and publish one JSON message per processed frame on a ZeroMQ PUB socket:
 
-    {"v": 1, "frame": int, "t_capture": float, "t_sent": float, "detected": bool,
-     "tag_id": int, "position_m": [3], "rotation": [[3]x3], "corners_px": [[2]x4],
+    {"v": 2, "frame": int, "t_capture": float, "t_sent": float, "detected": bool,
+     "clock_port": int, "roi_px": [4] or null,
+     "tag_id": int, "mode": str, "position_m": [3], "rotation": [[3]x3], "corners_px": [[2]x4],
      "predicted": bool, "decision_margin": float}      (tag fields only when detected)
 
-Times are the Pi's wall clock (time.time(), s; keep Pi and ground PC synced with chrony/NTP).
+Every `frame_every`-th frame (`swarmhive camera-node --frame-every`, 0: none) also carries the
+grey image as JPEG, a second part of the same ZeroMQ message with "image": {"format": "jpeg",
+"width", "height"} in the first: for the flight log's /camera/image. At most
+MAX_FRAME_RATE_HZ of them, and a JPEG over MAX_JPEG_BYTES is not sent (a frame of noise), so
+the images never take the link from the detections.
+
+Times are the node's own clock (time.time() on the Pi, s). The ground station maps them onto
+its clock with the offset it measures against the node's clock server (`hardware.clock_sync`,
+a two-way exchange on `clock_port`, announced in every message), so the two machines need not
+be synced.
 `t_capture` is the frame's mid-exposure where the camera says when it exposed it: picamera2's
 SensorTimestamp and ExposureTime (`picamera2_capture_time`), OpenCV's V4L2 buffer time
 (`v4l2_capture_time`); else the time the frame was read, later by readout, ISP and queueing.
@@ -18,26 +28,37 @@ queueing them, which is what a control loop wants: the newest detection, not a b
 
 Receiver: a SUB socket polled without blocking; each message becomes a
 `mission.interface.TagDetection` with `t_arrival` stamped on receipt, both times converted to
-the backend's clock.
+the backend's clock; frames with an image are kept (`take_frames`) for the flight log.
+Until the first clock exchange has completed (milliseconds after the first message) a
+detection cannot be placed in time and is dropped (counted in `detections_before_clock`).
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import re
 import time
+from collections import deque
 from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from swarmhive.hardware.clock_sync import ClockClient, ClockOffset, ClockServer
 from swarmhive.hardware.zmq_inbox import drain
 from swarmhive.mission.interface import TagDetection
 
 _log = logging.getLogger(__name__)
 
 DEFAULT_ADDRESS = "tcp://*:5556"
-MESSAGE_VERSION = 1
+MESSAGE_VERSION = 2
+DEFAULT_FRAME_EVERY = 3  # 30 fps -> 10 images a second, as a simulated flight logs them
+MAX_FRAME_RATE_HZ = 10.0  # images sent, whatever --frame-every says
+MAX_JPEG_BYTES = 200_000  # a 640x480 grey frame at quality 80 is 30-60 kB
+JPEG_QUALITY = 80
+KEPT_FRAMES = 30  # images the receiver holds for a flight log that reads them late
 
 
 class CameraError(RuntimeError):
@@ -163,10 +184,21 @@ def picamera2_frames(width: int = 640, height: int = 480,
         camera.stop()
 
 
-def encode_result(frame: int, t_capture: float, result, t_sent: float) -> bytes:
-    """One message for the PUB socket; `result` is a TrackResult or None (heartbeat)."""
-    message = {"v": MESSAGE_VERSION, "frame": frame, "t_capture": t_capture, "t_sent": t_sent,
-               "detected": result is not None}
+def encode_result(frame: int, t_capture: float, result, t_sent: float,
+                  clock_port: int | None = None, roi_px=None,
+                  image: tuple[int, int] | None = None) -> bytes:
+    """One message for the PUB socket; `result` is a TrackResult or None (heartbeat);
+    `roi_px` the region the detector searched (None: the whole frame); `image` (width,
+    height) when a JPEG part follows."""
+    message: dict[str, Any] = {"v": MESSAGE_VERSION, "frame": frame, "t_capture": t_capture,
+                               "t_sent": t_sent, "detected": result is not None,
+                               "roi_px": None if roi_px is None else [int(v) for v in roi_px]}
+    if clock_port is not None:
+        message["clock_port"] = int(clock_port)
+    if image is not None:
+        message["image"] = {"format": "jpeg", "width": int(image[0]), "height": int(image[1])}
+    if result is not None:
+        message["mode"] = str(result.mode)
     if result is not None:
         message.update(
             tag_id=int(result.tag_id),
@@ -177,22 +209,47 @@ def encode_result(frame: int, t_capture: float, result, t_sent: float) -> bytes:
     return json.dumps(message).encode()
 
 
+def clock_address_for(address: str) -> str:
+    """Where the node's clock server binds beside its PUB `address`: the next port
+    (tcp://*:5556 -> tcp://*:5557), any free one where the PUB port is not a number, or a
+    name beside it for a transport without ports (inproc://cam -> inproc://cam-clock)."""
+    if not address.startswith("tcp://"):
+        return address + "-clock"
+    match = re.fullmatch(r"(tcp://.+):(\d+)", address)
+    if match is None:
+        return address.rsplit(":", 1)[0] + ":*"
+    return f"{match.group(1)}:{int(match.group(2)) + 1}"
+
+
 class CameraNode:
-    """Publishes the tracker's result for every frame of `frames` on `address` (PUB bind)."""
+    """Publishes the tracker's result for every frame of `frames` on `address` (PUB bind),
+    every `frame_every`-th frame with its image (0: never), and answers the ground station's
+    clock exchange on `clock_address` (default: `clock_address_for(address)`). `clock` is
+    the node's clock, the one `frames` are stamped with."""
 
     def __init__(self, frames: Iterator[tuple[float, np.ndarray]], tracker,
                  address: str = DEFAULT_ADDRESS, clock: Callable[[], float] = time.time,
-                 context=None):
+                 context=None, frame_every: int = DEFAULT_FRAME_EVERY,
+                 clock_address: str | None = None):
         import zmq
 
+        if frame_every < 0:
+            raise ValueError(f"--frame-every: must be 0 (no images) or more, got {frame_every}")
         self.frames, self.tracker, self.clock = frames, tracker, clock
+        self.frame_every = frame_every
+        self._zmq = zmq
         self._context = context or zmq.Context.instance()
         self.socket = self._context.socket(zmq.PUB)
         self.socket.setsockopt(zmq.SNDHWM, 10)
         self.socket.setsockopt(zmq.LINGER, 0)
         self.socket.bind(address)
+        self.clock_server = ClockServer(clock_address or clock_address_for(address), clock,
+                                        self._context)
         self.frames_processed = 0
         self.detections_sent = 0
+        self.images_sent = 0
+        self.images_too_large = 0
+        self._last_image_t = -np.inf
 
     def run(self, max_frames: int | None = None, should_stop: Callable[[], bool] = lambda: False
             ) -> None:
@@ -201,15 +258,42 @@ class CameraNode:
             if should_stop() or (max_frames is not None and self.frames_processed >= max_frames):
                 break
             result = self.tracker.process(gray, t_capture)
-            self.socket.send(encode_result(self.frames_processed, t_capture, result, self.clock()))
+            roi = getattr(self.tracker, "last_roi", None)
+            jpeg = self._image(gray)
+            size = (gray.shape[1], gray.shape[0]) if jpeg is not None else None
+            message = encode_result(self.frames_processed, t_capture, result, self.clock(),
+                                    self.clock_server.port, roi, size)
+            if jpeg is None:
+                self.socket.send(message)
+            else:
+                self.socket.send_multipart([message, jpeg])
+                self.images_sent += 1
             self.frames_processed += 1
             self.detections_sent += result is not None
 
+    def _image(self, gray: np.ndarray) -> bytes | None:
+        """This frame as JPEG, if it is one to send (every n-th, within the rate and size)."""
+        if not self.frame_every or self.frames_processed % self.frame_every:
+            return None
+        now = self.clock()
+        if now - self._last_image_t < 1.0 / MAX_FRAME_RATE_HZ:
+            return None
+        import cv2
+
+        ok, jpeg = cv2.imencode(".jpg", gray, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+        if not ok or jpeg.nbytes > MAX_JPEG_BYTES:
+            self.images_too_large += 1
+            return None
+        self._last_image_t = now
+        return jpeg.tobytes()
+
     def close(self) -> None:
+        self.clock_server.close()
         self.socket.close()
 
     @classmethod
-    def from_scenario(cls, scenario, frames, address: str = DEFAULT_ADDRESS) -> CameraNode:
+    def from_scenario(cls, scenario, frames, address: str = DEFAULT_ADDRESS,
+                      frame_every: int = DEFAULT_FRAME_EVERY) -> CameraNode:
         """The paper's pipeline (AprilTag 3 + optical flow) configured from a Scenario."""
         from swarmhive.vision import Camera, FlowMotionBound, LeaderTracker, TagDetector
 
@@ -219,14 +303,35 @@ class CameraNode:
                                quad_decimate=scenario.vision.quad_decimate,
                                threads=scenario.vision.threads)
         return cls(frames, LeaderTracker(camera, detector, scenario.vision,
-                                     motion_bound=FlowMotionBound.from_sections(scenario)), address)
+                                         motion_bound=FlowMotionBound.from_sections(scenario)),
+                   address, frame_every=frame_every)
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """An image the node sent, for the flight log: the node's frame number, its capture time
+    (backend clock), the JPEG,
+    its size (px), the detection in it (None: no tag), how the tracker found it ("roi",
+    "full", "flow"; None: no tag) and the region it searched ((x0, y0, x1, y1); None: the
+    whole frame)."""
+
+    frame: int
+    t_capture: float
+    jpeg: bytes
+    width: int
+    height: int
+    detection: TagDetection | None
+    mode: str | None
+    roi_px: tuple[int, int, int, int] | None
 
 
 class DetectionReceiver:
-    """The ground station's end: SUB-connects to the camera node at `address`.
+    """The ground station's end: SUB-connects to the camera node at `address`, and measures
+    the node's clock against `wall_clock` through the clock server it announces.
 
-    `clock` is the backend's clock (s); the node's wall-clock times are mapped onto it by the
-    offset between `wall_clock` and `clock` at receipt.
+    `clock` is the backend's clock (s); a node time is put on the ground station's wall clock
+    by the measured offset, then on the backend clock by the offset between `wall_clock` and
+    `clock` at receipt.
     """
 
     def __init__(self, address: str, clock: Callable[[], float] = time.monotonic,
@@ -236,55 +341,112 @@ class DetectionReceiver:
         self._zmq = zmq
         self.clock, self.wall_clock = clock, wall_clock
         self._context = context or zmq.Context.instance()
+        self.address = address.replace("tcp://*", "tcp://127.0.0.1")
         self.socket = self._context.socket(zmq.SUB)
         self.socket.setsockopt(zmq.SUBSCRIBE, b"")
         self.socket.setsockopt(zmq.LINGER, 0)
-        self.socket.connect(address.replace("tcp://*", "tcp://127.0.0.1"))
+        self.socket.connect(self.address)
         self.messages_received = 0
         self.last_message_t: float | None = None  # backend clock
         self.bad_messages = 0
+        self.detections_before_clock = 0  # dropped: the node's clock not measured yet
+        self.clock_client: ClockClient | None = None
+        self._unsynced_warned = False
+        self._frames: deque[CameraFrame] = deque(maxlen=KEPT_FRAMES)
+
+    @property
+    def clock_offset(self) -> ClockOffset | None:
+        """The node's clock minus the ground station's wall clock, as last measured."""
+        return None if self.clock_client is None else self.clock_client.offset
+
+    def _start_clock(self, port: int) -> None:
+        host = self.address.rsplit(":", 1)[0]
+        self.clock_client = ClockClient(f"{host}:{port}", self.wall_clock, self._context)
+
+    def _node_to_wall(self, message: dict) -> Callable[[float], float] | None:
+        """How this message's node times go onto the ground station's wall clock; None while
+        the node's clock is announced but not measured yet."""
+        port = message.get("clock_port")
+        if isinstance(port, int) and self.clock_client is None:
+            self._start_clock(port)
+        if self.clock_client is not None:
+            offset = self.clock_client.offset
+            return None if offset is None else offset.to_ground
+        if not self._unsynced_warned:  # a node that announces no clock server
+            _log.warning("camera node %s announces no clock server: its times are taken as "
+                         "the ground station's (keep both synced with chrony/NTP)",
+                         self.address)
+            self._unsynced_warned = True
+        return lambda t: t
 
     def poll(self) -> list[TagDetection]:
         """Detections received since the last call (heartbeats only update `last_message_t`)."""
         detections: list[TagDetection] = []
-        for raw, t_arrival, to_backend in drain(self.socket, self._zmq, self.clock,
-                                                self.wall_clock):
+        for parts, t_arrival, to_backend in drain(self.socket, self._zmq, self.clock,
+                                                  self.wall_clock, multipart=True):
             try:
-                message = json.loads(raw)
-                t_capture = to_backend(float(message["t_capture"]))
+                message = json.loads(parts[0])
+                t_node = float(message["t_capture"])
             except (ValueError, KeyError, TypeError):
                 self.bad_messages += 1
                 continue
             self.messages_received += 1
             self.last_message_t = t_arrival
-            if message.get("detected"):
-                detections.append(TagDetection(
-                    t_capture=t_capture, t_arrival=t_arrival, tag_id=int(message["tag_id"]),
-                    position_m=np.asarray(message["position_m"], float),
-                    rotation=np.asarray(message["rotation"], float),
-                    corners_px=np.asarray(message["corners_px"], float),
-                    predicted=bool(message["predicted"]),
-                    decision_margin=float(message["decision_margin"])))
+            to_wall = self._node_to_wall(message)
+            if to_wall is None:
+                self.detections_before_clock += bool(message.get("detected"))
+                continue
+            t_capture = to_backend(to_wall(t_node))
+            detection = None
+            try:
+                if message.get("detected"):
+                    detection = TagDetection(
+                        t_capture=t_capture, t_arrival=t_arrival,
+                        tag_id=int(message["tag_id"]),
+                        position_m=np.asarray(message["position_m"], float),
+                        rotation=np.asarray(message["rotation"], float),
+                        corners_px=np.asarray(message["corners_px"], float),
+                        predicted=bool(message["predicted"]),
+                        decision_margin=float(message["decision_margin"]))
+                    detections.append(detection)
+                if isinstance(message.get("image"), dict) and len(parts) > 1:
+                    roi = message.get("roi_px")
+                    self._frames.append(CameraFrame(
+                        int(message["frame"]), t_capture, bytes(parts[1]), int(message["image"]["width"]),
+                        int(message["image"]["height"]), detection,
+                        None if detection is None else str(message.get("mode", "full")),
+                        None if roi is None else tuple(int(v) for v in roi)))
+            except (ValueError, KeyError, TypeError):
+                self.bad_messages += 1
         return detections
+
+    def take_frames(self) -> list[CameraFrame]:
+        """The images received since the last call (the newest KEPT_FRAMES at most)."""
+        frames = list(self._frames)
+        self._frames.clear()
+        return frames
 
     def bind_clock(self, clock: Callable[[], float]) -> None:
         """Stamp arrivals with `clock` (s) from now on: the backend binds its own clock."""
         self.clock = clock
 
     def close(self) -> None:
+        if self.clock_client is not None:
+            self.clock_client.close()
         self.socket.close()
 
 
 def run_node(scenario, source: str = "picamera2", address: str = DEFAULT_ADDRESS,
-             realtime: bool = True) -> CameraNode:
+             realtime: bool = True, frame_every: int = DEFAULT_FRAME_EVERY) -> CameraNode:
     """`swarmhive camera-node`: run the node on the leader's Pi until the frames end (a video
     file) or Ctrl-C; returns the node, with its counts. `source`: picamera2, an OpenCV device
-    index ("0") or a video file (paced at its frame rate unless not `realtime`)."""
+    index ("0") or a video file (paced at its frame rate unless not `realtime`);
+    `frame_every`: send every n-th frame's image (0: none)."""
     if source == "picamera2":
         frames = picamera2_frames(scenario.camera.width_px, scenario.camera.height_px)
     else:
         frames = opencv_frames(int(source) if source.isdigit() else source, realtime=realtime)
-    node = CameraNode.from_scenario(scenario, frames, address)
+    node = CameraNode.from_scenario(scenario, frames, address, frame_every)
     try:
         node.run()
     except KeyboardInterrupt:

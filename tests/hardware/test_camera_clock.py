@@ -104,7 +104,8 @@ def test_capture_times_of_an_offset_node_land_on_the_ground_clock(node_ahead_s):
     assert offset is not None and offset.exchanges >= 3
     assert abs(offset.offset_s - node_ahead_s) <= offset.uncertainty_s + 1e-4
     assert offset.uncertainty_s < 0.005, "loopback: a round trip of a few ms at most"
-    assert len(received) >= 12, "frames before the first exchange may be dropped, no more"
+    assert sorted(f.frame for f in received) == list(range(16)), \
+        "every frame, those sent before the first exchange completed too"
     bound = max(bounds) + 1e-3  # + reading the wall and the monotonic clock side by side
     for frame in received:
         assert abs(frame.t_capture - truth[frame.frame]) <= bound, frame.frame

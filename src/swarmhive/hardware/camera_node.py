@@ -30,7 +30,7 @@ Receiver: a SUB socket polled without blocking; each message becomes a
 `mission.interface.TagDetection` with `t_arrival` stamped on receipt, both times converted to
 the backend's clock; frames with an image are kept (`take_frames`) for the flight log.
 Until the first clock exchange has completed (milliseconds after the first message) a
-detection cannot be placed in time and is dropped (counted in `detections_before_clock`).
+detection cannot be placed in time: the messages wait, and are handed over once it has.
 """
 
 from __future__ import annotations
@@ -349,7 +349,10 @@ class DetectionReceiver:
         self.messages_received = 0
         self.last_message_t: float | None = None  # backend clock
         self.bad_messages = 0
-        self.detections_before_clock = 0  # dropped: the node's clock not measured yet
+        # Messages held until the node's clock is measured (milliseconds after the first);
+        # should it never be, the oldest are dropped, their detections counted here.
+        self._waiting: deque[tuple] = deque(maxlen=KEPT_FRAMES * 10)
+        self.detections_before_clock = 0
         self.clock_client: ClockClient | None = None
         self._unsynced_warned = False
         self._frames: deque[CameraFrame] = deque(maxlen=KEPT_FRAMES)
@@ -363,10 +366,10 @@ class DetectionReceiver:
         host = self.address.rsplit(":", 1)[0]
         self.clock_client = ClockClient(f"{host}:{port}", self.wall_clock, self._context)
 
-    def _node_to_wall(self, message: dict) -> Callable[[float], float] | None:
-        """How this message's node times go onto the ground station's wall clock; None while
-        the node's clock is announced but not measured yet."""
-        port = message.get("clock_port")
+    def _node_to_wall(self, message: dict | None) -> Callable[[float], float] | None:
+        """How node times go onto the ground station's wall clock; None while the node's
+        clock is announced (by `message`, or an earlier one) but not measured yet."""
+        port = None if message is None else message.get("clock_port")
         if isinstance(port, int) and self.clock_client is None:
             self._start_clock(port)
         if self.clock_client is not None:
@@ -380,13 +383,18 @@ class DetectionReceiver:
         return lambda t: t
 
     def poll(self) -> list[TagDetection]:
-        """Detections received since the last call (heartbeats only update `last_message_t`)."""
+        """Detections received since the last call (heartbeats only update `last_message_t`).
+        Messages that came before the node's clock was measured are handed over once it is."""
         detections: list[TagDetection] = []
+        to_wall = self._node_to_wall(None) if self._waiting else None
+        if to_wall is not None:
+            while self._waiting:
+                self._take(*self._waiting.popleft(), to_wall, detections)
         for parts, t_arrival, to_backend in drain(self.socket, self._zmq, self.clock,
                                                   self.wall_clock, multipart=True):
             try:
                 message = json.loads(parts[0])
-                t_node = float(message["t_capture"])
+                float(message["t_capture"])
             except (ValueError, KeyError, TypeError):
                 self.bad_messages += 1
                 continue
@@ -394,31 +402,38 @@ class DetectionReceiver:
             self.last_message_t = t_arrival
             to_wall = self._node_to_wall(message)
             if to_wall is None:
-                self.detections_before_clock += bool(message.get("detected"))
+                if len(self._waiting) == self._waiting.maxlen:
+                    self.detections_before_clock += bool(self._waiting[0][0].get("detected"))
+                self._waiting.append((message, parts, t_arrival, to_backend))
                 continue
-            t_capture = to_backend(to_wall(t_node))
-            detection = None
-            try:
-                if message.get("detected"):
-                    detection = TagDetection(
-                        t_capture=t_capture, t_arrival=t_arrival,
-                        tag_id=int(message["tag_id"]),
-                        position_m=np.asarray(message["position_m"], float),
-                        rotation=np.asarray(message["rotation"], float),
-                        corners_px=np.asarray(message["corners_px"], float),
-                        predicted=bool(message["predicted"]),
-                        decision_margin=float(message["decision_margin"]))
-                    detections.append(detection)
-                if isinstance(message.get("image"), dict) and len(parts) > 1:
-                    roi = message.get("roi_px")
-                    self._frames.append(CameraFrame(
-                        int(message["frame"]), t_capture, bytes(parts[1]), int(message["image"]["width"]),
-                        int(message["image"]["height"]), detection,
-                        None if detection is None else str(message.get("mode", "full")),
-                        None if roi is None else tuple(int(v) for v in roi)))
-            except (ValueError, KeyError, TypeError):
-                self.bad_messages += 1
+            self._take(message, parts, t_arrival, to_backend, to_wall, detections)
         return detections
+
+    def _take(self, message: dict, parts: list, t_arrival: float,
+              to_backend: Callable[[float], float], to_wall: Callable[[float], float],
+              detections: list[TagDetection]) -> None:
+        """One message's detection (into `detections`) and image (kept), its times mapped."""
+        t_capture = to_backend(to_wall(float(message["t_capture"])))
+        detection = None
+        try:
+            if message.get("detected"):
+                detection = TagDetection(
+                    t_capture=t_capture, t_arrival=t_arrival, tag_id=int(message["tag_id"]),
+                    position_m=np.asarray(message["position_m"], float),
+                    rotation=np.asarray(message["rotation"], float),
+                    corners_px=np.asarray(message["corners_px"], float),
+                    predicted=bool(message["predicted"]),
+                    decision_margin=float(message["decision_margin"]))
+                detections.append(detection)
+            if isinstance(message.get("image"), dict) and len(parts) > 1:
+                roi = message.get("roi_px")
+                self._frames.append(CameraFrame(
+                    int(message["frame"]), t_capture, bytes(parts[1]),
+                    int(message["image"]["width"]), int(message["image"]["height"]),
+                    detection, None if detection is None else str(message.get("mode", "full")),
+                    None if roi is None else tuple(int(v) for v in roi)))
+        except (ValueError, KeyError, TypeError):
+            self.bad_messages += 1
 
     def take_frames(self) -> list[CameraFrame]:
         """The images received since the last call (the newest KEPT_FRAMES at most)."""

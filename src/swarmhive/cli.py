@@ -268,7 +268,7 @@ def fly(
         log_file = FlightLogFile(out, loaded, method, live=live_options)
         try:
             fly_hardware(loaded, method, out, crazyflies, mocap, camera, dry_run, quiet,
-                         tick_sink=log_file)
+                         tick_sink=log_file, hardware_sink=log_file.log_hardware)
         finally:
             log_file.finish()
         return
@@ -479,10 +479,15 @@ def camera_node(
     calibration: Annotated[Path | None, typer.Option(
         help="A camera file from `swarmhive camera calibrate` (the scenario's "
              "camera.calibration).")] = None,
+    frame_every: Annotated[int, typer.Option(
+        help="Also send every n-th frame as JPEG, for the ground station's flight log "
+             "(at most 10 a second; 0: none).")] = 3,
 ) -> None:
     """The leader's camera node (on its Pi): frames -> AprilTag + optical flow -> ZeroMQ."""
     from swarmhive.hardware.camera_node import CameraError, run_node
 
+    if not 0 <= frame_every <= 1000:
+        raise BadInput(f"--frame-every: must be from 0 (no images) to 1000, got {frame_every}")
     loaded = _load(scenario)
     if calibration is not None:
         try:
@@ -490,10 +495,11 @@ def camera_node(
         except ScenarioError as err:
             raise BadInput(f"--calibration: {err}") from None
     try:
-        node = run_node(loaded, source, address, realtime)
+        node = run_node(loaded, source, address, realtime, frame_every)
     except CameraError as err:
         raise BadInput(str(err)) from None
-    print(f"camera-node: {node.frames_processed} frames, {node.detections_sent} detections")
+    print(f"camera-node: {node.frames_processed} frames, {node.detections_sent} detections, "
+          f"{node.images_sent} images")
 
 
 @camera_app.command("calibrate")

@@ -351,7 +351,8 @@ class DetectionReceiver:
         self.bad_messages = 0
         # Messages held until the node's clock is measured (milliseconds after the first);
         # should it never be, the oldest are dropped, their detections counted here.
-        self._waiting: deque[tuple] = deque(maxlen=KEPT_FRAMES * 10)
+        self._waiting: deque[tuple[dict, list, float, Callable[[float], float]]] = deque(
+            maxlen=KEPT_FRAMES * 10)
         self.detections_before_clock = 0
         self.clock_client: ClockClient | None = None
         self._unsynced_warned = False
@@ -431,7 +432,8 @@ class DetectionReceiver:
                     int(message["frame"]), t_capture, bytes(parts[1]),
                     int(message["image"]["width"]), int(message["image"]["height"]),
                     detection, None if detection is None else str(message.get("mode", "full")),
-                    None if roi is None else tuple(int(v) for v in roi)))
+                    None if roi is None else (int(roi[0]), int(roi[1]), int(roi[2]),
+                                              int(roi[3]))))
         except (ValueError, KeyError, TypeError):
             self.bad_messages += 1
 

@@ -34,6 +34,7 @@ from swarmhive.hardware.mocap import MocapError, MotionCaptureSource, PoseSource
 from swarmhive.hardware.mocap_zmq import ZmqPoseSource
 from swarmhive.hardware.status import FlightStatusLine, print_summary
 from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
+from swarmhive.hardware.telemetry import HardwareSink, HardwareTap
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.runner import FlightSink, fly
 
@@ -44,9 +45,10 @@ class HardwareInputError(ScenarioError):
 
 def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | None,
                  mocap: str | None, camera: str | None, dry_run_only: bool,
-                 quiet: bool = False, tick_sink: FlightSink | None = None) -> dict:
+                 quiet: bool = False, tick_sink: FlightSink | None = None,
+                 hardware_sink: HardwareSink | None = None) -> dict:
     """Connect, prepare and fly one mission on the swarm in `crazyflies` (or only check it).
-    `tick_sink`: see run_hardware_trial."""
+    `tick_sink`, `hardware_sink`: see run_hardware_trial."""
     if crazyflies is None:
         raise HardwareInputError("--crazyflies: the cflib backend needs a swarm file")
     if mocap is None:
@@ -84,7 +86,8 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
     status = None if quiet else FlightStatusLine(backend.batteries)
     try:
         record = run_hardware_trial(backend, scenario, method, out, tick_sink=tick_sink,
-                                    sinks=[] if status is None else [status])
+                                    sinks=[] if status is None else [status],
+                                    hardware_sink=hardware_sink)
     finally:
         if status is not None:
             status.stop()
@@ -120,23 +123,33 @@ def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:
 def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
                        out: Path | None = None, seed: int = 0,
                        tick_sink: FlightSink | None = None, *,
-                       sinks: Iterable[FlightSink] = (), keep_open: bool = False) -> dict:
+                       sinks: Iterable[FlightSink] = (), keep_open: bool = False,
+                       hardware_sink: HardwareSink | None = None) -> dict:
     """The one flight loop (mission.runner.fly) on a prepared backend; writes `out/trial.json`
     when given. `tick_sink(gs, obs, command)` is called after every tick: the flight log
     (logs.recorder.FlightLogFile; hardware may not import logs, so it is passed in); `sinks`
-    too (the status line).
+    too (the status line). `hardware_sink` gets what only a lab flight has after each tick
+    (hardware.telemetry.HardwareTap: battery, onboard estimate, links, safety events, the
+    camera's images and clock) and once more after the landing. trial.json's
+    `camera_clock` is the camera node's clock offset as last measured (null without one).
 
     Closes the backend at the end (landing whoever is still airborne), or with `keep_open`
     only ends the flight (the same landing, motors stopped, links open for the next trial).
     The platform is not tracked: landing errors are null, and separations come from motion
     capture."""
     gs = GroundStation(scenario.ground_station, method)
-    all_sinks = [*([] if tick_sink is None else [tick_sink]), *sinks]
+    tap = None if hardware_sink is None else HardwareTap(backend, hardware_sink)
+    all_sinks: list[FlightSink] = [*([] if tick_sink is None else [tick_sink]),
+                                   *([] if tap is None else [tap]), *sinks]
     result = fly(backend, gs, sinks=all_sinks, close=not keep_open)
     if keep_open:
         backend.end_flight()
+    if tap is not None:
+        tap.flush()
+    clock = None if backend.detections is None else backend.detections.clock_offset
     result.extra.update(backend="cflib", safety_events=[
         {"t": round(ts, 3), "reason": r} for ts, r in backend.safety.events],
+        camera_clock=None if clock is None else clock.document(),
         **backend.flight_stats())
     record = result.record(scenario.name, method, seed, scenario.robot.path.speed_mps)
     if out is not None:

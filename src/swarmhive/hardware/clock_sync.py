@@ -195,7 +195,6 @@ class ClockClient:
     def _await_reply(self, socket, poller, seq: int, t1: float) -> bool:
         """Read replies until the one to `seq` (older ones, late, are dropped); False when
         stopped or it never came."""
-        zmq = self._zmq
         deadline = t1 + REPLY_TIMEOUT_S
         while not self._stop.is_set():
             if not poller.poll(max(0, int(1000 * (deadline - self.clock())))):

@@ -66,6 +66,14 @@ class CrazyflieLink:
         self.lost = False
         self.last_log_t: float | None = None
         self.position = np.full(3, np.nan)  # onboard estimate, m
+        self.quaternion = np.full(4, np.nan)  # onboard estimate, x, y, z, w
+        self.state_logs = 0  # state log packets received: the downlink's own rate
+        # cflib's link statistics (cf.link_statistics): the p95 round trip of its echo pings
+        # (ms, any link) and, on a Crazyradio only, the share of packets acknowledged (%),
+        # the uplink RSSI (dBm) and the packet rates (packets/s); nan until reported.
+        self.link_stats = {"latency_ms": math.nan, "link_quality_pct": math.nan,
+                           "uplink_rssi_dbm": math.nan, "uplink_rate_hz": math.nan,
+                           "downlink_rate_hz": math.nan}
         self.vbat_v = math.nan
         self.vbat_low_since: float | None = None  # clock time it fell under voltage_critical
         self.vbat_min_v = math.nan  # lowest pm.vbat since the flight began (new_flight)
@@ -91,6 +99,13 @@ class CrazyflieLink:
         self.connected = True
         self.cf.connection_lost.add_callback(self._on_lost)
         self.cf.disconnected.add_callback(self._on_lost)
+        statistics = self.cf.link_statistics
+        for caller, key in ((statistics.latency_updated, "latency_ms"),
+                            (statistics.link_quality_updated, "link_quality_pct"),
+                            (statistics.uplink_rssi_updated, "uplink_rssi_dbm"),
+                            (statistics.uplink_rate_updated, "uplink_rate_hz"),
+                            (statistics.downlink_rate_updated, "downlink_rate_hz")):
+            caller.add_callback(lambda value, key=key: self._on_link_stat(key, value))
         self.cf.param.set_value("stabilizer.estimator", str(ESTIMATOR_KALMAN))
         self.cf.param.set_value("commander.enHighLevel", "1")
         self._apply_firmware_params()
@@ -162,7 +177,13 @@ class CrazyflieLink:
         for name in ("kalman.varPX", "kalman.varPY", "kalman.varPZ"):
             kalman.add_variable(name, "float")
         kalman.add_variable("supervisor.info", "uint16_t")
-        for config, callback in ((state, self._on_state), (kalman, self._on_kalman)):
+        # A log block holds 26 bytes: the attitude is a third one.
+        attitude = LogConfig(name="swarmhive_attitude", period_in_ms=LOG_PERIOD_MS)
+        for name in ("stateEstimate.qx", "stateEstimate.qy", "stateEstimate.qz",
+                     "stateEstimate.qw"):
+            attitude.add_variable(name, "float")
+        for config, callback in ((state, self._on_state), (kalman, self._on_kalman),
+                                 (attitude, self._on_attitude)):
             self.cf.log.add_config(config)
             config.data_received_cb.add_callback(callback)
             config.start()
@@ -174,10 +195,27 @@ class CrazyflieLink:
             self.vbat_v = float(data["pm.vbat"])
             self.vbat_min_v = float(np.fmin(self.vbat_min_v, self.vbat_v))
             self.last_log_t = self.clock()
+            self.state_logs += 1
             if not self.vbat_v < self.entry.voltage_critical_v:
                 self.vbat_low_since = None
             elif self.vbat_low_since is None:
                 self.vbat_low_since = self.last_log_t
+
+    def _on_attitude(self, timestamp, data, config) -> None:
+        with self._lock:
+            self.quaternion = np.array([data["stateEstimate.qx"], data["stateEstimate.qy"],
+                                        data["stateEstimate.qz"], data["stateEstimate.qw"]])
+
+    def _on_link_stat(self, key: str, value) -> None:
+        with self._lock:
+            self.link_stats[key] = float(value)
+
+    def onboard_state(self) -> tuple[np.ndarray, np.ndarray, float, dict[str, float], int]:
+        """The newest onboard estimate (position m, quaternion x, y, z, w), pm.vbat (V), the
+        link statistics and how many state logs arrived, read together."""
+        with self._lock:
+            return (self.position.copy(), self.quaternion.copy(), self.vbat_v,
+                    dict(self.link_stats), self.state_logs)
 
     def battery_critical(self, t: float, hold_s: float) -> bool:
         """Under its critical voltage for `hold_s` without a break (a sag under a burst of

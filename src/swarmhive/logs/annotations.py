@@ -15,6 +15,8 @@ same numbers in both.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 from foxglove.messages import (
     CircleAnnotation,
@@ -27,7 +29,19 @@ from foxglove.messages import (
     Timestamp,
 )
 
-from swarmhive.vision.tracker import TrackResult
+
+class Track(Protocol):
+    """What the annotations read of a tracked tag: a vision.tracker.TrackResult, or the same
+    fields of a detection the leader's camera node sent (logs.hardware_topics)."""
+
+    @property
+    def tag_id(self) -> int: ...
+    @property
+    def corners_px(self) -> np.ndarray: ...
+    @property
+    def predicted(self) -> bool: ...
+    @property
+    def mode(self) -> str: ...
 
 OPENCV_TO_FOXGLOVE_PX = 0.5
 _DECODED = Color(r=0.1, g=0.9, b=0.2, a=1.0)
@@ -37,7 +51,7 @@ _TEXT = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 _TEXT_BACKGROUND = Color(r=0.0, g=0.0, b=0.0, a=0.6)
 
 
-def tracking_state(track: TrackResult | None) -> str:
+def tracking_state(track: Track | None) -> str:
     """"detected" (decoded by AprilTag), "flow-carried" or "no tag"."""
     if track is None:
         return "no tag"
@@ -48,7 +62,7 @@ def _points(xy) -> list[Point2]:
     return [Point2(x=float(x), y=float(y)) for x, y in np.asarray(xy, float).tolist()]
 
 
-def image_annotations(stamp: Timestamp, track: TrackResult | None,
+def image_annotations(stamp: Timestamp, track: Track | None,
                       roi_px: tuple[int, int, int, int] | None,
                       size_px: tuple[int, int]) -> ImageAnnotations:
     """The annotations of one frame: `track` the tracker's result (None: no tag), `roi_px`

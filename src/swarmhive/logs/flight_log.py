@@ -25,7 +25,9 @@ ones in their "t" fields; the file's metadata record "swarmhive.clock" holds the
                         JSON  each tick's Observations exactly as the ground station got them
                               (mocap frames, tag detections, link_ok), logged at the tick time
 
-A hardware flight adds /hardware/telemetry and /hardware/safety (logs.hardware_topics).
+A hardware flight adds /hardware/telemetry, /hardware/safety, /camera/clock and the onboard
+estimates on /tf (world -> <drone name>_onboard), and fills /camera/* from the camera node's
+images (logs.hardware_topics).
 The last two and the commands on /setpoints are what `swarmhive replay` (logs.replay) feeds
 a fresh GroundStation and compares against. Numbers are JSON floats, which Python writes and
 reads back bit for bit; a non-finite value (a stale mocap row on hardware) is written as null.
@@ -75,7 +77,7 @@ from foxglove.messages import (
 from numpy.typing import ArrayLike
 
 from swarmhive.config import GroundStationConfig, Scenario
-from swarmhive.logs.annotations import image_annotations
+from swarmhive.logs.annotations import Track, image_annotations
 from swarmhive.logs.scene import CAMERA_FRAME, camera_calibration, camera_mount, scene_update
 from swarmhive.logs.topics import (
     ANNOTATIONS_TOPIC,
@@ -98,7 +100,6 @@ from swarmhive.logs.topics import (
     TF_TOPIC,
 )
 from swarmhive.mission.interface import Observations, SwarmCommand
-from swarmhive.vision.tracker import TrackResult
 
 __all__ = ["CAMERA_FRAME", "CONFIG_TOPIC", "OBSERVATIONS_TOPIC", "PHASE_TOPIC",
            "SETPOINTS_TOPIC", "FlightLog", "observations_document", "scenario_yaml"]
@@ -226,6 +227,15 @@ class FlightLog:
     def _stamp(self, t: float) -> Timestamp:
         return _stamp_of(self._ns(t))
 
+    def log_time_ns(self, t: float) -> int:
+        """The log time (ns since the epoch) of backend time t: for channels of others on
+        this log's context (logs.hardware_topics)."""
+        return self._ns(t)
+
+    def stamp(self, t: float) -> Timestamp:
+        """Backend time t as a Foxglove timestamp on this log's wall-clock anchor."""
+        return self._stamp(t)
+
     # --- context manager ---------------------------------------------------------------------
 
     def __enter__(self) -> FlightLog:
@@ -244,10 +254,16 @@ class FlightLog:
 
     def log_drone_poses(self, t: float, positions: np.ndarray, quaternions: np.ndarray) -> None:
         """world -> <drone name> on /tf. positions (N, 3) m, quaternions (N, 4) x, y, z, w."""
+        self.log_frames(t, self.drone_names, positions, quaternions)
+
+    def log_frames(self, t: float, frames: list[str], positions: np.ndarray,
+                   quaternions: np.ndarray) -> None:
+        """world -> each of `frames` on /tf, one message: positions (len, 3) m, quaternions
+        (len, 4) x, y, z, w."""
         stamp = self._stamp(t)
         transforms = [
             _transform(stamp, name, p, Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
-            for name, p, q in zip(self.drone_names, np.asarray(positions, float).tolist(),
+            for name, p, q in zip(frames, np.asarray(positions, float).tolist(),
                                   np.asarray(quaternions, float).tolist(), strict=True)
         ]
         self._tf.log(FrameTransforms(transforms=transforms), log_time=self._ns(t))
@@ -350,8 +366,13 @@ class FlightLog:
         """A mission phase change: JSON on /mission/phase and an Info line on /log."""
         ns = self._ns(t)
         self._phase.log({"t": float(t), "phase": phase, "reason": reason}, log_time=ns)
-        self._log.log(Log(timestamp=self._stamp(t), level=LogLevel.Info, name="mission",
-                          message=f"{phase}: {reason}"), log_time=ns)
+        self.log_line(t, "mission", f"{phase}: {reason}")
+
+    def log_line(self, t: float, name: str, message: str, level: LogLevel = LogLevel.Info
+                 ) -> None:
+        """One line on /log (Foxglove's Log panel), from `name`."""
+        self._log.log(Log(timestamp=self._stamp(t), level=level, name=name, message=message),
+                      log_time=self._ns(t))
 
     def log_camera_frame(self, t: float, gray: np.ndarray) -> None:
         """The leader's camera frame, grey uint8 (H, W), as JPEG; only every n-th call is kept."""
@@ -359,15 +380,18 @@ class FlightLog:
         self._camera_calls += 1
         if not keep:
             return
-        self._kept_frame = (float(t), (int(gray.shape[1]), int(gray.shape[0])))
         ok, jpeg = cv2.imencode(".jpg", gray, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         if not ok:
             raise ValueError(f"cv2.imencode failed on a frame of shape {gray.shape}")
-        self._camera.log(CompressedImage(timestamp=self._stamp(t), frame_id=CAMERA_FRAME,
-                                         data=jpeg.tobytes(), format="jpeg"),
-                         log_time=self._ns(t))
+        self.log_camera_jpeg(t, jpeg.tobytes(), (int(gray.shape[1]), int(gray.shape[0])))
 
-    def log_camera_track(self, t_capture: float, track: TrackResult | None,
+    def log_camera_jpeg(self, t: float, jpeg: bytes, size_px: tuple[int, int]) -> None:
+        """A frame already JPEG (the camera node's; size_px (width, height)), always kept."""
+        self._kept_frame = (float(t), (int(size_px[0]), int(size_px[1])))
+        self._camera.log(CompressedImage(timestamp=self._stamp(t), frame_id=CAMERA_FRAME,
+                                         data=jpeg, format="jpeg"), log_time=self._ns(t))
+
+    def log_camera_track(self, t_capture: float, track: Track | None,
                          roi_px: tuple[int, int, int, int] | None) -> None:
         """What the vision pipeline found in the frame captured at `t_capture` (the tracker's
         result, None: no tag; the region it searched, None: the whole frame), as image

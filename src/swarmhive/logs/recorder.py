@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import foxglove
 import numpy as np
@@ -26,9 +27,13 @@ import numpy as np
 from swarmhive.config import Scenario
 from swarmhive.geometry import rot_z
 from swarmhive.logs.flight_log import ESTIMATE_FRAME, PLATFORM_FRAME, FlightLog
+from swarmhive.logs.hardware_topics import HardwareTopics
 from swarmhive.logs.live import LiveOptions, serve
 from swarmhive.mission.ground_station import GroundStation
 from swarmhive.mission.interface import Observations, SwarmCommand
+
+if TYPE_CHECKING:
+    from swarmhive.hardware.telemetry import HardwareSnapshot
 
 # () -> (positions (N,3), quaternions (N,4), platform position (3,), platform yaw rad)
 WorldPoses = Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray, float]]
@@ -95,7 +100,8 @@ class GroundStationRecorder:
 class FlightLogFile:
     """A sink that opens `out/flight.mcap` on the first tick and puts it in place on
     `finish()`: a flight that never starts (a bad swarm file, a failed dry run) writes nothing,
-    and one that ends in an exception still leaves its log, which is then most needed."""
+    and one that ends in an exception still leaves its log, which is then most needed.
+    `log_hardware` is the hardware path's snapshot sink (logs.hardware_topics)."""
 
     def __init__(self, out: Path, scenario: Scenario, method: str,
                  live: LiveOptions | None = None) -> None:
@@ -106,6 +112,7 @@ class FlightLogFile:
         self._partial = out / ".flight.mcap.partial"
         self._log: FlightLog | None = None
         self._recorder: GroundStationRecorder | None = None
+        self._hardware: HardwareTopics | None = None
 
     def __call__(self, gs: GroundStation, obs: Observations, command: SwarmCommand) -> None:
         if self._recorder is None:
@@ -118,6 +125,15 @@ class FlightLogFile:
             self._recorder = GroundStationRecorder(self._log, self.scenario, self.method)
         self._recorder(gs, obs, command)
 
+    def log_hardware(self, snapshot: HardwareSnapshot) -> None:
+        """A lab flight's telemetry, safety events, camera images and clock; before the
+        first tick (no log yet) it is dropped."""
+        if self._log is None:
+            return
+        if self._hardware is None:
+            self._hardware = HardwareTopics(self._log)
+        self._hardware.log(snapshot)
+
     def finish(self) -> Path | None:
         """Close the log and rename it into place; its path, or None if nothing was flown."""
         if self._server is not None:
@@ -126,7 +142,7 @@ class FlightLogFile:
         if self._log is None:
             return None
         self._log.close()
-        self._log = None
+        self._log, self._hardware = None, None
         final = self.out / "flight.mcap"
         os.replace(self._partial, final)
         return final

@@ -53,6 +53,8 @@ ANNOTATIONS_TOPIC = "/camera/annotations"
 SLOT_ERROR_TOPIC = "/mission/slot_error"
 TELEMETRY_TOPIC = "/hardware/telemetry"
 SAFETY_TOPIC = "/hardware/safety"
+CAMERA_CLOCK_TOPIC = "/camera/clock"
+ONBOARD_FRAME_SUFFIX = "_onboard"  # /tf: world -> <drone name>_onboard, the drone's estimate
 LOG_FORMAT = 1  # version of the /mission/config and /ground_station/observations layout
 
 _ROWS = {"type": "array", "items": {"type": "array", "items": {"type": ["number", "null"]}}}
@@ -90,21 +92,40 @@ SLOT_ERROR_SCHEMA = {
         "reference": {"type": "string", "enum": ["truth", "estimate"]},
     },
 }
+# Per drone, in drone_names' order; null where unknown (before the first log, or a statistic
+# the link does not report).
 TELEMETRY_SCHEMA = {
     "title": "swarmhive.Telemetry", "type": "object",
     "properties": {
         "t": _NUMBER, "drone_names": _NAMES,
-        "battery_v": _OPTIONAL_NUMBERS,  # each drone's battery voltage (pm.vbat)
-        "onboard_position": _ROWS,  # each drone's own state estimate, m, world frame
-        "link_ok": _FLAGS,  # each drone heard within the link timeout
-        "seconds_since_heard": _OPTIONAL_NUMBERS,
+        "battery_v": _OPTIONAL_NUMBERS,  # pm.vbat, V
+        "onboard_position": _ROWS,  # stateEstimate.x/y/z, m, world frame
+        "onboard_quaternion": _ROWS,  # stateEstimate.qx/qy/qz/qw
+        "link_ok": _FLAGS,  # heard within the safety limits' link timeout
+        "seconds_since_heard": _OPTIONAL_NUMBERS,  # since its last log packet
+        "log_rate_hz": _OPTIONAL_NUMBERS,  # state log packets received per second
+        "link_drops": {"type": "array", "items": {"type": "integer"}},  # this flight
+        # cflib's link statistics: p95 echo round trip (any link); on a Crazyradio only,
+        # acknowledged share, uplink RSSI and packet rates
+        "latency_ms": _OPTIONAL_NUMBERS, "link_quality_pct": _OPTIONAL_NUMBERS,
+        "uplink_rssi_dbm": _OPTIONAL_NUMBERS, "uplink_rate_hz": _OPTIONAL_NUMBERS,
+        "downlink_rate_hz": _OPTIONAL_NUMBERS,
+        "safety_state": {"type": "string", "enum": ["nominal", "landing", "cut"]},
     },
 }
 SAFETY_EVENT_SCHEMA = {
     "title": "swarmhive.SafetyEvent", "type": "object",
     "properties": {"t": _NUMBER, "reason": {"type": "string"}},
 }
+# The leader camera node's clock against the ground station's (hardware.clock_sync):
+# node minus ground, s; the true offset lies within uncertainty_s of offset_s.
+CAMERA_CLOCK_SCHEMA = {
+    "title": "swarmhive.CameraClock", "type": "object",
+    "properties": {"t": _NUMBER, "offset_s": _NUMBER, "uncertainty_s": _NUMBER,
+                   "round_trip_s": _NUMBER, "exchanges": {"type": "integer"}},
+}
 
 JSON_SCHEMAS = {schema["title"]: schema for schema in (
     DETECTION_SCHEMA, SETPOINTS_SCHEMA, PHASE_SCHEMA, ESTIMATE_SCHEMA, CONFIG_SCHEMA,
-    OBSERVATIONS_SCHEMA, SLOT_ERROR_SCHEMA, TELEMETRY_SCHEMA, SAFETY_EVENT_SCHEMA)}
+    OBSERVATIONS_SCHEMA, SLOT_ERROR_SCHEMA, TELEMETRY_SCHEMA, SAFETY_EVENT_SCHEMA,
+    CAMERA_CLOCK_SCHEMA)}

@@ -1,69 +1,22 @@
 """`fly --live`: a Foxglove WebSocket client connects to the flight's server while it flies and
 receives messages on the log's channels; the pacer holds a simulation to the wall clock.
 
-The client offers both subprotocols of the Foxglove WebSocket protocol, as the Foxglove app
-does: foxglove.websocket.v1 and its successor foxglove.sdk.v1 (the only one foxglove-sdk's
-server accepts since 0.2x; the messages used here are the same in both). The client is
-tornado's websocket client (tornado, pinned in the test extra)."""
+The client is tests.logs.foxglove_client's."""
 
 from __future__ import annotations
 
 import asyncio
-import json
-import struct
 import threading
 
 import numpy as np
 import pytest
-from tornado.websocket import websocket_connect
 
 from swarmhive.config import load_scenario
 from swarmhive.experiments.trial import run_trial
 from swarmhive.logs import FlightLog
 from swarmhive.logs.live import LiveOptions, RealTimePacer, serve
 from swarmhive.mission.interface import Observations
-
-SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
-MESSAGE_DATA = 0x01  # server -> client binary opcode of a message on a subscribed channel
-
-
-async def _watch(port: int, flight_done: threading.Event, connected: threading.Event
-                 ) -> tuple[str | None, dict[int, str], dict[str, int]]:
-    """Connect, subscribe to every advertised channel, count messages per topic until the
-    flight has ended and the stream has gone quiet."""
-    connection = await websocket_connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS)
-    channels: dict[int, str] = {}
-    counts: dict[str, int] = {}
-    subscriptions: dict[int, int] = {}
-    try:
-        while True:
-            try:
-                frame = await asyncio.wait_for(connection.read_message(), timeout=2.0)
-            except TimeoutError:
-                if flight_done.is_set():
-                    break
-                continue
-            if frame is None:
-                break
-            if isinstance(frame, str):
-                message = json.loads(frame)
-                if message["op"] == "advertise":
-                    new = []
-                    for channel in message["channels"]:
-                        channels[channel["id"]] = channel["topic"]
-                        subscriptions[len(subscriptions) + 1] = channel["id"]
-                        new.append({"id": len(subscriptions), "channelId": channel["id"]})
-                    await connection.write_message(json.dumps({"op": "subscribe",
-                                                               "subscriptions": new}))
-                    connected.set()
-            elif frame[0] == MESSAGE_DATA:
-                subscription = struct.unpack_from("<I", frame, 1)[0]
-                topic = channels[subscriptions[subscription]]
-                counts[topic] = counts.get(topic, 0) + 1
-    finally:
-        protocol = connection.selected_subprotocol
-        connection.close()
-    return protocol, channels, counts
+from tests.logs.foxglove_client import SUBPROTOCOLS, watch
 
 
 @pytest.mark.slow
@@ -87,8 +40,7 @@ def test_a_foxglove_client_receives_the_flight_while_it_flies(tmp_path) -> None:
         flying = threading.Thread(target=fly)
         flying.start()
         try:
-            protocol, channels, counts = asyncio.run(_watch(server.port, flight_done,
-                                                            connected))
+            protocol, channels, counts = asyncio.run(watch(server.port, flight_done, connected))
         finally:
             flying.join()
             server.stop()

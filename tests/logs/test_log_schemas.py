@@ -6,20 +6,20 @@ from __future__ import annotations
 
 import json
 import struct
-from collections import defaultdict
 
-import foxglove.messages
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 from scipy.spatial.transform import Rotation
 
 from swarmhive.config import load_scenario
 from swarmhive.experiments.fly import fly_sim
 from swarmhive.experiments.metrics import SAFE_LANDING_M
-from swarmhive.logs.topics import JSON_SCHEMAS
 from swarmhive.vision.tags import tag_corners_tag_frame, tag_in_platform
-from tests.logs.protobuf_wire import decode
+from tests.logs.mcap_checks import (
+    assert_frames_reach_the_world,
+    assert_schemas_known,
+    read_messages,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -29,16 +29,7 @@ def flight(tmp_path_factory):
     out = tmp_path_factory.mktemp("fly")
     scenario = load_scenario(None)
     record = fly_sim(scenario, "paper", 0, out, quiet=True)
-    messages = defaultdict(list)  # topic -> [(log_time, schema, decoded)]
-    with (out / "flight.mcap").open("rb") as stream:
-        reader = make_reader(stream)
-        for schema, channel, message in reader.iter_messages():
-            if schema.encoding == "protobuf":
-                body = decode(schema.data, schema.name, message.data)
-            else:
-                body = json.loads(message.data)
-            messages[channel.topic].append((message.log_time, schema, body))
-    return scenario, record, messages
+    return scenario, record, read_messages(out / "flight.mcap")
 
 
 def _value(body: dict, name: str, default=0.0):
@@ -62,47 +53,17 @@ def _doubles(body: dict, name: str) -> np.ndarray:
     return np.array(struct.unpack(f"<{len(body[name][0]) // 8}d", body[name][0]))
 
 
-def _frame_ids(body, found: set[str]) -> None:
-    if isinstance(body, dict):
-        for key, values in body.items():
-            if key == "frame_id" or key.endswith("_frame_id"):
-                found.update(values)
-            for value in values:
-                _frame_ids(value, found)
-
-
 def test_every_channel_has_a_well_known_or_shipped_schema(flight) -> None:
+    """(A flown flight's log passes the same checks: tests/hardware/test_hardware_log.py.)"""
     _, _, messages = flight
     assert len(messages) >= 15
-    for topic, logged in messages.items():
-        schema = logged[0][1]
-        if schema.encoding == "protobuf":
-            assert schema.name.startswith("foxglove."), topic
-            well_known = getattr(foxglove.messages, schema.name.removeprefix("foxglove."))
-            assert schema.data == well_known.get_schema().data, topic
-        else:
-            assert schema.encoding == "jsonschema", topic
-            assert json.loads(schema.data) == JSON_SCHEMAS[schema.name], topic
+    assert_schemas_known(messages)
 
 
 def test_every_frame_id_has_a_transform_path_to_the_world(flight) -> None:
     _, _, messages = flight
-    parents = {}
-    for _, _, body in messages["/tf"]:
-        for transform in body["transforms"]:
-            parents[transform["child_frame_id"][0]] = transform["parent_frame_id"][0]
-    used: set[str] = set()
-    for logged in messages.values():
-        for _, schema, body in logged:
-            if schema.encoding == "protobuf":  # the JSON topics name no frames
-                _frame_ids(body, used)
+    used = assert_frames_reach_the_world(messages)
     assert {"world", "leader", "leader_camera", "platform", "platform_estimate"} <= used
-    for frame in used:
-        seen = [frame]
-        while seen[-1] != "world":
-            assert seen[-1] in parents, f"{frame}: no transform from {seen[-1]} toward world"
-            seen.append(parents[seen[-1]])
-            assert len(seen) < 10, f"{frame}: a cycle in /tf"
 
 
 def test_log_times_are_anchored_at_the_wall_clock_start(flight) -> None:

@@ -145,7 +145,7 @@ def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
     if keep_open:
         backend.end_flight()
     if tap is not None:
-        tap.flush()
+        tap.flush(telemetry_due=False)
     clock = None if backend.detections is None else backend.detections.clock_offset
     result.extra.update(backend="cflib", safety_events=[
         {"t": round(ts, 3), "reason": r} for ts, r in backend.safety.events],

@@ -100,6 +100,8 @@ class HardwareTap:
         self.backend, self.sink, self.period_s = backend, sink, period_s
         self._last: HardwareTelemetry | None = None
         self._last_logs: np.ndarray | None = None
+        self._next_t = -np.inf  # telemetry is due: on a schedule, so ticks' jitter averages out
+        self._first_t: float | None = None  # the first tick's: images before it are not kept
         self._monitor: SafetyMonitor | None = None  # the flight's (new at each prepare())
         self._events_sent = 0
         self._clock_sent: ClockOffset | None = None
@@ -107,22 +109,27 @@ class HardwareTap:
     def __call__(self, gs: GroundStation, obs: Observations, command: SwarmCommand) -> None:
         self.flush(obs.t)
 
-    def flush(self, t: float | None = None) -> None:
-        """Hand over what is new now (also after the last tick: the landing's events)."""
+    def flush(self, t: float | None = None, telemetry_due: bool = True) -> None:
+        """Hand over what is new now; after the last tick (the landing's events and images,
+        the links closed) with `telemetry_due` False."""
         backend = self.backend
         t = backend.now() if t is None else t
+        if self._first_t is None:
+            self._first_t = t
         telemetry = None
-        if self._last is None or t - self._last.t >= self.period_s:
+        if telemetry_due and t >= self._next_t:
             telemetry, self._last_logs = read_telemetry(backend, t, self._last,
                                                         self._last_logs)
             self._last = telemetry
+            self._next_t = max(self._next_t + self.period_s, t)
         monitor = backend.safety
         if monitor is not self._monitor:
             self._monitor, self._events_sent = monitor, 0
         events = list(monitor.events[self._events_sent:])
         self._events_sent += len(events)
         receiver = backend.detections
-        frames = receiver.take_frames() if receiver is not None else []
+        frames = [] if receiver is None else [
+            f for f in receiver.take_frames() if f.t_capture >= self._first_t]
         clock = receiver.clock_offset if receiver is not None else None
         if clock is not None and clock == self._clock_sent:
             clock = None

@@ -201,7 +201,7 @@ class FlightLog:
         self._annotations = ImageAnnotationsChannel(ANNOTATIONS_TOPIC, context=ctx)
         self._slot_error = foxglove.Channel(SLOT_ERROR_TOPIC, schema=SLOT_ERROR_SCHEMA,
                                             context=ctx)
-        self._truth = PoseInFrameChannel("/platform/truth", context=ctx)
+        self._truth: PoseInFrameChannel | None = None  # the simulator's only: made when used
         self._detections = foxglove.Channel("/vision/detections", schema=DETECTION_SCHEMA,
                                             context=ctx)
         self._setpoints = foxglove.Channel(SETPOINTS_TOPIC, schema=SETPOINTS_SCHEMA, context=ctx)
@@ -277,6 +277,8 @@ class FlightLog:
                                                             rotation)]), log_time=ns)
         p = [float(v) for v in position]
         pose = Pose(position=Vector3(x=p[0], y=p[1], z=p[2]), orientation=rotation)
+        if self._truth is None:
+            self._truth = PoseInFrameChannel("/platform/truth", context=self._context)
         self._truth.log(PoseInFrame(timestamp=stamp, frame_id=WORLD_FRAME, pose=pose),
                         log_time=ns)
 

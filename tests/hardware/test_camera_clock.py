@@ -52,6 +52,20 @@ def test_the_filter_keeps_the_exchange_that_queued_least():
     assert window.add(ClockSample(1.0, 5.0, 5.0, 0.5)) is None  # a clock stepped mid-way
 
 
+def test_a_clock_step_is_followed_at_the_next_exchange():
+    window = OffsetFilter()
+    for k in range(8):
+        window.add(_exchange(0.2, 10.0 + k, 0.001, 0.0, 0.001))
+    # The node's clock steps by half a second; the next exchange is slow, yet it wins.
+    estimate = window.add(_exchange(0.7, 20.0, 0.02, 0.0, 0.03))
+    assert estimate is not None and estimate.offset_s == pytest.approx(0.695)
+    assert window.steps == 1
+    estimate = window.add(_exchange(0.7, 21.0, 0.003, 0.0, 0.003))  # a drift-size change: kept
+    assert estimate is not None and estimate.offset_s == pytest.approx(0.7)
+    assert window.add(_exchange(0.7004, 22.0, 0.003, 0.0, 0.003)).offset_s == pytest.approx(0.7)
+    assert window.steps == 1
+
+
 def test_the_clock_server_sits_beside_the_pub_port():
     assert clock_address_for("tcp://*:5556") == "tcp://*:5557"
     assert clock_address_for("tcp://127.0.0.1:*") == "tcp://127.0.0.1:*"

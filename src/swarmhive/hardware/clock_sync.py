@@ -34,6 +34,9 @@ from dataclasses import dataclass
 WINDOW = 16  # exchanges the estimate is chosen from: 4 s at the default period
 PERIOD_S = 0.25  # between two requests of the ground station
 REPLY_TIMEOUT_S = 1.0  # a reply later than this is a lost exchange
+# Two crystals (100 ppm apart at worst) over the window, with room to spare: an exchange whose
+# bound and the estimate's are farther apart than this have seen a clock step.
+DRIFT_ALLOWANCE_S = 1e-3
 
 
 @dataclass(frozen=True)
@@ -77,17 +80,26 @@ class ClockOffset:
 
 
 class OffsetFilter:
-    """The minimum-round-trip exchange of the last `window`."""
+    """The minimum-round-trip exchange of the last `window`. An exchange whose offset cannot
+    be the estimate's (their bounds, and the drift allowance, apart) means a clock stepped
+    (an NTP step, a Pi without a real-time clock setting its time): the window restarts from
+    it, counted in `steps`."""
 
     def __init__(self, window: int = WINDOW) -> None:
         self._samples: deque[ClockSample] = deque(maxlen=window)
         self.exchanges = 0
+        self.steps = 0
 
     def add(self, sample: ClockSample) -> ClockOffset | None:
         """Take one exchange; the estimate after it (None for an impossible one: a negative
         round trip means a clock stepped mid-exchange)."""
         if sample.round_trip_s < 0:
             return None
+        current = self.estimate()
+        if current is not None and abs(sample.offset_s - current.offset_s) > (
+                0.5 * sample.round_trip_s + current.uncertainty_s + DRIFT_ALLOWANCE_S):
+            self._samples.clear()
+            self.steps += 1
         self._samples.append(sample)
         self.exchanges += 1
         return self.estimate()

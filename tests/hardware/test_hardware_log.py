@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import json
 import threading
+from importlib import resources
 
 import cv2
 import jsonschema
@@ -165,6 +166,9 @@ def test_the_camera_clock_offset_is_measured_and_recorded(flown) -> None:
     for body in estimates:
         assert abs(body["offset_s"]) <= body["uncertainty_s"] + 1e-4
         assert body["uncertainty_s"] < 0.05
+    schema = json.loads(resources.files("swarmhive.schemas").joinpath("trial.schema.json")
+                        .read_text())
+    jsonschema.validate(record, schema)
     clock = record["camera_clock"]
     assert clock["offset_s"] == estimates[-1]["offset_s"]
     assert clock["uncertainty_s"] == estimates[-1]["uncertainty_s"]

@@ -60,9 +60,10 @@ def time_bound(seconds: float):
 
 class CameraHeartbeats:
     """A camera node's messages with the tag out of view, at 30 Hz on a ZeroMQ PUB socket: the
-    stream is alive but carries no detection. `stop()` is the Pi's node dying."""
+    stream is alive but carries no detection. `stop()` is the Pi's node dying. `clock_port`:
+    the clock server the messages announce (None: none, the clocks taken as synced)."""
 
-    def __init__(self):
+    def __init__(self, clock_port: int | None = None):
         import threading
 
         import zmq
@@ -73,6 +74,7 @@ class CameraHeartbeats:
         self._publisher = zmq.Context.instance().socket(zmq.PUB)
         self._publisher.bind(self.address)
         self._encode = encode_result
+        self._clock_port = clock_port
         self._alive = threading.Event()
         self._alive.set()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -81,7 +83,8 @@ class CameraHeartbeats:
     def _run(self) -> None:
         frame = 0
         while self._alive.is_set():
-            self._publisher.send(self._encode(frame, time.time(), None, time.time()))
+            self._publisher.send(self._encode(frame, time.time(), None, time.time(),
+                                              self._clock_port))
             frame += 1
             time.sleep(1 / 30)
 

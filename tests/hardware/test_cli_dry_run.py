@@ -14,7 +14,7 @@ from swarmhive.config import load_scenario  # noqa: E402
 from swarmhive.hardware.cflib_backend import CflibBackend  # noqa: E402
 from swarmhive.hardware.cli import HardwareInputError, fly_hardware  # noqa: E402
 from swarmhive.hardware.swarm_file import load_swarm_file  # noqa: E402
-from tests.hardware.conftest import START, CameraHeartbeats  # noqa: E402
+from tests.hardware.conftest import START, CameraHeartbeats, free_tcp_port  # noqa: E402
 
 
 def _mock_bodies(names, positions) -> str:
@@ -63,6 +63,24 @@ def test_dry_run_fails_naming_the_missing_rigid_body_and_camera(sitl, tmp_path):
     message = str(err.value)
     assert "rigid bodies not seen: follower_3R" in message
     assert "leader camera: no camera stream configured" in message
+    assert "\n" not in message
+
+
+def test_dry_run_fails_when_the_camera_streams_but_its_clock_server_does_not_answer(
+        sitl, tmp_path):
+    """A firewall that passes the node's stream but not the port after it: every detection
+    would wait for a clock offset that never comes. Said before anything flies."""
+    scenario = load_scenario()
+    names = [d.name for d in scenario.drones]
+    camera = CameraHeartbeats(clock_port=free_tcp_port())  # nothing listens there
+    try:
+        with pytest.raises(HardwareInputError) as err:
+            fly_hardware(scenario, "paper", tmp_path / "out", _swarm_file(sitl, tmp_path),
+                         _mock_bodies(names, START), camera.address, True, quiet=True)
+    finally:
+        camera.close()
+    message = str(err.value)
+    assert "leader camera:" in message and "does not answer" in message, message
     assert "\n" not in message
 
 

@@ -3,7 +3,9 @@
 Checks, each one line in the report: every radio link answers and streams its log; every
 battery (pm.vbat, V) is above its `voltage_warning` from the swarm file; every drone's rigid
 body is in the motion-capture frames; the leader's camera stream is alive (any message,
-detection or heartbeat). Nothing is armed and no setpoint is sent.
+detection or heartbeat) and its clock measured (its clock server answers: a firewall that
+lets the stream through but not the port after it would hold every detection back).
+Nothing is armed and no setpoint is sent.
 """
 
 from __future__ import annotations
@@ -70,7 +72,21 @@ def dry_run(backend, wait_s: float = 2.0) -> DryRunReport:
     if receiver is None:
         checks.append(Check("leader camera", False, "no camera stream configured"))
     else:
-        alive = receiver.messages_received > 0
-        checks.append(Check("leader camera", alive,
-                            f"{receiver.messages_received} messages received"))
+        checks.append(_camera_check(receiver))
     return DryRunReport(checks)
+
+
+def _camera_check(receiver) -> Check:
+    detail = f"{receiver.messages_received} messages received"
+    if receiver.messages_received == 0:
+        return Check("leader camera", False, detail)
+    if receiver.clock_client is None:
+        return Check("leader camera", True, detail + "; no clock server announced: its clock "
+                                                     "is taken as this one's")
+    offset = receiver.clock_offset
+    if offset is None:
+        return Check("leader camera", False, detail + f"; its clock server at "
+                                                      f"{receiver.clock_client.address} does "
+                                                      "not answer")
+    return Check("leader camera", True, detail + f"; clock offset {1e3 * offset.offset_s:+.2f} "
+                                                 f"ms within {1e3 * offset.uncertainty_s:.2f} ms")

@@ -325,8 +325,9 @@ class CflibBackend:
             closer.start()
         for closer in closers:
             closer.join(timeout=3.0)
-        if self.poses is not None:
-            self.poses.close()
+        for source in (self.poses, self.detections):  # their threads end with the flight
+            if source is not None:
+                source.close()
         if self._previous_sigint is not None:
             signal.signal(signal.SIGINT, self._previous_sigint)
             self._previous_sigint = None

@@ -102,6 +102,16 @@ def v4l2_capture_time(position_ms: float, monotonic_now_s: float, clock_now_s: f
     return clock_now_s - age_s
 
 
+_OPENCV_LOG_LEVEL_ERROR = 2  # cv::utils::logging::LOG_LEVEL_ERROR, the same in both APIs
+
+
+def _opencv_logging(cv2):
+    """OpenCV's log-level functions: `cv2.utils.logging` (4.13 on), else the top-level
+    `cv2.setLogLevel` / `getLogLevel` of the releases before (the floor, 4.8, has only
+    these)."""
+    return getattr(cv2.utils, "logging", None) or cv2
+
+
 def opencv_frames(source: int | str, realtime: bool = True, fps: float | None = None,
                   clock: Callable[[], float] = time.time,
                   monotonic: Callable[[], float] = time.monotonic
@@ -117,12 +127,13 @@ def opencv_frames(source: int | str, realtime: bool = True, fps: float | None = 
 
     # A source that does not open is said in one line: not also in OpenCV's warnings, one
     # per backend it tried.
-    log_level = cv2.utils.logging.getLogLevel()
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    logging_api = _opencv_logging(cv2)
+    log_level = logging_api.getLogLevel()
+    logging_api.setLogLevel(_OPENCV_LOG_LEVEL_ERROR)
     try:
         capture = cv2.VideoCapture(source)
     finally:
-        cv2.utils.logging.setLogLevel(log_level)
+        logging_api.setLogLevel(log_level)
     if not capture.isOpened():
         raise CameraError(f"cannot open camera or video {source!r}")
     is_file = isinstance(source, str) and not source.isdigit()

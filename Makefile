@@ -33,8 +33,11 @@ bench: $(VENV)/.installed-test
 	$(BIN)/python -m benchmarks.run_all
 
 # The dependency floors of pyproject.toml installed in their own environment, and the tests
-# that need no hardware library run on them (tools/floor_constraints.py says why not those).
+# that need no hardware library run on them (tools/floor_constraints.py says why not those):
+# of tests/hardware, those of the camera node, its clock and the ZeroMQ motion capture.
 FLOORS := .venv-floors
+FLOOR_HARDWARE_TESTS := $(addprefix tests/hardware/test_,camera_node.py camera_clock.py \
+	camera_timing.py camera_calibrate_cli.py mocap_zmq.py safety.py status.py swarm_file.py)
 floors:
 	$(PYTHON) -m venv $(FLOORS)
 	$(PYTHON) tools/floor_constraints.py constraints > $(FLOORS)/constraints.txt
@@ -42,6 +45,7 @@ floors:
 	$(FLOORS)/bin/python -m pip install --quiet -c $(FLOORS)/constraints.txt -e . \
 		-r $(FLOORS)/requirements.txt
 	$(FLOORS)/bin/python -m pytest -n 2 -q -m "not realtime" --ignore=tests/hardware
+	$(FLOORS)/bin/python -m pytest -q $(FLOOR_HARDWARE_TESTS)
 
 clean:
 	rm -rf $(VENV) $(FLOORS) reports .pytest_cache

@@ -306,3 +306,10 @@ def test_the_out_check_leaves_nothing_behind(tmp_path, capsys):
     code, err = run(capsys, "fly", "--out", str(tmp_path / "out"), "--backend", "ros")
     assert_refused(code, err, "--backend")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("value", ["-1", "1001"])
+def test_camera_node_frame_every_out_of_range_is_refused(capsys, value):
+    code, err = run(capsys, "camera-node", "--source", "no-such-video.avi", "--frame-every",
+                    value)
+    assert_refused(code, err, f"--frame-every: must be from 0 (no images) to 1000, got {value}")

@@ -8,6 +8,7 @@ table.md, figures) is staged beside the folder and moved in whole (experiments.r
 
 from __future__ import annotations
 
+import contextlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,7 +129,9 @@ def run_campaign_command(request: CampaignRequest, quiet: bool = False) -> dict:
                         TextColumn("{task.description}"), TimeElapsedColumn(), console=console,
                         disable=quiet)
     try:
-        with progress:
+        # Not started at all when quiet: rich before 14.3 prints a blank line when a disabled
+        # progress display stops (the floor is 13.8).
+        with progress if not quiet else contextlib.nullcontext():
             task = progress.add_task("", total=total)
 
             def on_progress(record: dict, done: int, total_jobs: int) -> None:

@@ -7,7 +7,6 @@ import json
 import os
 import signal
 import threading
-import time
 from importlib import resources
 
 import jsonschema
@@ -29,6 +28,7 @@ from swarmhive.experiments.lab_campaign import (  # noqa: E402
 from swarmhive.experiments.report_folder import Interrupted  # noqa: E402
 from swarmhive.sitl import SitlProcesses  # noqa: E402
 from tests.hardware.conftest import free_base_port, time_bound  # noqa: E402
+from tests.hardware.sitl_truth import wait_at_rest  # noqa: E402
 
 START = np.array([[-2.5, 0.0, 0.0], [-2.5, 0.4, 0.0], [-2.5, -0.4, 0.0]])  # m
 SPEED = 0.3  # m/s: the robot circles (2 m radius), so the platform frame turns under the pad
@@ -43,14 +43,6 @@ def time_limit():
     with time_bound(180.0):
         yield
 
-
-def _at_rest(sitl: SitlProcesses, where: str = "LANDED_PAD") -> dict:
-    deadline = time.monotonic() + 1.5  # cut drones drop the last centimetres
-    while True:
-        truth = sitl.report()
-        if all(s == where for s in truth["status"]) or time.monotonic() > deadline:
-            return truth
-        time.sleep(0.05)
 
 
 @pytest.mark.slow
@@ -75,8 +67,8 @@ def test_a_lab_campaign_scores_landings_as_the_world_saw_them_and_keeps_them_on_
                                      f"zmq:{sitl.mocap_address}", sitl.camera_address)
         with pytest.raises(Interrupted, match="2 of 3 trials kept"):
             run_lab_campaign(request, quiet=True, pause=pause,
-                             on_trial=lambda record, n, total: truths.append(_at_rest(sitl)))
-        after = _at_rest(sitl, "LANDED_FLOOR")
+                             on_trial=lambda record, n, total: truths.append(wait_at_rest(sitl)))
+        after = wait_at_rest(sitl, "LANDED_FLOOR")
     assert paused == [(1, 3), (2, 3), (3, 3)], "the operator's pause before each trial"
     assert after["server_error"] is None
     # Ctrl-C landed the swarm where it was (on the floor), motors stopped, not locked

@@ -27,6 +27,7 @@ from swarmhive.hardware.status import FlightStatusLine  # noqa: E402
 from swarmhive.hardware.swarm_file import parse_swarm  # noqa: E402
 from swarmhive.sitl import SitlProcesses  # noqa: E402
 from tests.hardware.conftest import free_base_port, time_bound  # noqa: E402
+from tests.hardware.sitl_truth import wait_at_rest  # noqa: E402
 
 START = np.array([[-2.5, 0.0, 0.0], [-2.5, 0.4, 0.0], [-2.5, -0.4, 0.0]])  # m
 # cflib.crazyflie.supervisor's bit positions
@@ -47,14 +48,6 @@ def _bitfields(backend: CflibBackend) -> list[int]:
     """Each drone's supervisor state, asked over cflib (the supervisor port), as a lab does."""
     return [link.cf.supervisor.read_bitfield() for link in backend.links]
 
-
-def _wait_down(sitl: SitlProcesses, where: str = "LANDED_PAD") -> dict:
-    deadline = time.monotonic() + 1.5  # cut drones drop the last centimetres
-    while True:
-        truth = sitl.report()
-        if all(s == where for s in truth["status"]) or time.monotonic() > deadline:
-            return truth
-        time.sleep(0.05)
 
 
 def _assert_landed(record: dict, truth: dict, which: str) -> None:
@@ -91,7 +84,7 @@ def test_two_missions_in_a_row_on_the_same_drones_and_links(tmp_path):
             first = run_hardware_trial(backend, scenario, "paper", tmp_path / "1", seed=3,
                                        sinks=[status], keep_open=True)
             status.stop()
-            _assert_landed(first, _wait_down(sitl), "mission 1")
+            _assert_landed(first, wait_at_rest(sitl), "mission 1")
             assert not any(b & BIT_IS_LOCKED for b in _bitfields(backend)), \
                 "a normal landing must not lock the supervisor"
             deadline = time.monotonic() + DISARM_WAIT_S
@@ -100,7 +93,7 @@ def test_two_missions_in_a_row_on_the_same_drones_and_links(tmp_path):
                 time.sleep(0.2)
 
             backend.fly_to_start()  # arms again, takes off from the pad, lands at START
-            back = _wait_down(sitl, "LANDED_FLOOR")
+            back = wait_at_rest(sitl, "LANDED_FLOOR")
             assert back["status"] == ["LANDED_FLOOR"] * 3, back["status"]
             assert np.all(np.linalg.norm(np.array(back["positions"])[:, :2] - START[:, :2],
                                          axis=1) < 0.15), back["positions"]
@@ -108,7 +101,7 @@ def test_two_missions_in_a_row_on_the_same_drones_and_links(tmp_path):
             backend.prepare()
             second = run_hardware_trial(backend, scenario, "paper", tmp_path / "2", seed=3,
                                         keep_open=True)
-            _assert_landed(second, _wait_down(sitl), "mission 2")
+            _assert_landed(second, wait_at_rest(sitl), "mission 2")
             assert not any(b & BIT_IS_LOCKED for b in _bitfields(backend))
         finally:
             status.stop()

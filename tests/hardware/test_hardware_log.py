@@ -129,8 +129,9 @@ def test_telemetry_is_the_drones_own_state_at_their_log_rate(flown) -> None:
         errors.append(np.linalg.norm(onboard - mocap_p[nearest], axis=1))
         assert body["battery_v"] == pytest.approx([VBAT_V] * 3, abs=0.05)
         assert all(body["link_ok"]) and body["safety_state"] == "nominal"
-    # The estimate fed with motion capture sits on it; another drone's is 0.4 m away.
-    assert np.median(errors) < 0.03
+    # The estimate fed with motion capture sits on it, behind by the extpos path and the log
+    # period (median 4.2 cm at about 1 m/s on an idle machine); another drone's is 0.4 m away.
+    assert np.median(errors) < 0.1
     last = telemetry[-1]
     assert all(0 < v < 100 for v in last["latency_ms"]), "cflib's echo ping answered"
     assert last["link_quality_pct"] == [None] * 3, "a UDP link reports no radio statistics"

@@ -93,6 +93,8 @@ def _assert_landed_flyable(record: dict, truth: dict, out) -> None:
     errors = np.linalg.norm(np.array(truth["touchdown_xy"]) - slots, axis=1)
     assert np.all(errors < ON_PAD_M), f"landing errors {errors} m"
     assert truth["detections_sent"] > 10, "the tag was tracked through the camera node"
+    if os.geteuid() == 0:  # where the OS lets it: the world first, then the leader's camera
+        assert (truth["niceness"], truth["camera_niceness"]) == (-10, -5)
     # A normal landing leaves every drone flyable: motors stopped, not emergency-locked (a
     # lab would otherwise power-cycle the swarm after every trial).
     assert not any(truth["locked"]), "touchdown must not lock a drone"

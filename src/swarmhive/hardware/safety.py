@@ -83,8 +83,6 @@ class SafetyMonitor:
         self.link_down_since = np.full(self.n_drones, np.nan)
         self.link_drops = np.zeros(self.n_drones, dtype=int)
         self._awake = AwakeClock(self.limits.max_check_gap_s)
-        self._mocap_frozen_at = 0.0
-        self._detection_frozen_at = 0.0
 
     # --- inputs ---------------------------------------------------------------------------------
     def start_flight(self, t: float) -> None:
@@ -93,19 +91,15 @@ class SafetyMonitor:
         self.last_mocap_t = t if self.last_mocap_t is None else max(self.last_mocap_t, t)
         self.last_detection_t = t if self.last_detection_t is None else max(
             self.last_detection_t, t)
-        self._mocap_frozen_at = self._detection_frozen_at = self._awake.frozen_s
 
     def mocap_arrived(self, t: float) -> None:
         self.last_mocap_t = t
-        self._mocap_frozen_at = self._awake.frozen_s
 
     def detection_arrived(self, t: float) -> None:
         """The camera's newest message was received at t; an older one (a receiver nobody
         polled between two flights) does not move the stream's last sign of life back."""
         if self.last_detection_t is not None and t <= self.last_detection_t:
             return
-        if t != self.last_detection_t:
-            self._detection_frozen_at = self._awake.frozen_s
         self.last_detection_t = t
 
     def links(self, t: float, link_ok: np.ndarray) -> None:
@@ -132,9 +126,9 @@ class SafetyMonitor:
         lim = self.limits
         # Silence in the monitor's awake time: its own stall is not a stream's outage.
         mocap_silent = (None if self.last_mocap_t is None else
-                        float(self._awake.silence(t, self.last_mocap_t, self._mocap_frozen_at)))
+                        float(self._awake.silence(t, self.last_mocap_t)))
         camera_silent = (None if self.last_detection_t is None else float(
-            self._awake.silence(t, self.last_detection_t, self._detection_frozen_at)))
+            self._awake.silence(t, self.last_detection_t)))
         if mocap_silent is not None and mocap_silent > lim.mocap_timeout_s:
             self._trigger(t, SafetyState.LANDING,
                           f"motion capture silent for {mocap_silent:.2f} s")

@@ -86,7 +86,6 @@ class SwarmHealth:
         self._frozen = np.zeros(self.n, dtype=bool)
         self._awake = AwakeClock(self.spec.max_tick_gap_s)
         self._last_seen = np.full(self.n, -np.inf)
-        self._frozen_at_seen = np.zeros(self.n)
         self._resting_since = np.full(self.n, np.nan)  # slower than resting_speed_mps since
 
     # --- gates ------------------------------------------------------------------------------
@@ -270,13 +269,11 @@ class SwarmHealth:
         resting = np.linalg.norm(self._accepted_v, axis=1) < spec.resting_speed_mps
         self._resting_since = np.where(resting, np.where(np.isnan(self._resting_since), t,
                                                          self._resting_since), np.nan)
-        seen_anew = last_seen > self._last_seen
-        self._frozen_at_seen[seen_anew] = self._awake.frozen_s
         self._last_seen = np.maximum(self._last_seen, last_seen)
         # Unseen for mocap_stale_s of the ground station's own awake time: a stall of its own
         # process (the frames may be waiting to be read) does not retire the swarm.
         stale = ((t - last_seen > spec.mocap_stale_s)
-                 & (self._awake.silence(t, last_seen, self._frozen_at_seen) > spec.mocap_stale_s))
+                 & (self._awake.silence(t, last_seen) > spec.mocap_stale_s))
         silent = lost & (t - self._link_lost_since >= spec.link_failsafe_s)
         return stale, silent
 
@@ -286,10 +283,9 @@ class SwarmHealth:
         maximum keeps a NaN, max may not), the same operations, so the same states."""
         spec = self.spec
         self._awake.tick(t)
-        frozen_s = self._awake.frozen_s
         lost_rows, seen_rows = lost.tolist(), last_seen.tolist()
         lost_since, resting_since = self._link_lost_since.tolist(), self._resting_since.tolist()
-        previous_seen, frozen_at = self._last_seen.tolist(), self._frozen_at_seen.tolist()
+        previous_seen = self._last_seen.tolist()
         stale, silent = [], []
         for i, (v0, v1, v2) in enumerate(self._accepted_v.tolist()):
             if lost_rows[i]:
@@ -301,17 +297,13 @@ class SwarmHealth:
             else:
                 resting_since[i] = math.nan
             seen = seen_rows[i]
-            if seen > previous_seen[i]:
-                frozen_at[i] = frozen_s
             previous_seen[i] = max(previous_seen[i], seen)
-            # AwakeClock.silence: (t - since) - (frozen_s - frozen at since)
             stale.append(t - seen > spec.mocap_stale_s
-                         and (t - seen) - (frozen_s - frozen_at[i]) > spec.mocap_stale_s)
+                         and self._awake.silence(t, seen) > spec.mocap_stale_s)
             silent.append(lost_rows[i] and t - lost_since[i] >= spec.link_failsafe_s)
         self._link_lost_since = np.array(lost_since, dtype=float)
         self._resting_since = np.array(resting_since, dtype=float)
         self._last_seen = np.array(previous_seen, dtype=float)
-        self._frozen_at_seen = np.array(frozen_at, dtype=float)
         return np.array(stale, dtype=bool), np.array(silent, dtype=bool)
 
     def _robot_passed_s(self, offset: np.ndarray, velocity: np.ndarray) -> float:

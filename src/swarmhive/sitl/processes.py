@@ -17,7 +17,9 @@ state. The camera process renders the leader's view from that state and runs the
 (`hardware.camera_node.CameraNode`, the code the leader's Pi runs), publishing detections on
 ZeroMQ. The ground station reaches both only through these transports, as it reaches a lab,
 so a ground station starved of CPU (or frozen) cannot silence the motion capture or slow
-the world's clock: each process has its own interpreter and scheduler share.
+the world's clock: each process has its own interpreter, and both are raised in priority where
+the OS allows (the world first, then the camera), as a lab's own computers would not share a
+CPU with the ground station.
 
 Each child ends when its control pipe closes, so a parent that dies takes them with it.
 """
@@ -315,7 +317,10 @@ def _world_main(pipe: Connection, args: WorldArgs) -> None:
         context.destroy(linger=0)
 
 
-def _raise_priority(niceness: int = -10) -> int:
+_WORLD_NICENESS, _CAMERA_NICENESS = -10, -5
+
+
+def _raise_priority(niceness: int = _WORLD_NICENESS) -> int:
     """The world before everything else on this machine where the OS lets us (root, or
     CAP_SYS_NICE): physics and motion capture do not wait for anyone's CPU in a lab. Returns
     the niceness the process runs at."""
@@ -378,6 +383,9 @@ def _camera_main(pipe: Connection, scenario: Scenario, seed: int, state_address:
     from swarmhive.hardware.camera_node import CameraNode
 
     _ignore_ctrl_c()
+    # The leader's own computer in a lab: its frames wait for nobody's CPU either (after the
+    # world, whose physics and motion capture it renders).
+    niceness = _raise_priority(_CAMERA_NICENESS)
     context = zmq.Context()
     stop = threading.Event()
     try:
@@ -391,7 +399,8 @@ def _camera_main(pipe: Connection, scenario: Scenario, seed: int, state_address:
     pipe.send(("ready", {"camera_address": address}))
 
     def report() -> dict:
-        return {"camera_cpu_s": time.process_time(), "frames_processed": node.frames_processed,
+        return {"camera_cpu_s": time.process_time(), "camera_niceness": niceness,
+                "frames_processed": node.frames_processed,
                 "detections_sent": node.detections_sent}
 
     def serve() -> None:

@@ -45,7 +45,8 @@ class Pose:
 
 def yaw_of(quaternions: np.ndarray) -> np.ndarray:
     """Heading (rad) of quaternions (..., 4) in (x, y, z, w): the body x axis in the xy plane."""
-    x, y, z, w = np.moveaxis(np.asarray(quaternions, dtype=float), -1, 0)
+    q = np.asarray(quaternions, dtype=float)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]  # moveaxis's views, cheaper
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 

@@ -35,13 +35,14 @@ class FormationPlan:
 
     def goals(self, pad_centre: np.ndarray, heading: float) -> np.ndarray:
         """World goals (N,3) with the pad centre at `pad_centre` (3,) and heading (rad)."""
-        c, s = np.cos(heading), np.sin(heading)
-        leader_slot = self.slots[self.leader]
+        # Plain floats: the same products as on numpy scalars, without their cost per operation.
+        c, s = float(np.cos(heading)), float(np.sin(heading))
+        lx, ly = self.slots[self.leader].tolist()
         leader_goal = np.asarray(pad_centre, dtype=float) + np.array(
-            [c * leader_slot[0] - s * leader_slot[1], s * leader_slot[0] + c * leader_slot[1], 0.0])
+            [c * lx - s * ly, s * lx + c * ly, 0.0])
         return self.around_leader(leader_goal, heading)
 
     def around_leader(self, leader_goal: np.ndarray, heading: float) -> np.ndarray:
         """The formation's goals (N,3) given only the leader's goal and the heading."""
-        return formation_goals(leader_goal, heading, self.slots - self.slots[self.leader],
-                               self.leader)
+        # formation_goals takes each slot's offset from the leader's slot itself.
+        return formation_goals(leader_goal, heading, self.slots, self.leader)

@@ -13,6 +13,7 @@ leader's goal and the formation only), and plan the setpoints with the APF.
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +36,12 @@ from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
 
 _GRAVITY_MPS2 = 9.81  # a cut drone's fall onto the pad
+
+
+def _norm2(x: float, y: float) -> float:
+    """np.linalg.norm of a 2-vector on floats: the same sum of squares (x^2 + y^2), whose
+    square root is correctly rounded either way, without numpy's cost per call."""
+    return math.sqrt(x * x + y * y)
 
 
 @dataclass
@@ -453,15 +460,15 @@ class GroundStation:
                           yaws: np.ndarray) -> np.ndarray | None:
         if estimate is None or not estimate.valid:
             return None
-        centre = np.append(estimate.position[:2], 0.0)
-        goals = self.formation.goals(centre, estimate.yaw)[:, :2]
+        x, y = estimate.position[:2].tolist()
+        goals = self.formation.goals(np.array([x, y, 0.0]), estimate.yaw)[:, :2]
         spread = self.method.approach_spread
         if spread > 0 and self.phase != Phase.DESCEND:
             leader_goal = goals[self.leader]
-            far = np.linalg.norm(positions[self.leader, :2] - leader_goal)
+            far = _norm2(*(positions[self.leader, :2] - leader_goal).tolist())
             reach = (far - self.config.mission.landing_threshold_m) / \
                 self.method.approach_spread_range_m
-            scale = 1.0 + spread * float(np.clip(reach, 0.0, 1.0))
+            scale = 1.0 + spread * min(max(reach, 0.0), 1.0)  # np.clip's, on a float
             goals = leader_goal + scale * (goals - leader_goal)
         return goals
 
@@ -523,10 +530,13 @@ class GroundStation:
         # TRACK and DESCEND: the slots on the moving pad. Entered only with a fresh estimate,
         # so there is a last valid one and its slots.
         assert estimate is not None and self._goals_xy is not None
-        goals = np.column_stack([self._goals_xy, np.full(n, self._track_z())])
+        goals = np.empty((n, 3))
+        goals[:, :2] = self._goals_xy
+        goals[:, 2] = self._track_z()
         velocity = zero_v
         if self.method.goal_velocity != "none" and estimate.velocity is not None:
-            velocity = np.tile(estimate.velocity, (n, 1))
+            velocity = np.empty((n, 3))
+            velocity[:, :2] = estimate.velocity[:2]
             velocity[:, 2] = 0.0
             # A rotating pad moves off-centre slots sideways: v_slot = v + omega x r.
             offsets = goals[:, :2] - estimate.position[:2]

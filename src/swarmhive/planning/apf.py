@@ -591,10 +591,21 @@ def _row_norm(x: list[float]) -> float:
     return math.sqrt((x[0] * x[0] + x[2] * x[2]) + x[1] * x[1])
 
 
+def _norm3(x: float, y: float, z: float) -> float:
+    """_row_norm of the row (x, y, z), without building it."""
+    return math.sqrt((x * x + z * z) + y * y)
+
+
 def _clip_row(x: list[float], limit: float) -> list[float]:
     """_clip_norm of one row, the same operations."""
     factor = min(1.0, limit / max(_row_norm(x), 1e-12))
     return [x[0] * factor, x[1] * factor, x[2] * factor]
+
+
+def _clip3(x: float, y: float, z: float, limit: float) -> tuple[float, float, float]:
+    """_clip_row of the row (x, y, z), the same operations."""
+    factor = min(1.0, limit / max(_norm3(x, y, z), 1e-12))
+    return x * factor, y * factor, z * factor
 
 
 class _SmallSwarm:
@@ -602,7 +613,8 @@ class _SmallSwarm:
     after it) on plain floats, for up to SMALL_PAIR_LIMIT agents, where numpy's fixed cost per
     call is most of the work: the same operations on the same numbers in the same order (rows'
     norms as fm.row_norm sums them, numpy's minimum and maximum as min and max with the same
-    argument order), so the same setpoints and the same planner state.
+    argument order), so the same setpoints and the same planner state. Rows are unpacked into
+    their three components: a list built per vector costs more than the arithmetic on it.
     tests/planning/test_small_swarm_pairs.py compares every tick with the numpy path's."""
 
     def __init__(self, rows: dict[str, list], floor: list[float] | None):
@@ -638,14 +650,19 @@ class _SmallSwarm:
         strong = spec.local_min_speed_mps / spec.velocity_gain
         decay = float(np.exp(-dt / spec.oscillation_window_s))
         accel_step = spec.max_accel_mps2 * dt
+        min_speed, min_distance = spec.local_min_speed_mps, spec.local_min_goal_distance_m
+        escape_gain, max_speed = spec.escape_gain, spec.max_velocity_mps
+        flips, tracking = spec.oscillation_flips, spec.tracking_gain_per_s
+        measured = rows.get("measured")
         velocities, pulls, climbed, local_minimum = [], [], [], []
-        for i, (p, v, ff) in enumerate(zip(rows["p"], rows["v"], rows["ff"], strict=True)):
-            att, rep = rows["att"][i], rows["rep"][i]
-            force = [att[k] + rep[k] for k in range(3)]
+        for i, ((px, py, pz), (vx, vy, vz), (fx, fy, fz)) in enumerate(
+                zip(rows["p"], rows["v"], rows["ff"], strict=True)):
+            (ax, ay, az), (rx, ry, rz) = rows["att"][i], rows["rep"][i]
+            force_x, force_y, force_z = ax + rx, ay + ry, az + rz
             # _update_escape
-            slow = _row_norm([v[k] - ff[k] for k in range(3)]) < spec.local_min_speed_mps
-            away = _row_norm([p[k] - rows["anchor"][i][k] for k in range(3)]) > \
-                spec.local_min_goal_distance_m
+            gx, gy, gz = rows["anchor"][i]
+            slow = _norm3(vx - fx, vy - fy, vz - fz) < min_speed
+            away = _norm3(px - gx, py - gy, pz - gz) > min_distance
             stalled = act[i] and slow and away and left_s[i] <= 0
             stalled_s[i] = stalled_s[i] + dt if stalled else 0.0
             trigger = stalled_s[i] >= spec.local_min_time_s
@@ -656,43 +673,49 @@ class _SmallSwarm:
             before[i] = (before[i] or trigger) and away
             escaping = act[i] and left_s[i] > 0
             local_minimum.append(escaping)
-            if spec.escape_gain > 0:
-                push = spec.escape_gain * _row_norm(att)
+            if escape_gain > 0:
+                push = escape_gain * _norm3(ax, ay, az)
                 side = float(escaping) * sides[i]
-                turned = [-att[1], att[0], 0.0]  # fm.escape_direction
-                norm = math.sqrt((turned[0] * turned[0] + 0.0 * 0.0) + turned[1] * turned[1])
+                tx, ty = -ay, ax  # fm.escape_direction: z x a, its z zero
+                norm = math.sqrt((tx * tx + 0.0 * 0.0) + ty * ty)
                 if norm > fm._TINY:
-                    unit = [x / max(norm, fm._TINY) for x in turned]
+                    safe = max(norm, fm._TINY)
+                    ux, uy, uz = tx / safe, ty / safe, 0.0 / safe
                 else:
-                    unit = [1.0, 0.0, 0.0]
-                force = [force[k] + side * push * unit[k] for k in range(3)]
+                    ux, uy, uz = 1.0, 0.0, 0.0
+                force_x = force_x + side * push * ux
+                force_y = force_y + side * push * uy
+                force_z = force_z + side * push * uz
             # _update_oscillation
-            significant = _row_norm(force) > strong
-            prev = previous[i]
-            dot = (force[0] * prev[0] + force[2] * prev[2]) + force[1] * prev[1]
+            significant = _norm3(force_x, force_y, force_z) > strong
+            qx, qy, qz = previous[i]
+            dot = (force_x * qx + force_z * qz) + force_y * qy
             counted = reversals[i] * decay + (1.0 if dot < 0.0 else 0.0)
             reversals[i] = counted if act[i] and significant else reversals[i] * decay
             if significant:
-                previous[i] = force
-            threshold = 0.5 * spec.oscillation_flips if oscillating[i] else spec.oscillation_flips
+                previous[i] = [force_x, force_y, force_z]
+            threshold = 0.5 * flips if oscillating[i] else flips
             oscillating[i] = act[i] and reversals[i] >= threshold
             gain = spec.velocity_gain * (spec.oscillation_damping if oscillating[i] else 1.0)
-            desired = _clip_row([ff[k] + gain * force[k] for k in range(3)],
-                                spec.max_velocity_mps)
-            change = _clip_row([desired[k] - v[k] for k in range(3)], accel_step)
-            velocity = [v[k] + change[k] for k in range(3)]
+            dx, dy, dz = _clip3(fx + gain * force_x, fy + gain * force_y, fz + gain * force_z,
+                                max_speed)
+            cx, cy, cz = _clip3(dx - vx, dy - vy, dz - vz, accel_step)
+            velocity = [vx + cx, vy + cy, vz + cz]
             rose = False
             if self.floor is not None:
-                climb = min(FLOOR_CLIMB_GAIN * (self.floor[i] - p[2]), FLOOR_CLIMB_MPS)
+                climb = min(FLOOR_CLIMB_GAIN * (self.floor[i] - pz), FLOOR_CLIMB_MPS)
                 rose = act[i] and climb > 0 and climb > velocity[2]
                 if rose:
                     velocity[2] = climb
             climbed.append(rose)
-            if not act[i]:
-                velocity = list(rows["measured"][i]) if "measured" in rows else [0.0, 0.0, 0.0]
-            model = rows["model"][i]
-            pulls.append([spec.tracking_gain_per_s * ((model[k] + velocity[k] * dt) - p[k])
-                          for k in range(3)] if act[i] else [0.0, 0.0, 0.0])
+            if act[i]:
+                mx, my, mz = rows["model"][i]
+                wx, wy, wz = velocity
+                pulls.append([tracking * ((mx + wx * dt) - px), tracking * ((my + wy * dt) - py),
+                              tracking * ((mz + wz * dt) - pz)])
+            else:
+                velocity = list(measured[i]) if measured is not None else [0.0, 0.0, 0.0]
+                pulls.append([0.0, 0.0, 0.0])
             velocities.append(velocity)
         planner._stalled_s, planner._escape_left_s = np.array(stalled_s), np.array(left_s)
         planner._escape_side = np.array(sides)
@@ -709,30 +732,31 @@ class _SmallSwarm:
         spec, rows = planner.spec, self.rows
         act, rose = active.tolist(), climbed.tolist()
         aimed_rows, uncapped_rows, pull_rows = aimed.tolist(), uncapped.tolist(), pull.tolist()
+        max_speed, max_lead = spec.max_velocity_mps, spec.max_lead_m
         velocities, accelerations, overridden, models = [], [], [], []
-        for i, (p, v, model) in enumerate(zip(rows["p"], rows["v"], rows["model"],
-                                              strict=True)):
+        for i, ((px, py, pz), (vx, vy, vz), model) in enumerate(
+                zip(rows["p"], rows["v"], rows["model"], strict=True)):
             a = aimed_rows[i]
             flagged = act[i] and (rose[i] or a != uncapped_rows[i])
-            velocity = _clip_row([a[k] - pull_rows[i][k] for k in range(3)],
-                                 spec.max_velocity_mps)
-            if not act[i]:
-                velocity = [0.0, 0.0, 0.0]
+            (ax, ay, az), (lx, ly, lz) = a, pull_rows[i]
+            wx, wy, wz = _clip3(ax - lx, ay - ly, az - lz, max_speed) if act[i] else \
+                (0.0, 0.0, 0.0)
             if self.floor is not None:
-                sinking = model[2] + velocity[2] * dt < self.floor[i] and velocity[2] < 0
+                sinking = model[2] + wz * dt < self.floor[i] and wz < 0
                 if sinking:
-                    velocity[2] = 0.0
+                    wz = 0.0
                 flagged = flagged or (act[i] and sinking)
             overridden.append(flagged)
             if act[i]:
-                accelerations.append([(velocity[k] - v[k]) / dt for k in range(3)])
-                moved = [model[k] + velocity[k] * dt for k in range(3)]
-                lead = _clip_row([moved[k] - p[k] for k in range(3)], spec.max_lead_m)
-                models.append([p[k] + lead[k] for k in range(3)])
+                accelerations.append([(wx - vx) / dt, (wy - vy) / dt, (wz - vz) / dt])
+                mx, my, mz = model
+                ex, ey, ez = _clip3((mx + wx * dt) - px, (my + wy * dt) - py,
+                                    (mz + wz * dt) - pz, max_lead)
+                models.append([px + ex, py + ey, pz + ez])
             else:
                 accelerations.append([0.0, 0.0, 0.0])
                 models.append(model)
-            velocities.append(velocity)
+            velocities.append([wx, wy, wz])
         velocity_array = np.array(velocities, dtype=float).reshape(-1, 3)
         planner._velocity = velocity_array
         planner._model = np.array(models, dtype=float).reshape(-1, 3)

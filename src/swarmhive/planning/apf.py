@@ -81,12 +81,16 @@ class PairSearch:
     def __init__(self, points: np.ndarray, scale: np.ndarray):
         self.points, self.scale = points, scale
         self._tree: cKDTree | None = None
+        # A few agents: every pair's squared distance, as _near_pairs_loop measures it, then
+        # their geometry (pair_geometry's float path), each computed once for all cut-offs.
+        self._all_pairs: list[tuple[int, int, float]] | None = None
+        self._all_geometry: tuple[list, list] | None = None
 
     def pairs(self, cutoff_m: float) -> tuple:
         points, scale = self.points, self.scale
         n = len(points)
         if n <= SMALL_PAIR_LIMIT:
-            return _near_pairs_loop(points, cutoff_m, scale)
+            return self._near_pairs_small(cutoff_m)
         if n <= DENSE_PAIR_LIMIT:
             return _near_pairs_dense(points, cutoff_m, scale)
         if self._tree is None:
@@ -96,6 +100,47 @@ class PairSearch:
             return np.zeros(0, np.intp), np.zeros(0, np.intp)
         i, j = found.astype(np.intp).T.copy()
         return i, j
+
+    def _measure_all_pairs(self) -> list[tuple[int, int, float]]:
+        if self._all_pairs is None:
+            self._all_pairs = _pair_distances_sq(self.points, self.scale)
+        return self._all_pairs
+
+    def _near_pairs_small(self, cutoff_m: float) -> tuple:
+        """_near_pairs_loop's pairs, from the squared distances measured once."""
+        return _pair_arrays(self._measure_all_pairs(), self._near_rows(cutoff_m))
+
+    def _near_rows(self, cutoff_m: float) -> list[int]:
+        """Indices, into every pair, of those within cutoff_m (_near_pairs_loop's test)."""
+        limit = cutoff_m**2
+        return [p for p, (_, _, d2) in enumerate(self._measure_all_pairs()) if d2 <= limit]
+
+    def small_geometry(self, radii: np.ndarray, cutoff_m: float) -> tuple | None:
+        """((i, j), d rho/d p_i rows, clearances) of pairs(cutoff_m), the last two as lists:
+        the numbers pair_geometry's float path gives, every pair measured once; None where
+        that path is not taken (more agents, or a position not finite)."""
+        if len(self.points) > SMALL_PAIR_LIMIT:
+            return None
+        every = self._measure_all_pairs()
+        if self._all_geometry is None:
+            if not np.isfinite(self.points).all():
+                return None
+            self._all_geometry = _pair_geometry_small(
+                self.points.tolist(), radii.tolist(), self.scale.tolist(),
+                _pair_arrays(every, range(len(every))))
+        grads, clearances = self._all_geometry
+        rows = self._near_rows(cutoff_m)
+        return (_pair_arrays(every, rows), [grads[p] for p in rows],
+                [clearances[p] for p in rows])
+
+    def geometry(self, radii: np.ndarray, cutoff_m: float) -> PairGeometry:
+        """pair_geometry of pairs(cutoff_m)."""
+        small = self.small_geometry(radii, cutoff_m)
+        if small is None:
+            return pair_geometry(self.points, radii, self.pairs(cutoff_m), self.scale)
+        pairs, grads, clearances = small
+        return PairGeometry(pairs[0], pairs[1], np.array(grads, dtype=float).reshape(-1, 3),
+                            np.array(clearances, dtype=float))
 
 
 def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
@@ -109,18 +154,29 @@ def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) ->
 def _near_pairs_loop(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     """_near_pairs_dense in plain arithmetic, for the few agents where numpy's fixed cost per
     call is most of the work: the same products and sums in the same order, the same pairs."""
+    limit = cutoff_m**2
+    every = _pair_distances_sq(points, scale)
+    return _pair_arrays(every, [p for p, (_, _, d2) in enumerate(every) if d2 <= limit])
+
+
+def _pair_arrays(every: list[tuple[int, int, float]], rows) -> tuple:
+    """(i, j) index arrays of the pairs every[rows]."""
+    return (np.array([every[p][0] for p in rows], dtype=np.intp),
+            np.array([every[p][1] for p in rows], dtype=np.intp))
+
+
+def _pair_distances_sq(points: np.ndarray, scale: np.ndarray) -> list[tuple[int, int, float]]:
+    """(i, j, squared stretched distance) of every pair i < j in triu order, the squares
+    summed as _near_pairs_loop has always summed them, (x^2 + y^2) + z^2."""
     rows = np.asarray(points, dtype=float).tolist()
     sx, sy, sz = np.asarray(scale, dtype=float).tolist()
-    limit = cutoff_m**2
-    near_i, near_j = [], []
+    every = []
     for a, (xa, ya, za) in enumerate(rows):
         for b in range(a + 1, len(rows)):
             xb, yb, zb = rows[b]
             dx, dy, dz = (xa - xb) * sx, (ya - yb) * sy, (za - zb) * sz
-            if dx * dx + dy * dy + dz * dz <= limit:
-                near_i.append(a)
-                near_j.append(b)
-    return np.array(near_i, dtype=np.intp), np.array(near_j, dtype=np.intp)
+            every.append((a, b, dx * dx + dy * dy + dz * dz))
+    return every
 
 
 def pair_geometry(
@@ -196,18 +252,21 @@ def _pair_geometry_small(rows: list, r: list, scale: list, pairs: tuple) -> tupl
     return grads, clearances
 
 
-def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale):
+def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale,
+                      geometry_rows=None):
     """_field's pair terms for a few agents in plain arithmetic, where numpy's cost per call is
     most of the work: pair_geometry, pair_influence, _pair_terms and the scatters, the same
     operations in the same order (each sum from 0 in pair order, as bincount adds; squares as
-    products, as numpy squares), so the same numbers. Returns (the geometry of every pair,
-    repulsion (N,3), repulsive potential (N,))."""
+    products, as numpy squares), so the same numbers. `geometry_rows`: the pairs' (grads,
+    clearances) lists as _pair_geometry_small gives them, when already measured. Returns (the
+    geometry of every pair, repulsion (N,3), repulsive potential (N,))."""
     n = len(positions)
     goal_rows = anchors.tolist()
     r = radii.tolist()
     sx, sy, sz = scale.tolist()
     pi, pj = pairs[0].tolist(), pairs[1].tolist()
-    grads, clearances = _pair_geometry_small(positions.tolist(), r, [sx, sy, sz], pairs)
+    grads, clearances = (_pair_geometry_small(positions.tolist(), r, [sx, sy, sz], pairs)
+                         if geometry_rows is None else geometry_rows)
     weights = None if yield_weights is None else np.asarray(yield_weights, float).tolist()
     on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
     on_j = [[0.0, 0.0, 0.0] for _ in range(n)]
@@ -255,7 +314,10 @@ def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, sca
     return geometry, repulsion, np.array(u_rep)
 
 
-def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None):
+def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None,
+           geometry_rows=None):
+    """(potential (N,), attraction (N,3), repulsion (N,3), the geometry of `pairs`).
+    geometry_rows: the pairs' geometry as lists (PairSearch.small_geometry), when measured."""
     positions = np.asarray(positions, dtype=float)
     goals = np.asarray(goals, dtype=float)
     radii = np.asarray(radii, dtype=float)
@@ -264,9 +326,10 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
         pairs = candidate_pairs(positions, spec.d0_m + 2.0 * radii.max(initial=0.0), scale)
     attraction = -2.0 * spec.xi * (positions - goals)
     n = len(positions)
-    if n <= SMALL_PAIR_LIMIT and np.isfinite(positions).all():
+    if n <= SMALL_PAIR_LIMIT and (geometry_rows is not None or np.isfinite(positions).all()):
         geometry_all, repulsion, u_rep = _pair_field_small(
-            positions, radii, spec, np.asarray(anchors, dtype=float), pairs, yield_weights, scale)
+            positions, radii, spec, np.asarray(anchors, dtype=float), pairs, yield_weights, scale,
+            geometry_rows)
         u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
         return u_att + u_rep, attraction, repulsion, geometry_all
     geometry = pair_geometry(positions, radii, pairs, scale)
@@ -368,6 +431,11 @@ class ApfPlanner:
             if self.yield_weights.shape != self.radii.shape or (self.yield_weights < 0).any():
                 raise ValueError("yield_weights must be (N,) non-negative, one per agent, got "
                                  f"{self.yield_weights}")
+        # Fixed by the spec and the radii: computed once, not every tick.
+        self._scale = fm.metric_scale(spec.vertical_stretch)
+        self._widest_pair_m = 2.0 * self.radii.max()  # the two largest bodies' radii, bounded
+        self._field_cutoff = max(spec.d0_m, spec.safety_clearance_m) + self._widest_pair_m
+        self._brake = spec.braking_accel_fraction * spec.max_accel_mps2
         self.reset()
 
     def reset(self) -> None:
@@ -418,25 +486,27 @@ class ApfPlanner:
         if self._model is None:
             self._model = positions.copy()
         woken = active & ~self._was_active
-        self._model[woken] = positions[woken]
-        self._velocity[woken] = 0.0
+        if woken.any():
+            self._model[woken] = positions[woken]
+            self._velocity[woken] = 0.0
         self._was_active = active.copy()
 
-        scale = fm.metric_scale(spec.vertical_stretch)
-        cutoff = max(spec.d0_m, spec.safety_clearance_m) + 2.0 * radii.max()
-        brake = spec.braking_accel_fraction * spec.max_accel_mps2
+        scale, cutoff, brake = self._scale, self._field_cutoff, self._brake
         anchors = np.where(active[:, None], goals, positions)
         # Goals conflict only within the safety clearance of another body.
-        anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + 2.0 * radii.max(), scale)
+        anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + self._widest_pair_m,
+                                       scale)
         anchors, unreachable = fm.resolve_unreachable(
             anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
         )
         search = PairSearch(positions, scale)  # the field's pairs, then the cap's wider ones
-        pairs = search.pairs(cutoff)
+        small_pairs = search.small_geometry(radii, cutoff)
+        pairs = search.pairs(cutoff) if small_pairs is None else small_pairs[0]
         _, attraction, repulsion, geometry = _field(
-            positions, anchors, radii, spec, anchors, pairs, self.yield_weights
-        )
-        floor = None if floor_z is None else np.broadcast_to(np.asarray(floor_z, float), (n,))
+            positions, anchors, radii, spec, anchors, pairs, self.yield_weights,
+            None if small_pairs is None else small_pairs[1:])
+        floor = (None if floor_z is None else np.full(n, floor_z) if isinstance(floor_z, float)
+                 else np.broadcast_to(np.asarray(floor_z, float), (n,)))
         measured = (None if measured_velocities is None
                     else np.asarray(measured_velocities, dtype=float).reshape(n, 3))
         small = _SmallSwarm.of(n, positions, anchors, feed_forward, measured, floor,
@@ -448,14 +518,14 @@ class ApfPlanner:
                 positions, anchors, feed_forward, active, dt, floor, measured,
                 attraction, repulsion)
         response = spec.response_time_s
-        geometry = self._cap_pairs(search, velocity + pull, measured, geometry, cutoff, brake)
+        uncapped = velocity + pull
+        geometry = self._cap_pairs(search, uncapped, measured, geometry, cutoff, brake)
         gap = geometry.clearance - spec.safety_clearance_m
         if measured is not None:
             closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)
                                  - measured.take(geometry.j, axis=0))
             gap = gap - response * np.maximum(closing, 0.0)
-        uncapped = velocity + pull
         aimed = fm.cap_closing_speed(
             uncapped, active, (geometry.i, geometry.j), geometry.grad, gap,
             brake, dt, max_speed=np.inf, response_time_s=response,
@@ -544,11 +614,11 @@ class ApfPlanner:
         v_measured = 0.0 if measured is None else float(
             fm.row_norm(np.asarray(measured, float).reshape(-1, 3)).max(initial=0.0))
         tau = spec.response_time_s
-        cutoff = (spec.safety_clearance_m + 2.0 * self.radii.max() + 2.0 * v * tau + v * v / brake
+        cutoff = (spec.safety_clearance_m + self._widest_pair_m + 2.0 * v * tau + v * v / brake
                   + 2.0 * v_measured * tau)
         if cutoff <= field_cutoff:
             return field_geometry
-        return pair_geometry(search.points, self.radii, search.pairs(cutoff), search.scale)
+        return search.geometry(self.radii, cutoff)
 
     def _update_escape(self, positions, goals, feed_forward, active, dt) -> np.ndarray:
         """Local minimum: the last setpoint barely moved the agent relative to its goal's own

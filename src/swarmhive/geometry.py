@@ -43,9 +43,19 @@ class Pose:
         return float(yaw_of(self.rotation.as_quat()))
 
 
+# Up to this many rows yaw_of's arithmetic runs on floats: numpy's cost per call would be most of
+# the work (the ground station reads its drones' yaws every tick).
+_FEW_ROWS = 10
+
+
 def yaw_of(quaternions: np.ndarray) -> np.ndarray:
     """Heading (rad) of quaternions (..., 4) in (x, y, z, w): the body x axis in the xy plane."""
     q = np.asarray(quaternions, dtype=float)
+    if q.ndim == 2 and len(q) <= _FEW_ROWS:
+        # A swarm's few drones: the same products and sums on floats, numpy's arctan2 on them.
+        rows = q.tolist()
+        return np.arctan2([2.0 * (w * z + x * y) for x, y, z, w in rows],
+                          [1.0 - 2.0 * (y * y + z * z) for x, y, z, w in rows])
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]  # moveaxis's views, cheaper
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 

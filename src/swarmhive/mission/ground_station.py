@@ -336,13 +336,14 @@ class GroundStation:
         ends = self.mocap.last_seen
         if np.any(t - ends > mission.velocity_max_age_s):
             return None
-        velocities = np.empty((self.n, 3))
-        for i in range(self.n):
-            start = self.mocap.pose_at(i, float(ends[i]) - baseline)
+        rows = []
+        for i, (end, now) in enumerate(zip(ends.tolist(), self.mocap.positions.tolist(),
+                                           strict=True)):
+            start = self.mocap.position_at(i, end - baseline)
             if start is None:
                 return None
-            velocities[i] = (self.mocap.positions[i] - start[0]) / baseline
-        return velocities
+            rows.append([(b - a) / baseline for b, a in zip(now, start, strict=True)])
+        return np.array(rows, dtype=float).reshape(self.n, 3)
 
     def _confident(self, estimate: PlatformEstimate | None, factor: float = 1.0,
                    t: float | None = None, positions: np.ndarray | None = None) -> bool:

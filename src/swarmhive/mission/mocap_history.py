@@ -27,9 +27,14 @@ class MocapHistory:
     def add(self, frame: MocapFrame) -> None:
         self._frames.append(frame)
         valid = frame.valid
-        self.positions[valid] = frame.positions[valid]
-        self.quaternions[valid] = frame.quaternions[valid]
-        self.last_seen[valid] = frame.t_capture
+        if valid.all():  # the usual frame: whole copies, cheaper than masked ones
+            self.positions[...] = frame.positions
+            self.quaternions[...] = frame.quaternions
+            self.last_seen[...] = frame.t_capture
+        else:
+            self.positions[valid] = frame.positions[valid]
+            self.quaternions[valid] = frame.quaternions[valid]
+            self.last_seen[valid] = frame.t_capture
         while self._frames and self._frames[0].t_capture < frame.t_capture - self.horizon_s:
             self._frames.popleft()
 
@@ -42,6 +47,20 @@ class MocapHistory:
 
         None when no valid frame of that drone brackets or is within 50 ms of t.
         """
+        found = self._position_at(index, t)
+        if found is None:
+            return None
+        position, frame = found
+        return np.array(position), frame.quaternions[index].copy()
+
+    def position_at(self, index: int, t: float) -> list[float] | None:
+        """pose_at's position as three floats (x, y, z), without the attitude."""
+        found = self._position_at(index, t)
+        return None if found is None else found[0]
+
+    def _position_at(self, index: int, t: float) -> tuple[list[float], MocapFrame] | None:
+        """pose_at's position, on floats (the same products and sums as on its rows), and the
+        frame whose attitude it takes."""
         before: MocapFrame | None = None
         after: MocapFrame | None = None
         for frame in reversed(self._frames):
@@ -55,9 +74,11 @@ class MocapHistory:
             nearest = before if before is not None else after
             if nearest is None or abs(nearest.t_capture - t) > 0.05:
                 return None
-            return nearest.positions[index].copy(), nearest.quaternions[index].copy()
+            return nearest.positions[index].tolist(), nearest
         span = after.t_capture - before.t_capture
         w = 0.0 if span <= 0 else (t - before.t_capture) / span
-        position = (1 - w) * before.positions[index] + w * after.positions[index]
-        quaternion = (before if w < 0.5 else after).quaternions[index]
-        return position, quaternion.copy()
+        keep = 1 - w
+        position = [keep * b + w * a for b, a in zip(before.positions[index].tolist(),
+                                                     after.positions[index].tolist(),
+                                                     strict=True)]
+        return position, (before if w < 0.5 else after)

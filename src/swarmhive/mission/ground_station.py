@@ -296,9 +296,11 @@ class GroundStation:
         goals = self._goals_xy
         if goals is None:
             return False
-        live = ~self.cut
-        errors = np.linalg.norm(positions[live, :2] - goals[live], axis=1)
-        return bool(np.all(errors <= threshold))
+        # On floats: np.linalg.norm's sum of two squares, for a few drones' rows.
+        return all(_norm2(px - gx, py - gy) <= threshold
+                   for cut, (px, py, _), (gx, gy) in zip(self.cut.tolist(), positions.tolist(),
+                                                         goals.tolist(), strict=True)
+                   if not cut)
 
     def _at_track_height(self, positions: np.ndarray) -> bool:
         """Every live drone within the method's `descend_from_track_height_m` of the tracking

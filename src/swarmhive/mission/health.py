@@ -160,28 +160,30 @@ class SwarmHealth:
         jump_limit_speed, margin = spec.max_plausible_speed_mps, spec.jump_margin_m
         half_accel = 0.5 * spec.max_plausible_accel_mps2
         rejected = 0
+        frozen_frames, smoothing = spec.frozen_frames, spec.velocity_smoothing
         for i, p in enumerate(positions):
             dt = t - accepted_t[i]
             a = accepted_p[i]
             seen = math.isfinite(a[0])
-            last = a if seen else p
-            d = [p[k] - last[k] for k in range(3)]
-            jump = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            (px, py, pz), (lx, ly, lz) = p, (a if seen else p)
+            dx, dy, dz = px - lx, py - ly, pz - lz
+            jump = math.sqrt(dx * dx + dy * dy + dz * dz)
             jumped = seen and jump > jump_limit_speed * dt + margin
             span = dt if math.isfinite(dt) else 0.0
-            v = accepted_v[i]
-            c0, c1 = p[0] - (last[0] + v[0] * span), p[1] - (last[1] + v[1] * span)
+            vx, vy, vz = accepted_v[i]
+            c0, c1 = px - (lx + vx * span), py - (ly + vy * span)
             off_course = math.sqrt(c0 * c0 + c1 * c1)
             jumped = jumped or (seen and steered[i]
                                 and off_course > half_accel * (span * span) + margin)
-            same = seen and p[0] == a[0] and p[1] == a[1] and p[2] == a[2]
+            same = seen and px == a[0] and py == a[1] and pz == a[2]
             repeats[i] = repeats[i] + 1 if valid[i] and same else 0
-            frozen = repeats[i] >= spec.frozen_frames
+            frozen = repeats[i] >= frozen_frames
             if setpoints is None:
                 frozen = False
             elif frozen:
-                s = [setpoints[i][k] - p[k] for k in range(3)]
-                frozen = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) > gap
+                sx, sy, sz = (setpoints[i][0] - px, setpoints[i][1] - py,
+                              setpoints[i][2] - pz)
+                frozen = math.sqrt(sx * sx + sy * sy + sz * sz) > gap
             bad = valid[i] and (jumped or frozen)
             if valid[i] and jumped:
                 self._jumped[i] = True
@@ -191,9 +193,9 @@ class SwarmHealth:
                 rejected += 1
                 valid[i] = False
             if valid[i] and seen and span > 0:
-                smoothing = spec.velocity_smoothing
-                accepted_v[i] = [v[k] + smoothing * ((p[k] - a[k]) / span - v[k])
-                                 for k in range(3)]
+                accepted_v[i] = [vx + smoothing * ((px - a[0]) / span - vx),
+                                 vy + smoothing * ((py - a[1]) / span - vy),
+                                 vz + smoothing * ((pz - a[2]) / span - vz)]
             if valid[i]:
                 accepted_p[i], accepted_t[i] = p, t
         self._repeats = np.array(repeats, dtype=self._repeats.dtype)

@@ -336,7 +336,7 @@ class GroundStation:
         mission = self.config.mission
         baseline = mission.velocity_baseline_s
         ends = self.mocap.last_seen
-        if np.any(t - ends > mission.velocity_max_age_s):
+        if (t - ends > mission.velocity_max_age_s).any():
             return None
         rows = []
         for i, (end, now) in enumerate(zip(ends.tolist(), self.mocap.positions.tolist(),
@@ -437,7 +437,8 @@ class GroundStation:
                                  active=~self.cut & ~self.health.unreachable,
                                  floor_z=self._floor_z(goal_estimate),
                                  measured_velocities=self._measured_velocities(t))
-        modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)
+        # The modes as plain ints: np.where on IntEnum members costs several times more.
+        modes = np.where(self.cut, int(Mode.CUT), int(Mode.FULL_STATE)).astype(int)
         command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
                                goal_yaws)
         self._command = command = self.health.override(command, self.home[:, 2])

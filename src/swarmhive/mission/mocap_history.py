@@ -40,7 +40,7 @@ class MocapHistory:
 
     @property
     def ready(self) -> bool:
-        return bool(np.all(np.isfinite(self.last_seen)))
+        return bool(np.isfinite(self.last_seen).all())  # the method: np.all's dispatch costs
 
     def pose_at(self, index: int, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Drone `index`'s position (linear interpolation) and attitude (nearest frame) at t.

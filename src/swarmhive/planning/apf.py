@@ -315,9 +315,11 @@ def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, sca
 
 
 def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None,
-           geometry_rows=None):
+           geometry_rows=None, with_potential=True):
     """(potential (N,), attraction (N,3), repulsion (N,3), the geometry of `pairs`).
-    geometry_rows: the pairs' geometry as lists (PairSearch.small_geometry), when measured."""
+    geometry_rows: the pairs' geometry as lists (PairSearch.small_geometry), when measured;
+    with_potential False: the potential is not computed (None), the planner's step needs
+    only the force."""
     positions = np.asarray(positions, dtype=float)
     goals = np.asarray(goals, dtype=float)
     radii = np.asarray(radii, dtype=float)
@@ -330,6 +332,8 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
         geometry_all, repulsion, u_rep = _pair_field_small(
             positions, radii, spec, np.asarray(anchors, dtype=float), pairs, yield_weights, scale,
             geometry_rows)
+        if not with_potential:
+            return None, attraction, repulsion, geometry_all
         u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
         return u_att + u_rep, attraction, repulsion, geometry_all
     geometry = pair_geometry(positions, radii, pairs, scale)
@@ -353,6 +357,8 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
                                            yield_weights)
         repulsion = 2.0 * (fm.scatter_rows(geometry.i, per_pair * share_i[:, None], n)
                            - fm.scatter_rows(geometry.j, per_pair * share_j[:, None], n))
+    if not with_potential:
+        return None, attraction, repulsion, geometry_all
     u_rep = np.bincount(
         np.concatenate([geometry.i, geometry.j]), np.concatenate([potential, potential]), n
     )
@@ -392,6 +398,16 @@ class PlannerOutput:
     unreachable: np.ndarray
     goals: np.ndarray
     overridden: np.ndarray
+
+
+def _fastest(vectors: np.ndarray) -> float:
+    """The largest row norm of (N,3) vectors, 0 for none: fm.row_norm's, on floats for a few
+    rows (numpy's when one is not finite: its max keeps a NaN, Python's max may not)."""
+    if len(vectors) <= SMALL_PAIR_LIMIT:
+        norms = [_norm3(x, y, z) for x, y, z in vectors.tolist()]
+        if math.isfinite(sum(norms)):
+            return max(norms, default=0.0)
+    return float(fm.row_norm(vectors).max(initial=0.0))
 
 
 def _clip_norm(vectors: np.ndarray, limit: float) -> np.ndarray:
@@ -504,7 +520,7 @@ class ApfPlanner:
         pairs = search.pairs(cutoff) if small_pairs is None else small_pairs[0]
         _, attraction, repulsion, geometry = _field(
             positions, anchors, radii, spec, anchors, pairs, self.yield_weights,
-            None if small_pairs is None else small_pairs[1:])
+            None if small_pairs is None else small_pairs[1:], with_potential=False)
         floor = (None if floor_z is None else np.full(n, floor_z) if isinstance(floor_z, float)
                  else np.broadcast_to(np.asarray(floor_z, float), (n,)))
         measured = (None if measured_velocities is None
@@ -610,9 +626,8 @@ class ApfPlanner:
         limit. The cut-off follows this tick's speeds, not the planner's maximum: a settled
         swarm pays for its neighbours, not for 1.5 m of worst case."""
         spec = self.spec
-        v = float(fm.row_norm(aimed).max(initial=0.0))
-        v_measured = 0.0 if measured is None else float(
-            fm.row_norm(np.asarray(measured, float).reshape(-1, 3)).max(initial=0.0))
+        v, v_measured = _fastest(aimed), 0.0 if measured is None else _fastest(
+            np.asarray(measured, float).reshape(-1, 3))
         tau = spec.response_time_s
         cutoff = (spec.safety_clearance_m + self._widest_pair_m + 2.0 * v * tau + v * v / brake
                   + 2.0 * v_measured * tau)

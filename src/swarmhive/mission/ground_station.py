@@ -39,8 +39,8 @@ _GRAVITY_MPS2 = 9.81  # a cut drone's fall onto the pad
 
 
 def _norm2(x: float, y: float) -> float:
-    """np.linalg.norm of a 2-vector on floats: the same sum of squares (x^2 + y^2), whose
-    square root is correctly rounded either way, without numpy's cost per call."""
+    """A row's norm as np.linalg.norm(..., axis=1) computes it for rows of two (the products
+    summed by add.reduce, x^2 + y^2, a correctly rounded square root), on floats."""
     return math.sqrt(x * x + y * y)
 
 
@@ -469,10 +469,10 @@ class GroundStation:
         spread = self.method.approach_spread
         if spread > 0 and self.phase != Phase.DESCEND:
             leader_goal = goals[self.leader]
-            far = _norm2(*(positions[self.leader, :2] - leader_goal).tolist())
+            far = np.linalg.norm(positions[self.leader, :2] - leader_goal)
             reach = (far - self.config.mission.landing_threshold_m) / \
                 self.method.approach_spread_range_m
-            scale = 1.0 + spread * min(max(reach, 0.0), 1.0)  # np.clip's, on a float
+            scale = 1.0 + spread * float(np.clip(reach, 0.0, 1.0))
             goals = leader_goal + scale * (goals - leader_goal)
         return goals
 

@@ -230,6 +230,8 @@ class SwarmHealth:
                 else np.asarray(battery_critical, bool))
         stale, silent = candidates
         newly = watch & ~self.retired & (stale | silent | self._jumped | self._frozen | flat)
+        if not newly.any():  # the usual tick: nobody retires
+            return []
         spec = self.spec
         for i in np.flatnonzero(newly):
             reason = ("motion capture jump" if self._jumped[i] else

@@ -533,19 +533,9 @@ class GroundStation:
             return positions.copy(), zero_v, yaws.copy()
         # TRACK and DESCEND: the slots on the moving pad. Entered only with a fresh estimate,
         # so there is a last valid one and its slots.
-        assert estimate is not None and self._goals_xy is not None
-        goals = np.empty((n, 3))
-        goals[:, :2] = self._goals_xy
-        goals[:, 2] = self._track_z()
-        velocity = zero_v
-        if self.method.goal_velocity != "none" and estimate.velocity is not None:
-            velocity = np.empty((n, 3))
-            velocity[:, :2] = estimate.velocity[:2]
-            velocity[:, 2] = 0.0
-            # A rotating pad moves off-centre slots sideways: v_slot = v + omega x r.
-            offsets = goals[:, :2] - estimate.position[:2]
-            velocity[:, 0] -= estimate.yaw_rate * offsets[:, 1]
-            velocity[:, 1] += estimate.yaw_rate * offsets[:, 0]
+        assert estimate is not None
+        goals, slot_velocity = self._track_slots(estimate)
+        velocity = zero_v if slot_velocity is None else slot_velocity
         if phase == Phase.TRACK and self.tag_view is not None:
             velocity = self._keep_tag_in_view(t, positions, estimate, goals, velocity)
         if phase == Phase.DESCEND:
@@ -563,6 +553,23 @@ class GroundStation:
             yaws[self.leader] = self._leader_look_yaw(positions[self.leader], goals[self.leader],
                                                       estimate)
         return goals, velocity, yaws
+
+    def _track_slots(self, estimate: PlatformEstimate) -> tuple[np.ndarray, np.ndarray | None]:
+        """The slots (`_goals_xy`) at the tracking height (N,3) and, when the method gives the
+        goals a velocity, the slots' velocities (N,3), else None. Built on floats: the same
+        operations as on the rows, without numpy's cost per call for a few drones."""
+        assert self._goals_xy is not None
+        rows = self._goals_xy.tolist()
+        z = self._track_z()
+        goals = np.array([[x, y, z] for x, y in rows], dtype=float).reshape(self.n, 3)
+        if self.method.goal_velocity == "none" or estimate.velocity is None:
+            return goals, None
+        vx, vy = estimate.velocity[:2].tolist()
+        cx, cy = estimate.position[:2].tolist()
+        w = estimate.yaw_rate
+        # A rotating pad moves off-centre slots sideways: v_slot = v + omega x r.
+        velocity = [[vx - w * (y - cy), vy + w * (x - cx), 0.0] for x, y in rows]
+        return goals, np.array(velocity, dtype=float).reshape(self.n, 3)
 
     def _keep_tag_in_view(self, t: float, positions: np.ndarray, estimate: PlatformEstimate,
                           goals: np.ndarray, velocity: np.ndarray) -> np.ndarray:

@@ -291,14 +291,23 @@ def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, sca
             wi, wj = weights[a] * 1.0, weights[b] * 1.0
             total = wi + wj
             share_i, share_j = (wi / total, wj / total) if total > 0 else (0.5, 0.5)
-        for k, gk in enumerate(grads[p]):
-            push = magnitude * gk
-            if weights is None:
-                on_i[a][k] += push
-                on_j[b][k] += push
-            else:
-                on_i[a][k] += push * share_i
-                on_j[b][k] += push * share_j
+        gx, gy, gz = grads[p]
+        push_x, push_y, push_z = magnitude * gx, magnitude * gy, magnitude * gz
+        row_i, row_j = on_i[a], on_j[b]
+        if weights is None:
+            row_i[0] += push_x
+            row_i[1] += push_y
+            row_i[2] += push_z
+            row_j[0] += push_x
+            row_j[1] += push_y
+            row_j[2] += push_z
+        else:
+            row_i[0] += push_x * share_i
+            row_i[1] += push_y * share_i
+            row_i[2] += push_z * share_i
+            row_j[0] += push_x * share_j
+            row_j[1] += push_y * share_j
+            row_j[2] += push_z * share_j
         potentials.append((a, b, potential))
     repulsion = np.array(on_i) - np.array(on_j)
     if weights is not None:

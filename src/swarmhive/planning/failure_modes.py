@@ -373,10 +373,15 @@ def _cap_small(v, movable, i, j, grad, gap_m, brake_accel, dt, max_speed, iterat
             ratio = e / grad_sq[p]
             share_i, share_j = shares[p]
             a, b = pi[p], pj[p]
-            for k, gk in enumerate(grads[p]):
-                push = ratio * gk
-                on_i[a][k] += push * share_i
-                on_j[b][k] += push * share_j
+            gx, gy, gz = grads[p]
+            push_x, push_y, push_z = ratio * gx, ratio * gy, ratio * gz
+            row_i, row_j = on_i[a], on_j[b]
+            row_i[0] += push_x * share_i
+            row_i[1] += push_y * share_i
+            row_i[2] += push_z * share_i
+            row_j[0] += push_x * share_j
+            row_j[1] += push_y * share_j
+            row_j[2] += push_z * share_j
             changed.update((a, b))
         rows = [[(x + di) - dj for x, di, dj in zip(row, si, sj, strict=True)]
                 for row, si, sj in zip(rows, on_i, on_j, strict=True)]

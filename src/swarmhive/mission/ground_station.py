@@ -13,6 +13,7 @@ leader's goal and the formation only), and plan the setpoints with the APF.
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +36,12 @@ from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
 
 _GRAVITY_MPS2 = 9.81  # a cut drone's fall onto the pad
+
+
+def _norm2(x: float, y: float) -> float:
+    """A row's norm as np.linalg.norm(..., axis=1) computes it for rows of two (the products
+    summed by add.reduce, x^2 + y^2, a correctly rounded square root), on floats."""
+    return math.sqrt(x * x + y * y)
 
 
 @dataclass
@@ -289,9 +296,11 @@ class GroundStation:
         goals = self._goals_xy
         if goals is None:
             return False
-        live = ~self.cut
-        errors = np.linalg.norm(positions[live, :2] - goals[live], axis=1)
-        return bool(np.all(errors <= threshold))
+        # On floats: np.linalg.norm's sum of two squares, for a few drones' rows.
+        return all(_norm2(px - gx, py - gy) <= threshold
+                   for cut, (px, py, _), (gx, gy) in zip(self.cut.tolist(), positions.tolist(),
+                                                         goals.tolist(), strict=True)
+                   if not cut)
 
     def _at_track_height(self, positions: np.ndarray) -> bool:
         """Every live drone within the method's `descend_from_track_height_m` of the tracking
@@ -327,15 +336,16 @@ class GroundStation:
         mission = self.config.mission
         baseline = mission.velocity_baseline_s
         ends = self.mocap.last_seen
-        if np.any(t - ends > mission.velocity_max_age_s):
+        if (t - ends > mission.velocity_max_age_s).any():
             return None
-        velocities = np.empty((self.n, 3))
-        for i in range(self.n):
-            start = self.mocap.pose_at(i, float(ends[i]) - baseline)
+        rows = []
+        for i, (end, now) in enumerate(zip(ends.tolist(), self.mocap.positions.tolist(),
+                                           strict=True)):
+            start = self.mocap.position_at(i, end - baseline)
             if start is None:
                 return None
-            velocities[i] = (self.mocap.positions[i] - start[0]) / baseline
-        return velocities
+            rows.append([(b - a) / baseline for b, a in zip(now, start, strict=True)])
+        return np.array(rows, dtype=float).reshape(self.n, 3)
 
     def _confident(self, estimate: PlatformEstimate | None, factor: float = 1.0,
                    t: float | None = None, positions: np.ndarray | None = None) -> bool:
@@ -427,7 +437,8 @@ class GroundStation:
                                  active=~self.cut & ~self.health.unreachable,
                                  floor_z=self._floor_z(goal_estimate),
                                  measured_velocities=self._measured_velocities(t))
-        modes = np.where(self.cut, Mode.CUT, Mode.FULL_STATE).astype(int)
+        # The modes as plain ints: np.where on IntEnum members costs several times more.
+        modes = np.where(self.cut, int(Mode.CUT), int(Mode.FULL_STATE)).astype(int)
         command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,
                                goal_yaws)
         self._command = command = self.health.override(command, self.home[:, 2])
@@ -453,8 +464,8 @@ class GroundStation:
                           yaws: np.ndarray) -> np.ndarray | None:
         if estimate is None or not estimate.valid:
             return None
-        centre = np.append(estimate.position[:2], 0.0)
-        goals = self.formation.goals(centre, estimate.yaw)[:, :2]
+        x, y = estimate.position[:2].tolist()
+        goals = self.formation.goals(np.array([x, y, 0.0]), estimate.yaw)[:, :2]
         spread = self.method.approach_spread
         if spread > 0 and self.phase != Phase.DESCEND:
             leader_goal = goals[self.leader]
@@ -522,16 +533,9 @@ class GroundStation:
             return positions.copy(), zero_v, yaws.copy()
         # TRACK and DESCEND: the slots on the moving pad. Entered only with a fresh estimate,
         # so there is a last valid one and its slots.
-        assert estimate is not None and self._goals_xy is not None
-        goals = np.column_stack([self._goals_xy, np.full(n, self._track_z())])
-        velocity = zero_v
-        if self.method.goal_velocity != "none" and estimate.velocity is not None:
-            velocity = np.tile(estimate.velocity, (n, 1))
-            velocity[:, 2] = 0.0
-            # A rotating pad moves off-centre slots sideways: v_slot = v + omega x r.
-            offsets = goals[:, :2] - estimate.position[:2]
-            velocity[:, 0] -= estimate.yaw_rate * offsets[:, 1]
-            velocity[:, 1] += estimate.yaw_rate * offsets[:, 0]
+        assert estimate is not None
+        goals, slot_velocity = self._track_slots(estimate)
+        velocity = zero_v if slot_velocity is None else slot_velocity
         if phase == Phase.TRACK and self.tag_view is not None:
             velocity = self._keep_tag_in_view(t, positions, estimate, goals, velocity)
         if phase == Phase.DESCEND:
@@ -549,6 +553,23 @@ class GroundStation:
             yaws[self.leader] = self._leader_look_yaw(positions[self.leader], goals[self.leader],
                                                       estimate)
         return goals, velocity, yaws
+
+    def _track_slots(self, estimate: PlatformEstimate) -> tuple[np.ndarray, np.ndarray | None]:
+        """The slots (`_goals_xy`) at the tracking height (N,3) and, when the method gives the
+        goals a velocity, the slots' velocities (N,3), else None. Built on floats: the same
+        operations as on the rows, without numpy's cost per call for a few drones."""
+        assert self._goals_xy is not None
+        rows = self._goals_xy.tolist()
+        z = self._track_z()
+        goals = np.array([[x, y, z] for x, y in rows], dtype=float).reshape(self.n, 3)
+        if self.method.goal_velocity == "none" or estimate.velocity is None:
+            return goals, None
+        vx, vy = estimate.velocity[:2].tolist()
+        cx, cy = estimate.position[:2].tolist()
+        w = estimate.yaw_rate
+        # A rotating pad moves off-centre slots sideways: v_slot = v + omega x r.
+        velocity = [[vx - w * (y - cy), vy + w * (x - cx), 0.0] for x, y in rows]
+        return goals, np.array(velocity, dtype=float).reshape(self.n, 3)
 
     def _keep_tag_in_view(self, t: float, positions: np.ndarray, estimate: PlatformEstimate,
                           goals: np.ndarray, velocity: np.ndarray) -> np.ndarray:

@@ -81,12 +81,16 @@ class PairSearch:
     def __init__(self, points: np.ndarray, scale: np.ndarray):
         self.points, self.scale = points, scale
         self._tree: cKDTree | None = None
+        # A few agents: every pair's squared distance, as _near_pairs_loop measures it, then
+        # their geometry (pair_geometry's float path), each computed once for all cut-offs.
+        self._all_pairs: list[tuple[int, int, float]] | None = None
+        self._all_geometry: tuple[list, list] | None = None
 
     def pairs(self, cutoff_m: float) -> tuple:
         points, scale = self.points, self.scale
         n = len(points)
         if n <= SMALL_PAIR_LIMIT:
-            return _near_pairs_loop(points, cutoff_m, scale)
+            return self._near_pairs_small(cutoff_m)
         if n <= DENSE_PAIR_LIMIT:
             return _near_pairs_dense(points, cutoff_m, scale)
         if self._tree is None:
@@ -96,6 +100,47 @@ class PairSearch:
             return np.zeros(0, np.intp), np.zeros(0, np.intp)
         i, j = found.astype(np.intp).T.copy()
         return i, j
+
+    def _measure_all_pairs(self) -> list[tuple[int, int, float]]:
+        if self._all_pairs is None:
+            self._all_pairs = _pair_distances_sq(self.points, self.scale)
+        return self._all_pairs
+
+    def _near_pairs_small(self, cutoff_m: float) -> tuple:
+        """_near_pairs_loop's pairs, from the squared distances measured once."""
+        return _pair_arrays(self._measure_all_pairs(), self._near_rows(cutoff_m))
+
+    def _near_rows(self, cutoff_m: float) -> list[int]:
+        """Indices, into every pair, of those within cutoff_m (_near_pairs_loop's test)."""
+        limit = cutoff_m**2
+        return [p for p, (_, _, d2) in enumerate(self._measure_all_pairs()) if d2 <= limit]
+
+    def small_geometry(self, radii: np.ndarray, cutoff_m: float) -> tuple | None:
+        """((i, j), d rho/d p_i rows, clearances) of pairs(cutoff_m), the last two as lists:
+        the numbers pair_geometry's float path gives, every pair measured once; None where
+        that path is not taken (more agents, or a position not finite)."""
+        if len(self.points) > SMALL_PAIR_LIMIT:
+            return None
+        every = self._measure_all_pairs()
+        if self._all_geometry is None:
+            if not np.isfinite(self.points).all():
+                return None
+            self._all_geometry = _pair_geometry_small(
+                self.points.tolist(), radii.tolist(), self.scale.tolist(),
+                _pair_arrays(every, range(len(every))))
+        grads, clearances = self._all_geometry
+        rows = self._near_rows(cutoff_m)
+        return (_pair_arrays(every, rows), [grads[p] for p in rows],
+                [clearances[p] for p in rows])
+
+    def geometry(self, radii: np.ndarray, cutoff_m: float) -> PairGeometry:
+        """pair_geometry of pairs(cutoff_m)."""
+        small = self.small_geometry(radii, cutoff_m)
+        if small is None:
+            return pair_geometry(self.points, radii, self.pairs(cutoff_m), self.scale)
+        pairs, grads, clearances = small
+        return PairGeometry(pairs[0], pairs[1], np.array(grads, dtype=float).reshape(-1, 3),
+                            np.array(clearances, dtype=float))
 
 
 def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
@@ -109,18 +154,29 @@ def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) ->
 def _near_pairs_loop(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     """_near_pairs_dense in plain arithmetic, for the few agents where numpy's fixed cost per
     call is most of the work: the same products and sums in the same order, the same pairs."""
+    limit = cutoff_m**2
+    every = _pair_distances_sq(points, scale)
+    return _pair_arrays(every, [p for p, (_, _, d2) in enumerate(every) if d2 <= limit])
+
+
+def _pair_arrays(every: list[tuple[int, int, float]], rows) -> tuple:
+    """(i, j) index arrays of the pairs every[rows]."""
+    return (np.array([every[p][0] for p in rows], dtype=np.intp),
+            np.array([every[p][1] for p in rows], dtype=np.intp))
+
+
+def _pair_distances_sq(points: np.ndarray, scale: np.ndarray) -> list[tuple[int, int, float]]:
+    """(i, j, squared stretched distance) of every pair i < j in triu order, the squares
+    summed as _near_pairs_loop has always summed them, (x^2 + y^2) + z^2."""
     rows = np.asarray(points, dtype=float).tolist()
     sx, sy, sz = np.asarray(scale, dtype=float).tolist()
-    limit = cutoff_m**2
-    near_i, near_j = [], []
+    every = []
     for a, (xa, ya, za) in enumerate(rows):
         for b in range(a + 1, len(rows)):
             xb, yb, zb = rows[b]
             dx, dy, dz = (xa - xb) * sx, (ya - yb) * sy, (za - zb) * sz
-            if dx * dx + dy * dy + dz * dz <= limit:
-                near_i.append(a)
-                near_j.append(b)
-    return np.array(near_i, dtype=np.intp), np.array(near_j, dtype=np.intp)
+            every.append((a, b, dx * dx + dy * dy + dz * dz))
+    return every
 
 
 def pair_geometry(
@@ -196,18 +252,21 @@ def _pair_geometry_small(rows: list, r: list, scale: list, pairs: tuple) -> tupl
     return grads, clearances
 
 
-def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale):
+def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, scale,
+                      geometry_rows=None):
     """_field's pair terms for a few agents in plain arithmetic, where numpy's cost per call is
     most of the work: pair_geometry, pair_influence, _pair_terms and the scatters, the same
     operations in the same order (each sum from 0 in pair order, as bincount adds; squares as
-    products, as numpy squares), so the same numbers. Returns (the geometry of every pair,
-    repulsion (N,3), repulsive potential (N,))."""
+    products, as numpy squares), so the same numbers. `geometry_rows`: the pairs' (grads,
+    clearances) lists as _pair_geometry_small gives them, when already measured. Returns (the
+    geometry of every pair, repulsion (N,3), repulsive potential (N,))."""
     n = len(positions)
     goal_rows = anchors.tolist()
     r = radii.tolist()
     sx, sy, sz = scale.tolist()
     pi, pj = pairs[0].tolist(), pairs[1].tolist()
-    grads, clearances = _pair_geometry_small(positions.tolist(), r, [sx, sy, sz], pairs)
+    grads, clearances = (_pair_geometry_small(positions.tolist(), r, [sx, sy, sz], pairs)
+                         if geometry_rows is None else geometry_rows)
     weights = None if yield_weights is None else np.asarray(yield_weights, float).tolist()
     on_i = [[0.0, 0.0, 0.0] for _ in range(n)]
     on_j = [[0.0, 0.0, 0.0] for _ in range(n)]
@@ -232,14 +291,23 @@ def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, sca
             wi, wj = weights[a] * 1.0, weights[b] * 1.0
             total = wi + wj
             share_i, share_j = (wi / total, wj / total) if total > 0 else (0.5, 0.5)
-        for k, gk in enumerate(grads[p]):
-            push = magnitude * gk
-            if weights is None:
-                on_i[a][k] += push
-                on_j[b][k] += push
-            else:
-                on_i[a][k] += push * share_i
-                on_j[b][k] += push * share_j
+        gx, gy, gz = grads[p]
+        push_x, push_y, push_z = magnitude * gx, magnitude * gy, magnitude * gz
+        row_i, row_j = on_i[a], on_j[b]
+        if weights is None:
+            row_i[0] += push_x
+            row_i[1] += push_y
+            row_i[2] += push_z
+            row_j[0] += push_x
+            row_j[1] += push_y
+            row_j[2] += push_z
+        else:
+            row_i[0] += push_x * share_i
+            row_i[1] += push_y * share_i
+            row_i[2] += push_z * share_i
+            row_j[0] += push_x * share_j
+            row_j[1] += push_y * share_j
+            row_j[2] += push_z * share_j
         potentials.append((a, b, potential))
     repulsion = np.array(on_i) - np.array(on_j)
     if weights is not None:
@@ -255,7 +323,12 @@ def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, sca
     return geometry, repulsion, np.array(u_rep)
 
 
-def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None):
+def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=None,
+           geometry_rows=None, with_potential=True):
+    """(potential (N,), attraction (N,3), repulsion (N,3), the geometry of `pairs`).
+    geometry_rows: the pairs' geometry as lists (PairSearch.small_geometry), when measured;
+    with_potential False: the potential is not computed (None), the planner's step needs
+    only the force."""
     positions = np.asarray(positions, dtype=float)
     goals = np.asarray(goals, dtype=float)
     radii = np.asarray(radii, dtype=float)
@@ -264,9 +337,12 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
         pairs = candidate_pairs(positions, spec.d0_m + 2.0 * radii.max(initial=0.0), scale)
     attraction = -2.0 * spec.xi * (positions - goals)
     n = len(positions)
-    if n <= SMALL_PAIR_LIMIT and np.isfinite(positions).all():
+    if n <= SMALL_PAIR_LIMIT and (geometry_rows is not None or np.isfinite(positions).all()):
         geometry_all, repulsion, u_rep = _pair_field_small(
-            positions, radii, spec, np.asarray(anchors, dtype=float), pairs, yield_weights, scale)
+            positions, radii, spec, np.asarray(anchors, dtype=float), pairs, yield_weights, scale,
+            geometry_rows)
+        if not with_potential:
+            return None, attraction, repulsion, geometry_all
         u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
         return u_att + u_rep, attraction, repulsion, geometry_all
     geometry = pair_geometry(positions, radii, pairs, scale)
@@ -290,6 +366,8 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
                                            yield_weights)
         repulsion = 2.0 * (fm.scatter_rows(geometry.i, per_pair * share_i[:, None], n)
                            - fm.scatter_rows(geometry.j, per_pair * share_j[:, None], n))
+    if not with_potential:
+        return None, attraction, repulsion, geometry_all
     u_rep = np.bincount(
         np.concatenate([geometry.i, geometry.j]), np.concatenate([potential, potential]), n
     )
@@ -331,6 +409,16 @@ class PlannerOutput:
     overridden: np.ndarray
 
 
+def _fastest(vectors: np.ndarray) -> float:
+    """The largest row norm of (N,3) vectors, 0 for none: fm.row_norm's, on floats for a few
+    rows (numpy's when one is not finite: its max keeps a NaN, Python's max may not)."""
+    if len(vectors) <= SMALL_PAIR_LIMIT:
+        norms = [_norm3(x, y, z) for x, y, z in vectors.tolist()]
+        if math.isfinite(sum(norms)):
+            return max(norms, default=0.0)
+    return float(fm.row_norm(vectors).max(initial=0.0))
+
+
 def _clip_norm(vectors: np.ndarray, limit: float) -> np.ndarray:
     norm = fm.row_norm(vectors)[:, None]
     return vectors * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
@@ -368,6 +456,11 @@ class ApfPlanner:
             if self.yield_weights.shape != self.radii.shape or (self.yield_weights < 0).any():
                 raise ValueError("yield_weights must be (N,) non-negative, one per agent, got "
                                  f"{self.yield_weights}")
+        # Fixed by the spec and the radii: computed once, not every tick.
+        self._scale = fm.metric_scale(spec.vertical_stretch)
+        self._widest_pair_m = 2.0 * self.radii.max()  # the two largest bodies' radii, bounded
+        self._field_cutoff = max(spec.d0_m, spec.safety_clearance_m) + self._widest_pair_m
+        self._brake = spec.braking_accel_fraction * spec.max_accel_mps2
         self.reset()
 
     def reset(self) -> None:
@@ -418,25 +511,27 @@ class ApfPlanner:
         if self._model is None:
             self._model = positions.copy()
         woken = active & ~self._was_active
-        self._model[woken] = positions[woken]
-        self._velocity[woken] = 0.0
+        if woken.any():
+            self._model[woken] = positions[woken]
+            self._velocity[woken] = 0.0
         self._was_active = active.copy()
 
-        scale = fm.metric_scale(spec.vertical_stretch)
-        cutoff = max(spec.d0_m, spec.safety_clearance_m) + 2.0 * radii.max()
-        brake = spec.braking_accel_fraction * spec.max_accel_mps2
+        scale, cutoff, brake = self._scale, self._field_cutoff, self._brake
         anchors = np.where(active[:, None], goals, positions)
         # Goals conflict only within the safety clearance of another body.
-        anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + 2.0 * radii.max(), scale)
+        anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + self._widest_pair_m,
+                                       scale)
         anchors, unreachable = fm.resolve_unreachable(
             anchors, radii, active, spec.safety_clearance_m, scale, anchor_pairs
         )
         search = PairSearch(positions, scale)  # the field's pairs, then the cap's wider ones
-        pairs = search.pairs(cutoff)
+        small_pairs = search.small_geometry(radii, cutoff)
+        pairs = search.pairs(cutoff) if small_pairs is None else small_pairs[0]
         _, attraction, repulsion, geometry = _field(
-            positions, anchors, radii, spec, anchors, pairs, self.yield_weights
-        )
-        floor = None if floor_z is None else np.broadcast_to(np.asarray(floor_z, float), (n,))
+            positions, anchors, radii, spec, anchors, pairs, self.yield_weights,
+            None if small_pairs is None else small_pairs[1:], with_potential=False)
+        floor = (None if floor_z is None else np.full(n, floor_z) if isinstance(floor_z, float)
+                 else np.broadcast_to(np.asarray(floor_z, float), (n,)))
         measured = (None if measured_velocities is None
                     else np.asarray(measured_velocities, dtype=float).reshape(n, 3))
         small = _SmallSwarm.of(n, positions, anchors, feed_forward, measured, floor,
@@ -448,14 +543,14 @@ class ApfPlanner:
                 positions, anchors, feed_forward, active, dt, floor, measured,
                 attraction, repulsion)
         response = spec.response_time_s
-        geometry = self._cap_pairs(search, velocity + pull, measured, geometry, cutoff, brake)
+        uncapped = velocity + pull
+        geometry = self._cap_pairs(search, uncapped, measured, geometry, cutoff, brake)
         gap = geometry.clearance - spec.safety_clearance_m
         if measured is not None:
             closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)
                                  - measured.take(geometry.j, axis=0))
             gap = gap - response * np.maximum(closing, 0.0)
-        uncapped = velocity + pull
         aimed = fm.cap_closing_speed(
             uncapped, active, (geometry.i, geometry.j), geometry.grad, gap,
             brake, dt, max_speed=np.inf, response_time_s=response,
@@ -540,15 +635,14 @@ class ApfPlanner:
         limit. The cut-off follows this tick's speeds, not the planner's maximum: a settled
         swarm pays for its neighbours, not for 1.5 m of worst case."""
         spec = self.spec
-        v = float(fm.row_norm(aimed).max(initial=0.0))
-        v_measured = 0.0 if measured is None else float(
-            fm.row_norm(np.asarray(measured, float).reshape(-1, 3)).max(initial=0.0))
+        v, v_measured = _fastest(aimed), 0.0 if measured is None else _fastest(
+            np.asarray(measured, float).reshape(-1, 3))
         tau = spec.response_time_s
-        cutoff = (spec.safety_clearance_m + 2.0 * self.radii.max() + 2.0 * v * tau + v * v / brake
+        cutoff = (spec.safety_clearance_m + self._widest_pair_m + 2.0 * v * tau + v * v / brake
                   + 2.0 * v_measured * tau)
         if cutoff <= field_cutoff:
             return field_geometry
-        return pair_geometry(search.points, self.radii, search.pairs(cutoff), search.scale)
+        return search.geometry(self.radii, cutoff)
 
     def _update_escape(self, positions, goals, feed_forward, active, dt) -> np.ndarray:
         """Local minimum: the last setpoint barely moved the agent relative to its goal's own
@@ -591,10 +685,21 @@ def _row_norm(x: list[float]) -> float:
     return math.sqrt((x[0] * x[0] + x[2] * x[2]) + x[1] * x[1])
 
 
+def _norm3(x: float, y: float, z: float) -> float:
+    """_row_norm of the row (x, y, z), without building it."""
+    return math.sqrt((x * x + z * z) + y * y)
+
+
 def _clip_row(x: list[float], limit: float) -> list[float]:
     """_clip_norm of one row, the same operations."""
     factor = min(1.0, limit / max(_row_norm(x), 1e-12))
     return [x[0] * factor, x[1] * factor, x[2] * factor]
+
+
+def _clip3(x: float, y: float, z: float, limit: float) -> tuple[float, float, float]:
+    """_clip_row of the row (x, y, z), the same operations."""
+    factor = min(1.0, limit / max(_norm3(x, y, z), 1e-12))
+    return x * factor, y * factor, z * factor
 
 
 class _SmallSwarm:
@@ -602,7 +707,8 @@ class _SmallSwarm:
     after it) on plain floats, for up to SMALL_PAIR_LIMIT agents, where numpy's fixed cost per
     call is most of the work: the same operations on the same numbers in the same order (rows'
     norms as fm.row_norm sums them, numpy's minimum and maximum as min and max with the same
-    argument order), so the same setpoints and the same planner state.
+    argument order), so the same setpoints and the same planner state. Rows are unpacked into
+    their three components: a list built per vector costs more than the arithmetic on it.
     tests/planning/test_small_swarm_pairs.py compares every tick with the numpy path's."""
 
     def __init__(self, rows: dict[str, list], floor: list[float] | None):
@@ -638,14 +744,19 @@ class _SmallSwarm:
         strong = spec.local_min_speed_mps / spec.velocity_gain
         decay = float(np.exp(-dt / spec.oscillation_window_s))
         accel_step = spec.max_accel_mps2 * dt
+        min_speed, min_distance = spec.local_min_speed_mps, spec.local_min_goal_distance_m
+        escape_gain, max_speed = spec.escape_gain, spec.max_velocity_mps
+        flips, tracking = spec.oscillation_flips, spec.tracking_gain_per_s
+        measured = rows.get("measured")
         velocities, pulls, climbed, local_minimum = [], [], [], []
-        for i, (p, v, ff) in enumerate(zip(rows["p"], rows["v"], rows["ff"], strict=True)):
-            att, rep = rows["att"][i], rows["rep"][i]
-            force = [att[k] + rep[k] for k in range(3)]
+        for i, ((px, py, pz), (vx, vy, vz), (fx, fy, fz)) in enumerate(
+                zip(rows["p"], rows["v"], rows["ff"], strict=True)):
+            (ax, ay, az), (rx, ry, rz) = rows["att"][i], rows["rep"][i]
+            force_x, force_y, force_z = ax + rx, ay + ry, az + rz
             # _update_escape
-            slow = _row_norm([v[k] - ff[k] for k in range(3)]) < spec.local_min_speed_mps
-            away = _row_norm([p[k] - rows["anchor"][i][k] for k in range(3)]) > \
-                spec.local_min_goal_distance_m
+            gx, gy, gz = rows["anchor"][i]
+            slow = _norm3(vx - fx, vy - fy, vz - fz) < min_speed
+            away = _norm3(px - gx, py - gy, pz - gz) > min_distance
             stalled = act[i] and slow and away and left_s[i] <= 0
             stalled_s[i] = stalled_s[i] + dt if stalled else 0.0
             trigger = stalled_s[i] >= spec.local_min_time_s
@@ -656,43 +767,49 @@ class _SmallSwarm:
             before[i] = (before[i] or trigger) and away
             escaping = act[i] and left_s[i] > 0
             local_minimum.append(escaping)
-            if spec.escape_gain > 0:
-                push = spec.escape_gain * _row_norm(att)
+            if escape_gain > 0:
+                push = escape_gain * _norm3(ax, ay, az)
                 side = float(escaping) * sides[i]
-                turned = [-att[1], att[0], 0.0]  # fm.escape_direction
-                norm = math.sqrt((turned[0] * turned[0] + 0.0 * 0.0) + turned[1] * turned[1])
+                tx, ty = -ay, ax  # fm.escape_direction: z x a, its z zero
+                norm = math.sqrt((tx * tx + 0.0 * 0.0) + ty * ty)
                 if norm > fm._TINY:
-                    unit = [x / max(norm, fm._TINY) for x in turned]
+                    safe = max(norm, fm._TINY)
+                    ux, uy, uz = tx / safe, ty / safe, 0.0 / safe
                 else:
-                    unit = [1.0, 0.0, 0.0]
-                force = [force[k] + side * push * unit[k] for k in range(3)]
+                    ux, uy, uz = 1.0, 0.0, 0.0
+                force_x = force_x + side * push * ux
+                force_y = force_y + side * push * uy
+                force_z = force_z + side * push * uz
             # _update_oscillation
-            significant = _row_norm(force) > strong
-            prev = previous[i]
-            dot = (force[0] * prev[0] + force[2] * prev[2]) + force[1] * prev[1]
+            significant = _norm3(force_x, force_y, force_z) > strong
+            qx, qy, qz = previous[i]
+            dot = (force_x * qx + force_z * qz) + force_y * qy
             counted = reversals[i] * decay + (1.0 if dot < 0.0 else 0.0)
             reversals[i] = counted if act[i] and significant else reversals[i] * decay
             if significant:
-                previous[i] = force
-            threshold = 0.5 * spec.oscillation_flips if oscillating[i] else spec.oscillation_flips
+                previous[i] = [force_x, force_y, force_z]
+            threshold = 0.5 * flips if oscillating[i] else flips
             oscillating[i] = act[i] and reversals[i] >= threshold
             gain = spec.velocity_gain * (spec.oscillation_damping if oscillating[i] else 1.0)
-            desired = _clip_row([ff[k] + gain * force[k] for k in range(3)],
-                                spec.max_velocity_mps)
-            change = _clip_row([desired[k] - v[k] for k in range(3)], accel_step)
-            velocity = [v[k] + change[k] for k in range(3)]
+            dx, dy, dz = _clip3(fx + gain * force_x, fy + gain * force_y, fz + gain * force_z,
+                                max_speed)
+            cx, cy, cz = _clip3(dx - vx, dy - vy, dz - vz, accel_step)
+            velocity = [vx + cx, vy + cy, vz + cz]
             rose = False
             if self.floor is not None:
-                climb = min(FLOOR_CLIMB_GAIN * (self.floor[i] - p[2]), FLOOR_CLIMB_MPS)
+                climb = min(FLOOR_CLIMB_GAIN * (self.floor[i] - pz), FLOOR_CLIMB_MPS)
                 rose = act[i] and climb > 0 and climb > velocity[2]
                 if rose:
                     velocity[2] = climb
             climbed.append(rose)
-            if not act[i]:
-                velocity = list(rows["measured"][i]) if "measured" in rows else [0.0, 0.0, 0.0]
-            model = rows["model"][i]
-            pulls.append([spec.tracking_gain_per_s * ((model[k] + velocity[k] * dt) - p[k])
-                          for k in range(3)] if act[i] else [0.0, 0.0, 0.0])
+            if act[i]:
+                mx, my, mz = rows["model"][i]
+                wx, wy, wz = velocity
+                pulls.append([tracking * ((mx + wx * dt) - px), tracking * ((my + wy * dt) - py),
+                              tracking * ((mz + wz * dt) - pz)])
+            else:
+                velocity = list(measured[i]) if measured is not None else [0.0, 0.0, 0.0]
+                pulls.append([0.0, 0.0, 0.0])
             velocities.append(velocity)
         planner._stalled_s, planner._escape_left_s = np.array(stalled_s), np.array(left_s)
         planner._escape_side = np.array(sides)
@@ -709,30 +826,31 @@ class _SmallSwarm:
         spec, rows = planner.spec, self.rows
         act, rose = active.tolist(), climbed.tolist()
         aimed_rows, uncapped_rows, pull_rows = aimed.tolist(), uncapped.tolist(), pull.tolist()
+        max_speed, max_lead = spec.max_velocity_mps, spec.max_lead_m
         velocities, accelerations, overridden, models = [], [], [], []
-        for i, (p, v, model) in enumerate(zip(rows["p"], rows["v"], rows["model"],
-                                              strict=True)):
+        for i, ((px, py, pz), (vx, vy, vz), model) in enumerate(
+                zip(rows["p"], rows["v"], rows["model"], strict=True)):
             a = aimed_rows[i]
             flagged = act[i] and (rose[i] or a != uncapped_rows[i])
-            velocity = _clip_row([a[k] - pull_rows[i][k] for k in range(3)],
-                                 spec.max_velocity_mps)
-            if not act[i]:
-                velocity = [0.0, 0.0, 0.0]
+            (ax, ay, az), (lx, ly, lz) = a, pull_rows[i]
+            wx, wy, wz = _clip3(ax - lx, ay - ly, az - lz, max_speed) if act[i] else \
+                (0.0, 0.0, 0.0)
             if self.floor is not None:
-                sinking = model[2] + velocity[2] * dt < self.floor[i] and velocity[2] < 0
+                sinking = model[2] + wz * dt < self.floor[i] and wz < 0
                 if sinking:
-                    velocity[2] = 0.0
+                    wz = 0.0
                 flagged = flagged or (act[i] and sinking)
             overridden.append(flagged)
             if act[i]:
-                accelerations.append([(velocity[k] - v[k]) / dt for k in range(3)])
-                moved = [model[k] + velocity[k] * dt for k in range(3)]
-                lead = _clip_row([moved[k] - p[k] for k in range(3)], spec.max_lead_m)
-                models.append([p[k] + lead[k] for k in range(3)])
+                accelerations.append([(wx - vx) / dt, (wy - vy) / dt, (wz - vz) / dt])
+                mx, my, mz = model
+                ex, ey, ez = _clip3((mx + wx * dt) - px, (my + wy * dt) - py,
+                                    (mz + wz * dt) - pz, max_lead)
+                models.append([px + ex, py + ey, pz + ez])
             else:
                 accelerations.append([0.0, 0.0, 0.0])
                 models.append(model)
-            velocities.append(velocity)
+            velocities.append([wx, wy, wz])
         velocity_array = np.array(velocities, dtype=float).reshape(-1, 3)
         planner._velocity = velocity_array
         planner._model = np.array(models, dtype=float).reshape(-1, 3)

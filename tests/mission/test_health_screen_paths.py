@@ -72,8 +72,7 @@ def test_screen_takes_the_float_path_up_to_small_screen(monkeypatch):
     assert taken == ["f", "f", "a"]
 
 
-UPDATE_STATES = ("_link_lost_since", "_resting_since", "_last_seen", "_frozen_at_seen",
-                 "unreachable", "retired")
+UPDATE_STATES = ("_link_lost_since", "_resting_since", "_last_seen", "unreachable", "retired")
 
 
 @settings(max_examples=200, deadline=None)

@@ -2,7 +2,9 @@
 
 Drones are points that follow their setpoints with a first-order lag; the robot drives a line;
 motion capture is exact, optionally late; the leader's "camera" reports the tag's exact pose in
-its camera frame whenever the tag is in its field of view, late by a fixed latency. It
+its camera frame whenever the tag is in its field of view, late by a fixed latency (with
+`max_view_angle_deg`, only while it faces the camera within that angle: a printed tag is read
+from its front only, AprilTag decoding to about 70-80 degrees off its normal). It
 implements the Backend interface, so it is also a second backend that `check_backend` must
 accept.
 """
@@ -23,7 +25,8 @@ TRACKING_GAIN = 6.0  # 1/s: how fast a point closes on its position setpoint
 class KinematicWorld:
     def __init__(self, scenario: Scenario, start_positions: np.ndarray, latency_s: float = 0.05,
                  detection_rate_hz: float = 15.0, occluded=lambda t: False,
-                 robot_speed_mps: float = 0.0, mocap_latency_s: float = 0.0):
+                 robot_speed_mps: float = 0.0, mocap_latency_s: float = 0.0,
+                 max_view_angle_deg: float | None = None):
         self.scenario = scenario
         self.drone_names = [d.name for d in scenario.drones]
         self.n = len(self.drone_names)
@@ -51,6 +54,8 @@ class KinematicWorld:
         self.tag_pose = tag_in_platform(scenario.tag)
         cam = scenario.camera
         self.half_fov = np.deg2rad([cam.hfov_deg / 2, cam.vfov_deg / 2])
+        self.max_view_angle = None if max_view_angle_deg is None else np.deg2rad(
+            max_view_angle_deg)
 
     def platform_position(self, t: float) -> np.ndarray:
         return np.array([self.speed * t, 0.0, self.scenario.pad.height_m])
@@ -93,6 +98,13 @@ class KinematicWorld:
             return
         if abs(np.arctan2(x, z)) > self.half_fov[0] or abs(np.arctan2(y, z)) > self.half_fov[1]:
             return
+        if self.max_view_angle is not None:
+            # The tag frame's z points into the tag (AprilTag): the face is seen from -z.
+            into_tag = cam_from_tag.rotation.as_matrix()[:, 2]
+            cos_view = float(cam_from_tag.position @ into_tag) / float(
+                np.linalg.norm(cam_from_tag.position))
+            if cos_view < np.cos(self.max_view_angle):
+                return
         self.pending.append(TagDetection(t, t + self.latency_s, self.scenario.tag.tag_id,
                                          cam_from_tag.position,
                                          cam_from_tag.rotation.as_matrix(), np.zeros((4, 2))))

@@ -317,6 +317,24 @@ class MissionSpec(StrictModel):
     search_yaw_rate_rad_s: PositiveFloat = 0.4
     # A coasting search looks at the prediction this long, then scans.
     search_scan_after_s: NonNegativeFloat = 2.0
+    # The spiral search (MethodSpec.search_pattern "spiral"): while the tag has never been
+    # seen, the leader flies out along its take-off heading to search_spiral_start_m from the
+    # take-off centre (the mean of where the drones took off), then around it
+    # counter-clockwise, the spiral widening by search_spiral_spacing_m a turn, looking
+    # outward, at search_spiral_height_m above the floor it took off from, at
+    # search_speed_mps (the fastest drone of the formation). Every drone's goal stays within
+    # search_radius_m of the take-off centre: set it inside the lab's geofence (a lab flight
+    # refuses a radius that reaches out of it). A tag faces backward from the robot: a camera
+    # turning on the spot sees it only while the robot is ahead of the swarm driving away;
+    # the spiral carries the camera round the take-off area to where a tag faces it.
+    search_radius_m: PositiveFloat = 2.0
+    search_speed_mps: PositiveFloat = 1.0
+    search_spiral_height_m: PositiveFloat = 1.0
+    search_spiral_start_m: NonNegativeFloat = 0.5
+    search_spiral_spacing_m: NonNegativeFloat = 1.0
+    # The spiral turns no faster than this (rad/s), near its centre where the speed alone would
+    # whirl the camera: at 1 rad/s the tag's image smears 4.7 px in the camera's 8 ms exposure.
+    search_max_turn_rate_rad_s: PositiveFloat = 1.0
     # A descent starts only while the newest decoded (not flow-carried) fix of the tag is at
     # most this old (s): the optical flow carries the tag's outline between detections, and
     # poses it carries drift; a descent begun on them lands where the drift says. 0.25 s is
@@ -356,6 +374,13 @@ class MissionSpec(StrictModel):
         # one setpoint per 10 ms, and the slowest simulator (SimSpec.rate_hz, 100 Hz or more).
         check_range("control_rate_hz", self.control_rate_hz, MIN_CONTROL_RATE_HZ,
                     MAX_CONTROL_RATE_HZ, "Hz")
+        return self
+
+    @model_validator(mode="after")
+    def _spiral_inside_its_radius(self) -> MissionSpec:
+        if self.search_spiral_start_m >= self.search_radius_m:
+            raise ValueError(f"search_spiral_start_m: {self.search_spiral_start_m:g} m is not "
+                             f"inside search_radius_m ({self.search_radius_m:g} m)")
         return self
 
     @model_validator(mode="after")
@@ -465,6 +490,12 @@ class MethodSpec(StrictModel):
     # second after the loss), which tracks for the rest of the time-out on a tag that is
     # not in view and spends another retry when it runs out. False: any fresh estimate.
     found_needs_new_fix: bool = False
+    # While the tag has never been seen: "spin" turns the leader on the spot at the take-off
+    # point (mission.search_yaw_rate_rad_s); "spiral" flies the spiral around the take-off
+    # area (mission.search_radius_m and the other search_spiral settings). The paper says
+    # only that the leader "attempts to find the target" (section V): both methods may use
+    # either. After a loss the search goes by the last estimate, whichever the pattern.
+    search_pattern: Literal["spin", "spiral"] = "spin"
 
 
 def default_methods() -> dict[str, MethodSpec]:
@@ -480,7 +511,8 @@ def default_methods() -> dict[str, MethodSpec]:
                                  coast_when_lost_s=5.0, approach_spread=1.0,
                                  keep_tag_in_view=True,
                                  climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
-                                 retries_back_after_track_s=2.0, found_needs_new_fix=True),
+                                 retries_back_after_track_s=2.0, found_needs_new_fix=True,
+                                 search_pattern="spiral"),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
@@ -490,7 +522,8 @@ def default_methods() -> dict[str, MethodSpec]:
                           coast_when_lost_s=5.0, approach_spread=1.0,
                           keep_tag_in_view=True,
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
-                          retries_back_after_track_s=2.0, found_needs_new_fix=True),
+                          retries_back_after_track_s=2.0, found_needs_new_fix=True,
+                          search_pattern="spiral"),
     }
 
 
@@ -587,6 +620,16 @@ class GroundStationSections(StrictModel):
         for i, drone in enumerate(self.drones):
             if drone.vehicle not in self.vehicles:
                 raise ValueError(f"drones.{i}.vehicle: unknown vehicle type {drone.vehicle!r}")
+        return self
+
+    @model_validator(mode="after")
+    def _search_within_the_planner(self) -> GroundStationSections:
+        # The planner caps every drone's speed: a spiral flown faster leaves the drones behind
+        # their goals, cutting its turns short.
+        speed, cap = self.mission.search_speed_mps, self.planner.max_velocity_mps
+        if speed > cap:
+            raise ValueError(f"mission.search_speed_mps: {speed:g} m/s is faster than "
+                             f"planner.max_velocity_mps ({cap:g} m/s)")
         return self
 
     @model_validator(mode="after")

@@ -26,6 +26,8 @@ from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from swarmhive.atomic_files import write_json_atomic
 from swarmhive.config import Scenario, ScenarioError
 from swarmhive.hardware.camera_node import CameraError, DetectionReceiver
@@ -56,7 +58,7 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
         raise HardwareInputError("--crazyflies: the cflib backend needs a swarm file")
     if mocap is None:
         raise HardwareInputError("--mocap: the cflib backend needs TYPE:HOST motion capture")
-    backend, scorer = connect_lab(scenario, crazyflies, mocap, camera)
+    backend, scorer = connect_lab(scenario, crazyflies, mocap, camera, method=method)
     out.mkdir(parents=True, exist_ok=True)
     if dry_run_only:
         try:
@@ -94,15 +96,18 @@ def fly_hardware(scenario: Scenario, method: str, out: Path, crazyflies: Path | 
     return record
 
 
-def connect_lab(scenario: Scenario, crazyflies: Path, mocap: str, camera: str | None
-                ) -> tuple[CflibBackend, PlatformScorer | None]:
+def connect_lab(scenario: Scenario, crazyflies: Path, mocap: str, camera: str | None, *,
+                method: str | None = None) -> tuple[CflibBackend, PlatformScorer | None]:
     """Open the swarm file's links, the motion capture and the camera (HardwareInputError, one
     line, for what is wrong or unreachable). With the swarm file's `platform:`, also the
-    scorer, on a motion-capture stream of its own: the backend's holds the drones only."""
+    scorer, on a motion-capture stream of its own: the backend's holds the drones only. With
+    `method`, its search must fit the swarm file's geofence (`search_inside_fence`)."""
     logging.getLogger("cflib").setLevel(logging.ERROR)  # link errors are reported by us, once
     poses = receiver = scoring = None
     try:
         swarm = _match_scenario(load_swarm_file(crazyflies), scenario)
+        if method is not None:
+            search_inside_fence(swarm, scenario, method)
         bodies = [d.rigid_body for d in swarm.drones]
         poses = pose_source_from_spec(mocap, bodies)
         if swarm.platform is not None:
@@ -130,6 +135,30 @@ def pose_source_from_spec(spec: str, body_names: list[str]) -> PoseSource:
     if spec.startswith("zmq:"):
         return ZmqPoseSource(spec.removeprefix("zmq:"), body_names)
     return MotionCaptureSource.from_spec(spec, body_names)
+
+
+def search_inside_fence(swarm: SwarmFile, scenario: Scenario, method: str) -> None:
+    """Refuse (SwarmFileError, one line naming the setting) a spiral search that would fly out
+    of the swarm file's geofence: every goal of it lies within mission.search_radius_m of the
+    mean of the drones' initial positions, at mission.search_spiral_height_m above the
+    highest. The fence would clip such goals, or land the swarm (breach_action "land")."""
+    spec = scenario.methods.get(method)
+    if spec is None or spec.search_pattern != "spiral":
+        return
+    mission, fence = scenario.mission, swarm.safety
+    starts = np.array([d.initial_position for d in swarm.drones], dtype=float)
+    centre = starts[:, :2].mean(axis=0)
+    room = float(min(np.min(centre - np.asarray(fence.fence_min_m[:2])),
+                     np.min(np.asarray(fence.fence_max_m[:2]) - centre)))
+    if mission.search_radius_m > room:
+        raise SwarmFileError(
+            f"mission.search_radius_m: {mission.search_radius_m:g} m around the take-off centre "
+            f"({centre[0]:.2f}, {centre[1]:.2f}) reaches out of the geofence, which leaves "
+            f"{max(room, 0.0):.2f} m (a smaller radius, or take off nearer the middle)")
+    top = float(starts[:, 2].max()) + mission.search_spiral_height_m
+    if top > fence.fence_max_m[2]:
+        raise SwarmFileError(f"mission.search_spiral_height_m: the search flies at {top:.2f} m, "
+                             f"above the geofence's top ({fence.fence_max_m[2]:g} m)")
 
 
 def _match_scenario(swarm: SwarmFile, scenario: Scenario) -> SwarmFile:

@@ -30,6 +30,7 @@ from swarmhive.mission.health import PlatformGate, SwarmHealth
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
 from swarmhive.mission.mocap_history import MocapHistory
 from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
+from swarmhive.mission.search_pattern import SpiralSearch
 from swarmhive.mission.tag_view import TagView, braking_reach_m
 from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
@@ -101,6 +102,10 @@ class GroundStation:
         self.hold_point: np.ndarray | None = None  # (N, 3) held while the tag is lost
         self.descent_start_z: np.ndarray | None = None
         self.search_yaw = 0.0
+        # The spiral search (MethodSpec.search_pattern), built at the first search without an
+        # estimate; its clock runs from then on, through the search's retries.
+        self.spiral: SpiralSearch | None = None
+        self._spiral_since = 0.0
         self.safe_spot: np.ndarray | None = None
         self.last_estimate: PlatformEstimate | None = None
         # (N, 3) the slots' velocities at the last TRACK goals
@@ -497,6 +502,13 @@ class GroundStation:
                     # robot leaves the swarm v / (2 xi) behind (2 m at 4.2 m/s).
                     search_velocity = np.tile(e.velocity, (n, 1))
                     search_velocity[:, 2] = 0.0
+            elif self.method.search_pattern == "spiral":
+                point = self._spiral_search(t).at(t - self._spiral_since)
+                leader_goal = np.append(point.position_xy,
+                                        self.home[self.leader, 2] + mission.search_spiral_height_m)
+                heading, look = point.heading, point.look
+                search_velocity = np.zeros((n, 3))
+                search_velocity[:, :2] = point.velocity_xy
             else:
                 scan_step = mission.search_yaw_rate_rad_s / mission.control_rate_hz
                 heading = look = yaws[self.leader] + scan_step
@@ -622,6 +634,19 @@ class GroundStation:
         look = float(np.arctan2(to_pad[1], to_pad[0])) if np.hypot(*to_pad) > near else e.yaw
         waited = t - self.phase_since - mission.search_scan_after_s
         return float(wrap_angle(look + mission.search_yaw_rate_rad_s * max(waited, 0.0)))
+
+    def _spiral_search(self, t: float) -> SpiralSearch:
+        """The spiral around where the swarm took off (motion capture at the first tick), from
+        the leader's take-off point and heading; built, and its clock started, on first use."""
+        if self.spiral is None:
+            assert self.home is not None and self.home_yaws is not None  # set by tick() first
+            offsets = self.formation.slots - self.formation.slots[self.leader]
+            self.spiral = SpiralSearch(self.config.mission, self.home[:, :2].mean(axis=0),
+                                       self.home[self.leader, :2],
+                                       float(self.home_yaws[self.leader]),
+                                       float(np.linalg.norm(offsets, axis=1).max()))
+            self._spiral_since = t
+        return self.spiral
 
     def _coasted(self, t: float) -> PlatformEstimate | None:
         """The estimator's prediction of the platform while the tag is lost, carried at most

@@ -148,6 +148,9 @@ def test_yaml_1_2_floats_are_still_numbers(tmp_path):
     (["vision.quad_decimate=0.5"], "vision.quad_decimate"),
     (["vision.threads=10000"], "vision.threads"),  # hung
     (["mocap.rate_hz=0.01"], "mocap.rate_hz"),
+    (["mission.search_spiral_start_m=2.5"], "mission.search_spiral_start_m"),  # outside it
+    (["mission.search_radius_m=0"], "mission.search_radius_m"),
+    (["mission.search_speed_mps=3.0"], "mission.search_speed_mps"),  # faster than the planner
 ])
 def test_physically_meaningless_values_are_refused(tmp_path, capsys, assignments, field):
     args = [arg for assignment in assignments for arg in ("--set", assignment)]

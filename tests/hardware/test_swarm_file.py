@@ -161,3 +161,30 @@ def test_a_bad_platform_section_is_one_line_naming_the_field(tmp_path, edit, mes
 def test_a_platform_that_is_not_a_mapping_is_refused(tmp_path):
     error, _ = _refusal(tmp_path, GOOD + "platform: robot\n")
     assert "platform: must be a mapping" in error
+
+
+def test_a_spiral_search_that_leaves_the_geofence_is_refused(tmp_path):
+    """The spiral's goals lie within mission.search_radius_m of the take-off centre: in GOOD's
+    4 x 4 m fence, taken off 15 cm from its middle, 2 m reaches out of it; 1.5 m does not. A
+    method that turns on the spot is not checked."""
+    pytest.importorskip("cflib")
+    from swarmhive.config import load_scenario
+    from swarmhive.hardware.cli import search_inside_fence
+
+    path = tmp_path / "crazyflies.yaml"
+    path.write_text(GOOD)
+    swarm = load_swarm_file(path)
+    scenario = load_scenario()
+    assert scenario.methods["predictive"].search_pattern == "spiral"
+    with pytest.raises(SwarmFileError) as err:
+        search_inside_fence(swarm, scenario, "predictive")
+    message = str(err.value)
+    assert message.startswith("mission.search_radius_m: 2 m") and "\n" not in message
+    assert "1.85 m" in message  # the room the fence leaves round (0.15, 0.15)
+    search_inside_fence(swarm, scenario.with_overrides(**{"mission.search_radius_m": 1.5}),
+                        "predictive")
+    search_inside_fence(swarm, scenario, "paper")  # the spin stays where it took off
+    high = scenario.with_overrides(**{"mission.search_radius_m": 1.5,
+                                      "mission.search_spiral_height_m": 2.0})
+    with pytest.raises(SwarmFileError, match=r"^mission.search_spiral_height_m: "):
+        search_inside_fence(swarm, high, "predictive")

@@ -36,7 +36,12 @@ class SearchPoint:
 
     position_xy: np.ndarray  # (2,) world, m
     velocity_xy: np.ndarray  # (2,) m/s
-    heading: float  # direction of travel (rad): the formation's heading around the leader
+    # The formation's heading around the leader (rad): outward from the take-off centre, so
+    # the followers (beside the leader in the pad's layout) fly ahead of and behind it along
+    # its path, as they stood beside it at take-off: the heading the leg out begins with, and
+    # one that turns only as fast as the spiral (a turn to the direction of travel where the
+    # spiral begins swung the followers across the leader's path).
+    heading: float
     look: float  # the leader's yaw (rad): outward from the take-off centre, or back inward
 
 
@@ -104,7 +109,6 @@ class SpiralSearch:
         rate = self._turn_rate(radius)
         growing = self.growth_per_rad if radius < self.outer_m else 0.0
         velocity = rate * (radius * along + growing * outward)
-        heading = float(np.arctan2(velocity[1], velocity[0])) if radius > 0 else angle
         look = angle + np.pi if look_back else angle
-        return SearchPoint(self.centre + radius * outward, velocity, heading,
+        return SearchPoint(self.centre + radius * outward, velocity, float(wrap_angle(angle)),
                            float(wrap_angle(look)))

@@ -63,7 +63,9 @@ def test_the_spiral_keeps_every_goal_within_its_radius_and_the_lab_fence(radius_
     reach = np.array(reach)
     assert len(reach) > 40 * scenario.mission.control_rate_hz  # searched until the abort
     assert reach.max() <= radius_m + 1e-9
-    assert reach[:, gs.leader].max() > radius_m - 0.35  # it did fly out to the ring
+    # It did fly out to its ring: the radius less the opened formation's reach (2 x 28 cm).
+    assert gs.spiral.outer_m == pytest.approx(radius_m - 0.56)
+    assert reach[:, gs.leader].max() > gs.spiral.outer_m - 0.02
     assert not any(clipped)
     assert phases[-2:] == [Phase.ABORT, Phase.DONE]  # the abort path still lands everyone
     assert gs.cut.all()

@@ -513,6 +513,10 @@ class GroundStation:
                 scan_step = mission.search_yaw_rate_rad_s / mission.control_rate_hz
                 heading = look = yaws[self.leader] + scan_step
             goals = self.formation.around_leader(leader_goal, heading)
+            if self.spiral is not None and self.last_estimate is None:
+                # Opened as on the approach: the spiral turns the formation about the take-off
+                # centre, and the pad's 28 cm spacing left a follower inside the leader's reach.
+                goals = leader_goal + self._search_spread() * (goals - leader_goal)
             search_yaws = np.full(n, heading)
             search_yaws[self.leader] = look
             return goals, search_velocity, search_yaws
@@ -635,12 +639,17 @@ class GroundStation:
         waited = t - self.phase_since - mission.search_scan_after_s
         return float(wrap_angle(look + mission.search_yaw_rate_rad_s * max(waited, 0.0)))
 
+    def _search_spread(self) -> float:
+        """The spiral's formation: the pad's layout opened 1 + approach_spread times."""
+        return 1.0 + self.method.approach_spread
+
     def _spiral_search(self, t: float) -> SpiralSearch:
         """The spiral around where the swarm took off (motion capture at the first tick), from
         the leader's take-off point and heading; built, and its clock started, on first use."""
         if self.spiral is None:
             assert self.home is not None and self.home_yaws is not None  # set by tick() first
-            offsets = self.formation.slots - self.formation.slots[self.leader]
+            offsets = self._search_spread() * (self.formation.slots
+                                               - self.formation.slots[self.leader])
             self.spiral = SpiralSearch(self.config.mission, self.home[:, :2].mean(axis=0),
                                        self.home[self.leader, :2],
                                        float(self.home_yaws[self.leader]),

@@ -63,8 +63,8 @@ def test_the_spiral_keeps_every_goal_within_its_radius_and_the_lab_fence(radius_
     reach = np.array(reach)
     assert len(reach) > 40 * scenario.mission.control_rate_hz  # searched until the abort
     assert reach.max() <= radius_m + 1e-9
-    # It did fly out to its ring: the radius less the opened formation's reach (2 x 28 cm).
-    assert gs.spiral.outer_m == pytest.approx(radius_m - 0.56)
+    # It did fly out to its ring, the followers 2 x 28 cm ahead of and behind the leader.
+    assert gs.spiral.outer_m == pytest.approx(np.sqrt(radius_m ** 2 - 0.56 ** 2))
     assert reach[:, gs.leader].max() > gs.spiral.outer_m - 0.02
     assert not any(clipped)
     assert phases[-2:] == [Phase.ABORT, Phase.DONE]  # the abort path still lands everyone
@@ -122,14 +122,15 @@ def test_the_spiral_flies_the_same_whatever_the_world():
 
 def test_the_spiral_looks_outward_while_it_widens_then_back_in_on_every_other_ring_turn():
     mission = SCENARIO.mission
-    search = SpiralSearch(mission, np.zeros(2), np.zeros(2), 0.3, formation_reach_m=0.28)
-    assert search.outer_m == pytest.approx(mission.search_radius_m - 0.28)
+    beside = np.array([[0.0, 0.0], [0.0, 0.28], [0.0, -0.28]])  # the pad's row, opened 1x
+    search = SpiralSearch(mission, np.zeros(2), np.zeros(2), 0.3, beside)
+    assert search.outer_m == pytest.approx(np.sqrt(mission.search_radius_m ** 2 - 0.28 ** 2))
     for elapsed in np.arange(search.leg_s + 0.1, search.leg_s + search.ring_s, 0.5):
         p = search.at(elapsed)
         outward = np.arctan2(p.position_xy[1], p.position_xy[0])
         assert abs(np.angle(np.exp(1j * (p.look - outward)))) < 1e-9
     ring_turn_s = 2 * np.pi / min(mission.search_max_turn_rate_rad_s,
-                                  mission.search_speed_mps / (search.outer_m + 0.28))
+                                  mission.search_speed_mps / mission.search_radius_m)
     for turn, looks_in in ((0, True), (1, False), (2, True)):
         p = search.at(search.leg_s + search.ring_s + (turn + 0.5) * ring_turn_s)
         assert np.linalg.norm(p.position_xy) == pytest.approx(search.outer_m)
@@ -138,11 +139,13 @@ def test_the_spiral_looks_outward_while_it_widens_then_back_in_on_every_other_ri
 
 
 def test_the_spiral_velocity_is_its_path_and_the_fastest_drone_keeps_the_search_speed():
-    """The goal velocity fed forward is the derivative of the goals, and neither the outer
-    follower (the formation's reach outside the leader) nor the turn rate exceeds its bound."""
+    """The goal velocity fed forward is the derivative of the goals, and neither the fastest
+    drone (the one farthest from the centre, here a follower 0.3 m outside the leader) nor
+    the turn rate exceeds its bound; that follower stays within the radius."""
     mission = SCENARIO.mission
-    reach = 0.28
-    search = SpiralSearch(mission, np.array([1.0, -2.0]), np.array([0.9, -2.0]), -1.0, reach)
+    offsets = np.array([[0.0, 0.0], [0.3, 0.2], [-0.2, -0.4]])
+    search = SpiralSearch(mission, np.array([1.0, -2.0]), np.array([0.9, -2.0]), -1.0, offsets)
+    assert search.farthest_m(search.outer_m) == pytest.approx(mission.search_radius_m)
     dt = 1e-3
     for elapsed in np.arange(0.05, 60.0, 0.37):
         p, q = search.at(elapsed), search.at(elapsed + dt)
@@ -152,4 +155,4 @@ def test_the_spiral_velocity_is_its_path_and_the_fastest_drone_keeps_the_search_
         if elapsed > search.leg_s:
             rate = np.linalg.norm(p.velocity_xy) / np.hypot(radius, search.growth_per_rad)
             assert rate <= mission.search_max_turn_rate_rad_s + 1e-6
-            assert rate * (radius + reach) <= mission.search_speed_mps * 1.05
+            assert rate * search.farthest_m(radius) <= mission.search_speed_mps * 1.05

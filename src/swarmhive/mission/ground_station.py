@@ -648,12 +648,12 @@ class GroundStation:
         the leader's take-off point and heading; built, and its clock started, on first use."""
         if self.spiral is None:
             assert self.home is not None and self.home_yaws is not None  # set by tick() first
+            # The formation's offsets from the leader in its heading's frame (formation_goals).
             offsets = self._search_spread() * (self.formation.slots
                                                - self.formation.slots[self.leader])
             self.spiral = SpiralSearch(self.config.mission, self.home[:, :2].mean(axis=0),
                                        self.home[self.leader, :2],
-                                       float(self.home_yaws[self.leader]),
-                                       float(np.linalg.norm(offsets, axis=1).max()))
+                                       float(self.home_yaws[self.leader]), offsets)
             self._spiral_since = t
         return self.spiral
 

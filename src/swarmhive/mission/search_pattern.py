@@ -14,8 +14,8 @@ robot standing with its nose toward the swarm shows its tag only from beyond it.
 
 Bounded by the ground station's own settings only (mission.search_*): the take-off area is
 where the drones took off (motion capture), never where the robot is. Every drone's goal stays
-within `search_radius_m` of the take-off centre: the leader's spiral ends `formation_reach_m`
-short of it, the followers' reach from the leader.
+within `search_radius_m` of the take-off centre: the leader's outer ring is as wide as the
+formation round it allows (its offsets from the leader, turned with the outward heading).
 """
 
 from __future__ import annotations
@@ -47,16 +47,21 @@ class SearchPoint:
 
 class SpiralSearch:
     """The leader's spiral around `centre_xy`, from `start_xy` (its take-off point) and its
-    take-off `heading`. `formation_reach_m`: the farthest follower's offset from the leader in
-    the search formation, kept inside the radius and counted in the speed of the fastest."""
+    take-off `heading`. `offsets` (N, 2): each drone's offset from the leader in the search
+    formation, in the frame of its heading (x outward from the centre, y along the path, the
+    leader's own row zero): kept inside the radius, the fastest of them at the search speed."""
 
     def __init__(self, mission: MissionSpec, centre_xy: np.ndarray, start_xy: np.ndarray,
-                 heading: float, formation_reach_m: float):
+                 heading: float, offsets: np.ndarray):
         self.centre = np.asarray(centre_xy, dtype=float)
         self.speed = mission.search_speed_mps
         self.max_turn_rate = mission.search_max_turn_rate_rad_s
-        self.reach = formation_reach_m
-        self.outer_m = max(mission.search_radius_m - formation_reach_m, 0.0)
+        self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 2)
+        # The widest ring that keeps every drone within the radius: |(r + a, b)| <= R.
+        radius = mission.search_radius_m
+        along = self.offsets[:, 1] ** 2
+        room = np.sqrt(np.maximum(radius ** 2 - along, 0.0)) - self.offsets[:, 0]
+        self.outer_m = max(float(room.min()), 0.0)
         self.inner_m = min(mission.search_spiral_start_m, self.outer_m)
         self.growth_per_rad = mission.search_spiral_spacing_m / (2 * np.pi)
         self.start = np.asarray(start_xy, dtype=float)
@@ -67,10 +72,14 @@ class SpiralSearch:
         self.leg_velocity = leg / self.leg_s if self.leg_s > 0 else np.zeros(2)
         self._spiral_table()
 
+    def farthest_m(self, radius: float) -> float:
+        """The farthest drone's distance from the centre with the leader at `radius`."""
+        return float(np.hypot(radius + self.offsets[:, 0], self.offsets[:, 1]).max())
+
     def _turn_rate(self, radius: float) -> float:
-        """rad/s at this radius: the fastest drone (the outer follower) at the search speed,
-        and no faster than the camera turns without blurring the tag."""
-        return min(self.max_turn_rate, self.speed / (radius + self.reach + 1e-9))
+        """rad/s at this radius: the fastest drone (the farthest from the centre) at the search
+        speed, and no faster than the camera turns without blurring the tag."""
+        return min(self.max_turn_rate, self.speed / max(self.farthest_m(radius), 1e-9))
 
     def _spiral_table(self) -> None:
         """Angle swept against time, from the spiral's start until its radius reaches the outer

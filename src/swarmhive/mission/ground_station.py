@@ -484,6 +484,7 @@ class GroundStation:
             return goals, zero_v, self.home_yaws.copy()
         if phase == Phase.SEARCH:
             search_velocity = zero_v
+            spread = 1.0  # the formation's offsets from the leader, times the pad's layout
             leader_goal = positions[self.leader].copy()
             leader_goal[2] = max(self.home[self.leader, 2] + mission.takeoff_height_m,
                                  leader_goal[2])
@@ -509,14 +510,15 @@ class GroundStation:
                 heading, look = point.heading, point.look
                 search_velocity = np.zeros((n, 3))
                 search_velocity[:, :2] = point.velocity_xy
+                # Opened as on the approach: the spiral turns the formation about the take-off
+                # centre, and the pad's 28 cm spacing left a follower inside the leader's reach.
+                spread = self._search_spread()
             else:
                 scan_step = mission.search_yaw_rate_rad_s / mission.control_rate_hz
                 heading = look = yaws[self.leader] + scan_step
             goals = self.formation.around_leader(leader_goal, heading)
-            if self.spiral is not None and self.last_estimate is None:
-                # Opened as on the approach: the spiral turns the formation about the take-off
-                # centre, and the pad's 28 cm spacing left a follower inside the leader's reach.
-                goals = leader_goal + self._search_spread() * (goals - leader_goal)
+            if spread != 1.0:
+                goals = leader_goal + spread * (goals - leader_goal)
             search_yaws = np.full(n, heading)
             search_yaws[self.leader] = look
             return goals, search_velocity, search_yaws

@@ -31,6 +31,7 @@ from swarmhive.mission.health import PlatformGate, SwarmHealth
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
 from swarmhive.mission.mocap_history import MocapHistory
 from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
+from swarmhive.mission.search_pattern import SpiralSearch
 from swarmhive.mission.tag_view import TagView, braking_reach_m
 from swarmhive.planning import ApfPlanner
 from swarmhive.vision import platform_from_detection
@@ -108,6 +109,10 @@ class GroundStation:
         self.hold_point: np.ndarray | None = None  # (N, 3) held while the tag is lost
         self.descent_start_z: np.ndarray | None = None
         self.search_yaw = 0.0
+        # The spiral search (MethodSpec.search_pattern), built at the first search without an
+        # estimate; its clock runs from then on, through the search's retries.
+        self.spiral: SpiralSearch | None = None
+        self._spiral_since = 0.0
         self.safe_spot: np.ndarray | None = None
         self.last_estimate: PlatformEstimate | None = None
         # (N, 3) the slots' velocities at the last TRACK goals
@@ -490,6 +495,7 @@ class GroundStation:
             return goals, zero_v, self.home_yaws.copy()
         if phase == Phase.SEARCH:
             search_velocity = zero_v
+            spread = 1.0  # the formation's offsets from the leader, times the pad's layout
             leader_goal = positions[self.leader].copy()
             leader_goal[2] = max(self.home[self.leader, 2] + mission.takeoff_height_m,
                                  leader_goal[2])
@@ -508,10 +514,22 @@ class GroundStation:
                     # robot leaves the swarm v / (2 xi) behind (2 m at 4.2 m/s).
                     search_velocity = np.tile(e.velocity, (n, 1))
                     search_velocity[:, 2] = 0.0
+            elif self.method.search_pattern == "spiral":
+                point = self._spiral_search(t).at(t - self._spiral_since)
+                leader_goal = np.append(point.position_xy,
+                                        self.home[self.leader, 2] + mission.search_spiral_height_m)
+                heading, look = point.heading, point.look
+                search_velocity = np.zeros((n, 3))
+                search_velocity[:, :2] = point.velocity_xy
+                # Opened as on the approach: the spiral turns the formation about the take-off
+                # centre, and the pad's 28 cm spacing left a follower inside the leader's reach.
+                spread = self._search_spread()
             else:
                 scan_step = mission.search_yaw_rate_rad_s / mission.control_rate_hz
                 heading = look = yaws[self.leader] + scan_step
             goals = self.formation.around_leader(leader_goal, heading)
+            if spread != 1.0:
+                goals = leader_goal + spread * (goals - leader_goal)
             search_yaws = np.full(n, heading)
             search_yaws[self.leader] = look
             return goals, search_velocity, search_yaws
@@ -643,6 +661,24 @@ class GroundStation:
         look = float(np.arctan2(to_pad[1], to_pad[0])) if np.hypot(*to_pad) > near else e.yaw
         waited = t - self.phase_since - mission.search_scan_after_s
         return float(wrap_angle(look + mission.search_yaw_rate_rad_s * max(waited, 0.0)))
+
+    def _search_spread(self) -> float:
+        """The spiral's formation: the pad's layout opened 1 + approach_spread times."""
+        return 1.0 + self.method.approach_spread
+
+    def _spiral_search(self, t: float) -> SpiralSearch:
+        """The spiral around where the swarm took off (motion capture at the first tick), from
+        the leader's take-off point and heading; built, and its clock started, on first use."""
+        if self.spiral is None:
+            assert self.home is not None and self.home_yaws is not None  # set by tick() first
+            # The formation's offsets from the leader in its heading's frame (formation_goals).
+            offsets = self._search_spread() * (self.formation.slots
+                                               - self.formation.slots[self.leader])
+            self.spiral = SpiralSearch(self.config.mission, self.home[:, :2].mean(axis=0),
+                                       self.home[self.leader, :2],
+                                       float(self.home_yaws[self.leader]), offsets)
+            self._spiral_since = t
+        return self.spiral
 
     def _coasted(self, t: float) -> PlatformEstimate | None:
         """The estimator's prediction of the platform while the tag is lost, carried at most

@@ -85,7 +85,9 @@ def _fly_sitl(out, freeze_ground_station_s: float = 0.0) -> tuple[dict, dict]:
 def _assert_landed_flyable(record: dict, truth: dict, out) -> None:
     context = {"outcome": record["outcome"], "overruns": record["tick_overruns"],
                "safety": record["safety_events"],
-               "phases": [f"{p['phase']}: {p['reason']}" for p in record["phases"]][-4:]}
+               "phases": [f"{p['phase']}: {p['reason']}" for p in record["phases"]][-4:],
+               "world": truth["status"],
+               "world_positions": np.round(truth["positions"], 3).tolist()}
     assert record["outcome"] == "landed", context
     assert all(d["landed"] for d in record["drones"])
     assert truth["status"] == ["LANDED_PAD"] * 3, f"simulator says {truth['status']}"

@@ -165,6 +165,14 @@ def test_scenario_check_refuses_what_flight_would_crash_on(tmp_path, capsys):
     assert_refused(code, err, "camera.width_px")
 
 
+def test_a_rotor_speed_past_float_powers_is_no_internal_error(tmp_path, capsys):
+    # Found by the fuzz test: the hover check squared it with ** and raised OverflowError.
+    path = tmp_path / "fast_rotor.yaml"
+    path.write_text("base: paper\nvehicles:\n  crazyflie21:\n    rotor_speed_max_rad_s: 1.0e+200\n")
+    code, err = run(capsys, "scenario", "check", str(path))
+    assert code in (0, 2) and "internal error" not in err, (code, err)
+
+
 def test_shipped_scenarios_pass_every_new_check():
     for name in shipped_scenarios():
         load_scenario(name)

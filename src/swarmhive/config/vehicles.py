@@ -46,7 +46,9 @@ class VehicleType(StrictModel):
 
     @model_validator(mode="after")
     def _hover_possible(self) -> VehicleType:
-        max_thrust = 4 * self.thrust_coeff * self.rotor_speed_max_rad_s**2
+        # A product, not **2: a float's power raises OverflowError past 1e154 rad/s, a product
+        # is inf (and such a rotor lifts anything).
+        max_thrust = 4 * self.thrust_coeff * self.rotor_speed_max_rad_s * self.rotor_speed_max_rad_s
         if max_thrust <= self.mass_kg * 9.81:
             raise ValueError(
                 f"max thrust {max_thrust:.3f} N cannot lift {self.mass_kg} kg "

@@ -165,12 +165,27 @@ def test_scenario_check_refuses_what_flight_would_crash_on(tmp_path, capsys):
     assert_refused(code, err, "camera.width_px")
 
 
-def test_a_rotor_speed_past_float_powers_is_no_internal_error(tmp_path, capsys):
+def test_a_rotor_speed_past_float_powers_is_refused_not_an_internal_error(tmp_path, capsys):
     # Found by the fuzz test: the hover check squared it with ** and raised OverflowError.
     path = tmp_path / "fast_rotor.yaml"
     path.write_text("base: paper\nvehicles:\n  crazyflie21:\n    rotor_speed_max_rad_s: 1.0e+200\n")
     code, err = run(capsys, "scenario", "check", str(path))
-    assert code in (0, 2) and "internal error" not in err, (code, err)
+    assert_refused(code, err, "rotor_speed_max_rad_s")
+    assert "times the weight" in err
+
+
+@pytest.mark.parametrize("rotor_speed, refused", [(8_000.0, False), (8_500.0, True)])
+def test_thrust_to_weight_past_twenty_is_refused(tmp_path, capsys, rotor_speed, refused):
+    # The Crazyflie 2.1: 4 x 2.3e-8 N/(rad/s)^2, 0.032 kg: T/W 20 at 8 261 rad/s. Rpm typed
+    # as rad/s (23 900 for 2500 rad/s) is refused.
+    path = tmp_path / "rotor.yaml"
+    path.write_text("base: paper\nvehicles:\n  crazyflie21:\n"
+                    f"    rotor_speed_max_rad_s: {rotor_speed}\n")
+    code, err = run(capsys, "scenario", "check", str(path))
+    if refused:
+        assert_refused(code, err, "rotor_speed_max_rad_s")
+    else:
+        assert code == 0, err
 
 
 def test_shipped_scenarios_pass_every_new_check():

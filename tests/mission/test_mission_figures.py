@@ -55,8 +55,33 @@ def test_a_search_after_a_loss_stands_off_1_2_m_behind_where_the_pad_was_last_se
     assert searching[-1][2] == pytest.approx(pad[2] + 0.4, abs=1e-6)  # above the tracking height
 
 
-def test_each_drone_s_motors_are_cut_7_cm_above_the_pad(scenario):
-    world = KinematicWorld(scenario, start_line(scenario))
+class CameraSeesThePadAt(KinematicWorld):
+    """The leader's camera puts the pad `bias_m` above (below) where it is, as its tag poses
+    did in the last centimetres of software-in-the-loop descents (6-11 cm)."""
+
+    def __init__(self, *args, bias_m: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.bias_m, self._seeing = bias_m, False
+
+    def platform_position(self, t: float) -> np.ndarray:
+        pad = super().platform_position(t)
+        pad[2] += self.bias_m if self._seeing else 0.0
+        return pad
+
+    def _detect(self, t: float) -> None:
+        self._seeing = True
+        try:
+            super()._detect(t)
+        finally:
+            self._seeing = False
+
+
+@pytest.mark.parametrize("camera_bias_m", [0.0, 0.08, -0.08])
+def test_each_drone_s_motors_are_cut_7_cm_above_the_pad(scenario, camera_bias_m):
+    """7 cm above the pad's configured height, whatever height the camera gives it: 8 cm too
+    high once cut the motors 15 cm up; 8 cm too low, the drones went down to the pad and no
+    cut came (they rest on the real one with their motors running)."""
+    world = CameraSeesThePadAt(scenario, start_line(scenario), bias_m=camera_bias_m)
     gs = GroundStation(scenario.ground_station, "paper")
     trace = fly_trace(world, gs)
     assert gs.phase == Phase.LANDED

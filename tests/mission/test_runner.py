@@ -123,6 +123,42 @@ def test_a_flight_whose_phases_end_landed_is_landed_without_truth():
     assert not _resting_on_the_pad(gs, on_the_floor, stopped=False).any()
 
 
+def _world_with_a_pad_for_the_leader_only():
+    """A kinematic world whose cut drones drop instead of stopping where their motors were
+    cut: the leader onto the pad, the followers, whose slots are past the edge of a pad
+    narrower than the ground station was told, onto the floor."""
+    from tests.mission.kinematic_world import KinematicWorld, start_line
+
+    class World(KinematicWorld):
+        def _step(self) -> None:
+            super()._step()
+            surface = np.zeros(self.n)
+            surface[self.leader] = self.platform_position(self.t)[2]
+            falling = self.landed & (self.positions[:, 2] > surface)
+            self.fall_mps[falling] += 9.81 * self.dt
+            self.positions[falling, 2] = np.maximum(
+                surface[falling], self.positions[falling, 2] - self.fall_mps[falling] * self.dt)
+
+    world = World(SCENARIO, start_line(SCENARIO))
+    world.fall_mps = np.zeros(world.n)
+    return world
+
+
+@pytest.mark.parametrize(("settle_s", "expected"), [(0.5, "crashed"), (0.0, "landed")])
+def test_without_truth_landed_is_where_the_cut_drones_came_to_rest(settle_s, expected):
+    """Motors are cut touchdown_height_m (7 cm) over the pad, within its height tolerance
+    (10 cm): judged from the pose at the cut, drones that then fell off the pad landed. The
+    settle's frames show where they came to rest: the followers on the floor."""
+    world = _world_with_a_pad_for_the_leader_only()
+    gs = GroundStation(SCENARIO.ground_station, "paper")
+    result = fly(world, gs, settle_s=settle_s)
+    assert gs.phase == Phase.LANDED, [c.reason for c in gs.log.phases]
+    world.advance(world.t + 0.5)  # either way, the followers do come to rest on the floor
+    assert np.allclose(world.positions[:, 2], [SCENARIO.pad.height_m, 0.0, 0.0])
+    assert result.outcome == expected
+    assert result.landed.tolist() == ([True, False, False] if settle_s else [True] * 3)
+
+
 def test_the_world_a_scenario_describes_does_not_change_what_its_ground_station_commands():
     """Two scenarios that differ only in their world (robot path and speed, wind, faults, mocap
     noise, the start) build equal ground-station configurations, and ground stations built

@@ -13,6 +13,11 @@ from swarmhive.config.base import (
     Vector3,
 )
 
+# Max thrust over weight: the Crazyflie 2.1 is 1.8, camera drones 2-4, racing quads 10-15. Past
+# this, a typo in thrust_coeff or rotor_speed_max_rad_s (rad/s given as rpm, say) is likelier
+# than an airframe.
+MAX_THRUST_TO_WEIGHT = 20.0
+
 
 class VehicleType(StrictModel):
     """A quadrotor airframe in X configuration. Rotor i sits at angle 45 + 90 i degrees."""
@@ -45,14 +50,20 @@ class VehicleType(StrictModel):
         return self
 
     @model_validator(mode="after")
-    def _hover_possible(self) -> VehicleType:
-        # A product, not **2: a float's power raises OverflowError past 1e154 rad/s, a product
-        # is inf (and such a rotor lifts anything).
+    def _thrust_to_weight(self) -> VehicleType:
+        # A product, not **2: a float's power raises OverflowError past 1e154 rad/s.
         max_thrust = 4 * self.thrust_coeff * self.rotor_speed_max_rad_s * self.rotor_speed_max_rad_s
-        if max_thrust <= self.mass_kg * 9.81:
+        weight = self.mass_kg * 9.81
+        if max_thrust <= weight:
             raise ValueError(
                 f"max thrust {max_thrust:.3f} N cannot lift {self.mass_kg} kg "
                 "(raise thrust_coeff or rotor_speed_max_rad_s)"
+            )
+        if max_thrust > MAX_THRUST_TO_WEIGHT * weight:
+            raise ValueError(
+                f"rotor_speed_max_rad_s: max thrust {max_thrust:.3g} N is "
+                f"{max_thrust / weight:.3g} times the weight, past the {MAX_THRUST_TO_WEIGHT:g} "
+                "of any multirotor built (check thrust_coeff and rotor_speed_max_rad_s)"
             )
         return self
 

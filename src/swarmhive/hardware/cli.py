@@ -36,7 +36,7 @@ from swarmhive.hardware.dry_run import dry_run
 from swarmhive.hardware.link import LinkError, default_toc_cache
 from swarmhive.hardware.mocap import MocapError, MotionCaptureSource, PoseSource
 from swarmhive.hardware.mocap_zmq import ZmqPoseSource
-from swarmhive.hardware.platform_scoring import PlatformScorer
+from swarmhive.hardware.platform_scoring import SETTLE_S, PlatformScorer
 from swarmhive.hardware.status import FlightStatusLine, print_summary
 from swarmhive.hardware.swarm_file import SwarmFile, SwarmFileError, load_swarm_file
 from swarmhive.hardware.telemetry import HardwareSink, HardwareTap
@@ -203,7 +203,11 @@ def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
     if scorer is not None:
         scorer.begin()
         all_sinks.append(scorer)
-    result = fly(backend, gs, sinks=all_sinks, truth=scorer, close=not keep_open)
+    # Unscored, "landed" is judged from motion capture: where the drones came to rest, not
+    # where they were when their motors were cut (up to touchdown_height_m above the pad's
+    # height as the camera estimated it, not as configured). The scorer settles itself.
+    result = fly(backend, gs, sinks=all_sinks, truth=scorer, close=not keep_open,
+                 settle_s=SETTLE_S if scorer is None else 0.0)
     if keep_open:
         backend.end_flight()
     if tap is not None:

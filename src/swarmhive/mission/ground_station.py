@@ -222,7 +222,7 @@ class GroundStation:
                   and t - self.last_decoded_fix_t <= mission.descent_fix_max_age_s):
                 self._begin_descent(t, positions)
         elif self.phase == Phase.DESCEND:
-            above_pad = positions[:, 2] - self._pad_z(estimate)
+            above_pad = positions[:, 2] - self._pad_z
             live = ~self.cut
             committed = (bool(np.all(above_pad[live] < mission.commit_height_m))
                          if live.any() else True)
@@ -364,10 +364,10 @@ class GroundStation:
             return True
         assert estimate is not None
         if self.method.confidence_at_touchdown and t is not None and positions is not None:
-            estimate = self.estimator.estimate(t + self._time_to_touchdown(positions, estimate))
+            estimate = self.estimator.estimate(t + self._time_to_touchdown(positions))
         return bool(estimate.confident(factor * self.method.confidence_std_m))
 
-    def _time_to_touchdown(self, positions: np.ndarray, estimate: PlatformEstimate) -> float:
+    def _time_to_touchdown(self, positions: np.ndarray) -> float:
         """Seconds the swarm will fly on a prediction no fix corrects: from the commit height
         (or the highest live drone, when lower) down to the cut at mission.descent_rate_mps,
         then the free fall onto the pad. Above the commit height fresh fixes keep correcting
@@ -377,14 +377,26 @@ class GroundStation:
         live = ~self.cut
         if not live.any():
             return 0.0
-        above = min(float(np.max(positions[live, 2])) - self._pad_z(estimate),
+        above = min(float(np.max(positions[live, 2])) - self._pad_z,
                     mission.commit_height_m)
         descent = max(above - mission.touchdown_height_m, 0.0) / mission.descent_rate_mps
         return descent + float(np.sqrt(2.0 * mission.touchdown_height_m / _GRAVITY_MPS2))
 
     # --- goals -----------------------------------------------------------------------------
 
-    def _pad_z(self, estimate: PlatformEstimate | None) -> float:
+    @property
+    def _pad_z(self) -> float:
+        """The pad surface's height (m) for the descent and the touchdown: the robot's, as
+        configured, never the camera's estimate. A ground robot's pad does not change height,
+        and motion capture measures the drones' heights directly; the tag's pose gives the
+        pad's height within centimetres at range, but 6-11 cm off in the last centimetres of a
+        descent (software-in-the-loop flights under load, the leader low over the upright
+        tag): that cut motors 18 cm up, or held drones on the pad with their motors running."""
+        return self.config.pad.height_m
+
+    def _seen_pad_z(self, estimate: PlatformEstimate | None) -> float:
+        """The pad's height as the camera estimates it (the configured one without an
+        estimate): what the tracking height and the floor over the pad follow."""
         if estimate is not None and estimate.valid:
             return float(estimate.position[2])
         return self.config.pad.height_m
@@ -395,11 +407,12 @@ class GroundStation:
         if self.phase not in (Phase.TRACK, Phase.HOLD, Phase.SEARCH):
             return None
         mission = self.config.mission
-        return self._pad_z(estimate) + (mission.floor_share_of_track_height
+        return self._seen_pad_z(estimate) + (mission.floor_share_of_track_height
                                         * mission.track_height_above_pad_m)
 
     def _track_z(self) -> float:
-        return self._pad_z(self.last_estimate) + self.config.mission.track_height_above_pad_m
+        return (self._seen_pad_z(self.last_estimate)
+                + self.config.mission.track_height_above_pad_m)
 
     def _platform_goal(self, t: float) -> PlatformEstimate | None:
         """The platform pose and velocity the swarm aims at, as the method sees it."""
@@ -437,7 +450,7 @@ class GroundStation:
         self._goals_xy = self._compute_goals_xy(goal_estimate, positions, yaws)
         self._update_phase(t, positions, estimate)
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
-        self._cut_touchdowns(t, positions, goal_estimate)
+        self._cut_touchdowns(t, positions)
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
                                  active=~self.cut & ~self.health.unreachable,
                                  floor_z=self._floor_z(goal_estimate),
@@ -558,7 +571,7 @@ class GroundStation:
             velocity = self._keep_tag_in_view(t, positions, estimate, goals, velocity)
         if phase == Phase.DESCEND:
             elapsed = t - self.phase_since
-            pad_z = self._pad_z(estimate)
+            pad_z = self._pad_z
             bottom = pad_z - mission.descent_below_pad_m
             assert self.descent_start_z is not None  # set on entering DESCEND
             z = np.maximum(self.descent_start_z - mission.descent_rate_mps * elapsed, bottom)
@@ -734,12 +747,11 @@ class GroundStation:
 
         return max(candidates, key=clearance)  # the first of equals: the configured direction
 
-    def _cut_touchdowns(self, t: float, positions: np.ndarray,
-                        estimate: PlatformEstimate | None) -> None:
+    def _cut_touchdowns(self, t: float, positions: np.ndarray) -> None:
         assert self.home is not None  # set by tick() first
         mission = self.config.mission
         if self.phase == Phase.DESCEND:
-            height = positions[:, 2] - self._pad_z(estimate)
+            height = positions[:, 2] - self._pad_z
             newly = (~self.cut) & (height < mission.touchdown_height_m)
         elif self.phase == Phase.ABORT:
             newly = (~self.cut) & (positions[:, 2] - self.home[:, 2] < mission.touchdown_height_m)

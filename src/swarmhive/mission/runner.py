@@ -28,7 +28,7 @@ from typing import Protocol
 import numpy as np
 
 from swarmhive.mission.ground_station import GroundStation
-from swarmhive.mission.interface import Backend, BackendStop, Observations, SwarmCommand
+from swarmhive.mission.interface import Backend, BackendStop, MocapFrame, Observations, SwarmCommand
 from swarmhive.mission.phases import Phase
 
 FlightSink = Callable[[GroundStation, Observations, SwarmCommand], None]
@@ -161,7 +161,11 @@ class MocapWatch:
         self._pairs = np.triu_indices(len(radii), 1)  # every frame's pairs: built once
 
     def __call__(self, gs: GroundStation, obs: Observations, command: SwarmCommand) -> None:
-        for frame in obs.mocap:
+        self.see(obs.mocap)
+
+    def see(self, frames: Iterable[MocapFrame]) -> None:
+        """Take motion-capture frames, in the order they were captured."""
+        for frame in frames:
             self.last_positions[frame.valid] = frame.positions[frame.valid]
             if len(self.radii) < 2:
                 continue
@@ -184,10 +188,11 @@ def fly(backend: Backend, gs: GroundStation, *, sinks: Iterable[FlightSink] = ()
         close: bool = True) -> FlightResult:
     """Fly `gs`'s mission on `backend` until it finishes or its time limit (plus
     mission.abort_landing_margin_s) passes. `settle_s`: backend time run after the mission
-    (cut drones come to rest) before the truth is read. Closes the backend at the end (landing
-    whoever is still airborne) unless `close` is False. Never raises for what happens in
-    flight: an exception in the loop is the outcome "error", with the drones still in the
-    backend's hands."""
+    (cut drones come to rest) before the truth is read; without a truth, once every motor is
+    off, its frames are where the drones came to rest (on the pad or not). Closes the backend
+    at the end (landing whoever is still airborne) unless `close` is False. Never raises for
+    what happens in flight: an exception in the loop is the outcome "error", with the drones
+    still in the backend's hands."""
     wall_start = time.perf_counter()
     mission = gs.config.mission
     dt = 1.0 / mission.control_rate_hz
@@ -223,8 +228,15 @@ def fly(backend: Backend, gs: GroundStation, *, sinks: Iterable[FlightSink] = ()
             frame = traceback.extract_tb(err.__traceback__)[-1]
             exception = (f"{type(err).__name__}: {err} (at {Path(frame.filename).name}:"
                          f"{frame.lineno})")
-        if settle_s > 0:
-            backend.advance(backend.now() + settle_s)
+        if settle_s > 0 and (truth is not None or gs.cut.all()):
+            # Only once every motor is off: the loop no longer sends setpoints. Without a truth
+            # the frames of the settle are where the cut drones came to rest.
+            try:
+                settled = backend.advance(backend.now() + settle_s)
+            except BackendStop:
+                pass  # a safety stop after the landing: the drones are down, the frames lost
+            else:
+                watch.see(settled.mocap)
         t_end = backend.now()
         snapshot = truth.truth() if truth is not None else None
     finally:

@@ -344,7 +344,9 @@ def campaign(
     faults: Annotated[str | None, typer.Option(help="A built-in fault profile.")] = None,
     resume: Annotated[Path | None, typer.Option(help="Finish a campaign folder left "
                                                      "unfinished (options given beside it must "
-                                                     "match its campaign.json).")] = None,
+                                                     "match its campaign.json; in the lab, "
+                                                     "--mocap, --camera and --pause-s replace "
+                                                     "the saved ones).")] = None,
     quiet: Annotated[bool, typer.Option(help="No progress bar, no table.")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
@@ -386,6 +388,12 @@ def campaign(
             raise BadInput("--resume: give the campaign folder once, as --resume DIR")
         if force:
             raise BadInput("--force: a resume keeps what its folder holds; drop --force")
+        if backend == BackendName.cflib:
+            _resume_lab_campaign(resume, {"--scenario": loaded, "--speeds": speed_list,
+                                          "--methods": method_list, "--trials": trials,
+                                          "--seed": seed}, crazyflies, mocap, camera, pause_s,
+                                 quiet)
+            return
         request = CampaignRequest.from_folder(resume)
         request.check_matches({"--scenario": loaded, "--speeds": speed_list,
                                "--methods": method_list, "--trials": trials, "--seed": seed,
@@ -426,13 +434,13 @@ def _check_campaign_backend(backend: BackendName, crazyflies: Path | None, mocap
             raise BadInput(f"{given[0]}: only with --backend cflib (a lab campaign)")
         return
     for name, value in (("--dask", dask), ("--workers", workers or None),
-                        ("--faults", faults), ("--resume", resume)):
+                        ("--faults", faults)):
         if value is not None:
             raise BadInput(f"{name}: not with --backend cflib (the lab flies one trial at a "
                            "time on one swarm, with its own faults)")
-    if crazyflies is None:
+    if crazyflies is None and resume is None:
         raise BadInput("--crazyflies: --backend cflib needs the swarm file")
-    if mocap is None:
+    if mocap is None and resume is None:
         raise BadInput("--mocap: --backend cflib needs TYPE:HOST motion capture")
     if pause_s is not None and not 0 <= pause_s <= 3600:
         raise BadInput(f"--pause-s: must be from 0 to 3600 s, got {pause_s}")
@@ -446,6 +454,22 @@ def _lab_campaign(scenario: Scenario, methods: list[str], speeds: list[float], t
     request = LabCampaignRequest(scenario, methods, speeds, trials, seed, out, crazyflies,
                                  mocap, camera, pause_s, force)
     _output_folder(out)
+    try:
+        run_lab_campaign(request, quiet=quiet)
+    except Interrupted as err:
+        raise _interrupted(err) from None
+
+
+def _resume_lab_campaign(folder: Path, given: dict, crazyflies: Path | None, mocap: str | None,
+                         camera: str | None, pause_s: float | None, quiet: bool) -> None:
+    from swarmhive.experiments.lab_campaign import LabCampaignRequest, run_lab_campaign
+    from swarmhive.experiments.run_campaign import CampaignRequest
+
+    request = LabCampaignRequest.from_folder(folder, crazyflies, mocap, camera, pause_s)
+    # The request fields given beside --resume must match, as for a simulated campaign.
+    CampaignRequest(request.scenario, request.methods, request.speeds, request.trials,
+                    request.seed, folder).check_matches(given)
+    _output_folder(folder)
     try:
         run_lab_campaign(request, quiet=quiet)
     except Interrupted as err:

@@ -39,8 +39,8 @@ AGREE_M = 0.005
 
 @pytest.fixture
 def time_limit():
-    """Two interpreters started, three missions and the flights back between them."""
-    with time_bound(180.0):
+    """Two interpreters started, four missions and the flights back between them."""
+    with time_bound(240.0):
         yield
 
 
@@ -49,7 +49,8 @@ def time_limit():
 def test_a_lab_campaign_scores_landings_as_the_world_saw_them_and_keeps_them_on_ctrl_c(
         tmp_path):
     """Three trials planned: two fly and land; Ctrl-C three seconds into the third lands the
-    swarm, drops that trial and writes the report of the two."""
+    swarm, drops that trial and writes the report of the two. `--resume` then flies the
+    swarm back to its starts from where Ctrl-C landed it and flies the third alone."""
     scenario = load_scenario("circle")
     world = scenario_for_speed(scenario, SPEED)  # the robot the operator set going
     out = tmp_path / "lab"
@@ -69,17 +70,29 @@ def test_a_lab_campaign_scores_landings_as_the_world_saw_them_and_keeps_them_on_
             run_lab_campaign(request, quiet=True, pause=pause,
                              on_trial=lambda record, n, total: truths.append(wait_at_rest(sitl)))
         after = wait_at_rest(sitl, "LANDED_FLOOR")
-    assert paused == [(1, 3), (2, 3), (3, 3)], "the operator's pause before each trial"
+        interrupted = json.loads((out / "results.json").read_text())
+        kept = (out / "trials.jsonl").read_text().splitlines()
+        resumed = run_lab_campaign(LabCampaignRequest.from_folder(out), quiet=True,
+                                   pause=lambda job, n, total: paused.append((n, total)),
+                                   on_trial=lambda record, n, total: truths.append(
+                                       wait_at_rest(sitl)))
+    assert paused == [(1, 3), (2, 3), (3, 3), (3, 3)], "the operator's pause before each trial"
     assert after["server_error"] is None
     # Ctrl-C landed the swarm where it was (on the floor), motors stopped, not locked
     assert after["status"] == ["LANDED_FLOOR"] * 3, after["status"]
     assert not any(after["locked"]) and not any(after["flying"])
+    assert interrupted["config"]["backend"] == "cflib" and interrupted["config"]["trials"] == 3
+    assert len(interrupted["trials"]) == 2 and len(kept) == 2
+    # The resume kept the two trials as written and added the third.
+    lines = (out / "trials.jsonl").read_text().splitlines()
+    assert lines[:2] == kept and len(lines) == 3 and len(truths) == 3
     results = json.loads((out / "results.json").read_text())
-    assert results["config"]["backend"] == "cflib" and results["config"]["trials"] == 3
-    assert len(results["trials"]) == 2 and len(truths) == 2
-    assert len((out / "trials.jsonl").read_text().splitlines()) == 2
+    assert results["trials"][:2] == interrupted["trials"]
+    assert len(resumed["trials"]) == 3
+    assert [t["seed"] for t in results["trials"]] == [
+        job.seed for job in plan_jobs(["paper"], [SPEED], 3, 0)]
     table = (out / "table.md").read_text()
-    assert "### Method `paper`" in table and "| trials | 2 |" in table
+    assert "### Method `paper`" in table and "| trials | 3 |" in table
     schema = json.loads(resources.files("swarmhive.schemas").joinpath("trial.schema.json")
                         .read_text())
     compared = 0
@@ -151,3 +164,59 @@ def test_bad_lab_campaign_arguments_exit_2_with_one_line(tmp_path, capsys, args,
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and field in err, err
     assert not out.exists()
+
+
+def _lab_folder(tmp_path):
+    """A lab campaign's folder as its first trial leaves it: campaign.json, trials.jsonl."""
+    out = tmp_path / "lab"
+    out.mkdir()
+    request = LabCampaignRequest(load_scenario(), ["paper"], [0.0], 2, 0, out,
+                                 _swarm_file(tmp_path), "zmq:tcp://127.0.0.1:9")
+    (out / "campaign.json").write_text(json.dumps(request.document()))
+    (out / "trials.jsonl").write_text("")
+    return out
+
+
+def test_a_lab_campaign_saves_what_a_resume_needs(tmp_path):
+    out = _lab_folder(tmp_path)
+    request = LabCampaignRequest.from_folder(out, mocap="zmq:tcp://10.0.0.5:7777")
+    assert request.resume and request.trials == 2 and request.methods == ["paper"]
+    assert request.crazyflies == tmp_path / "swarm.yaml"
+    assert request.mocap == "zmq:tcp://10.0.0.5:7777"  # how to reach the lab today: given
+
+
+@pytest.mark.parametrize(("args", "edit", "field"), [
+    (["--backend", "sim"], None, "flown with --backend cflib"),
+    (["--backend", "cflib", "--crazyflies", "other.yaml"], None, "--crazyflies other.yaml"),
+    (["--backend", "cflib", "--trials", "5"], None, "--trials 5 does not match"),
+    (["--backend", "cflib", "--workers", "2"], None, "--workers"),
+    (["--backend", "cflib"], ("trials", 3), "does not match its request hash"),
+    (["--backend", "cflib"], ("backend", None), "does not match its request hash"),
+    (["--backend", "cflib"], ("mocap", 5), "mocap is missing or of the wrong type"),
+])
+def test_a_lab_resume_that_cannot_be_exits_2_with_one_line(tmp_path, capsys, args, edit,
+                                                            field):
+    out = _lab_folder(tmp_path)
+    if edit is not None:
+        document = json.loads((out / "campaign.json").read_text())
+        document[edit[0]] = edit[1]
+        if edit[0] == "mocap":  # a well-formed hash, a field of the wrong type
+            from swarmhive.experiments.journal import request_sha256
+            document["request_sha256"] = request_sha256(document)
+        (out / "campaign.json").write_text(json.dumps(document))
+    before = sorted(p.name for p in out.iterdir())
+    assert main(["campaign", "--resume", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and field in err, err
+    assert sorted(p.name for p in out.iterdir()) == before  # nothing written
+
+
+def test_a_simulated_campaign_is_not_resumed_in_the_lab(tmp_path, capsys):
+    from swarmhive.experiments.run_campaign import CampaignRequest
+
+    out = tmp_path / "sim"
+    out.mkdir()
+    CampaignRequest(load_scenario(), ["paper"], [0.0], 2, 0, out).save()
+    assert main(["campaign", "--resume", str(out), "--backend", "cflib"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "flown with the simulator" in err and "\n" not in err, err

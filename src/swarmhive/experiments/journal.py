@@ -1,7 +1,8 @@
 """A campaign's journal: `campaign.json` (the request) and `trials.jsonl` (finished trials).
 
-`campaign.json` is written once, before the first trial, with a SHA-256 of the request
-(scenario document, methods, speeds, trials, seed, fault profile); `trials.jsonl` gets one
+`campaign.json` is written once, before the first trial (a lab campaign's: with it), with a
+SHA-256 of the request (scenario document, methods, speeds, trials, seed, fault profile, and a
+lab campaign's backend); `trials.jsonl` gets one
 line per finished trial, appended and synced. A resume checks both before it flies anything:
 the request must be whole and unedited, and every trial written must be one the request
 plans, once. A torn last line (a kill mid-write) is the only damage repaired: it is cut off
@@ -26,9 +27,12 @@ class JournalError(ValueError):
 
 
 def request_sha256(document: dict) -> str:
-    """The hash of the request fields of a campaign.json document."""
-    canonical = json.dumps({key: document.get(key) for key in HASHED_FIELDS}, sort_keys=True,
-                           separators=(",", ":"), allow_nan=True)
+    """The hash of the request fields of a campaign.json document (and of its backend, for a
+    lab campaign's: a simulated campaign's document has none, and keeps its hash)."""
+    fields = {key: document.get(key) for key in HASHED_FIELDS}
+    if "backend" in document:
+        fields["backend"] = document["backend"]
+    canonical = json.dumps(fields, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(canonical.encode()).hexdigest()
 
 

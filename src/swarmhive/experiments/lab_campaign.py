@@ -35,6 +35,9 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from swarmhive.atomic_files import write_json_atomic
 from swarmhive.config import Scenario
 from swarmhive.experiments.campaign import (
     TrialJob,
@@ -44,13 +47,21 @@ from swarmhive.experiments.campaign import (
     public_record,
     scenario_for_speed,
 )
-from swarmhive.experiments.journal import TRIALS_FILE
+from swarmhive.experiments.journal import (
+    REQUEST_FILE,
+    TRIALS_FILE,
+    JournalError,
+    cut_torn_tail,
+    read_trials,
+    request_sha256,
+)
 from swarmhive.experiments.metrics import summarise
 from swarmhive.experiments.report import write_report
 from swarmhive.experiments.report_folder import (
     Interrupted,
     check_out_folder,
     clear_report,
+    remove_stale_staging,
     staged_report,
 )
 from swarmhive.hardware.cli import HardwareInputError
@@ -58,6 +69,8 @@ from swarmhive.hardware.cli import HardwareInputError
 # A measured robot speed this far from the declared one (m/s, or this fraction of it, the
 # larger) is pointed out to the operator after the trial.
 SPEED_CHECK_MPS, SPEED_CHECK_FRACTION = 0.1, 0.2
+BACKEND = "cflib"  # campaign.json's backend: a simulated campaign's has none
+START_TOLERANCE_M = 0.15  # a drone this close to its start needs no flight back to it
 
 Pause = Callable[[TrialJob, int, int], None]
 
@@ -81,13 +94,47 @@ class LabCampaignRequest:
     camera: str | None = None
     pause_s: float | None = None  # None: Enter on a terminal, no pause otherwise
     force: bool = False
+    resume: bool = False
+
+    @classmethod
+    def from_folder(cls, folder: Path, crazyflies: Path | None = None, mocap: str | None = None,
+                    camera: str | None = None, pause_s: float | None = None
+                    ) -> LabCampaignRequest:
+        """The lab campaign saved in `folder`, to finish (JournalError, one line, when it
+        cannot be). The swarm file given must be the saved one; motion capture, the camera
+        and the pause given replace the saved ones (how to reach the same lab today)."""
+        from swarmhive.experiments.run_campaign import checked_request
+
+        saved, scenario = checked_request(folder, backend=BACKEND)
+        for field, kind in (("crazyflies", str), ("mocap", str), ("camera", str | None),
+                            ("pause_s", float | int | None)):
+            if not isinstance(saved.get(field), kind) or isinstance(saved.get(field), bool):
+                raise JournalError(f"--resume: {folder / REQUEST_FILE} is damaged: {field} "
+                                   "is missing or of the wrong type")
+        if crazyflies is not None and str(crazyflies) != saved["crazyflies"]:
+            raise JournalError(f"--resume: --crazyflies {crazyflies} is not the swarm file of "
+                               f"the campaign in {folder} ({saved['crazyflies']})")
+        return cls(scenario, saved["methods"], [float(v) for v in saved["speeds"]],
+                   saved["trials"], saved["seed"], folder, Path(saved["crazyflies"]),
+                   mocap or saved["mocap"], camera if camera is not None else saved["camera"],
+                   pause_s if pause_s is not None else saved["pause_s"], resume=True)
 
     def config(self) -> dict:
         return {"scenario": self.scenario.name, "methods": self.methods, "speeds": self.speeds,
                 "trials": self.trials, "seed": self.seed, "faults": None,
                 "scenario_document": self.scenario.model_dump(mode="json"),
-                "backend": "cflib", "crazyflies": str(self.crazyflies), "mocap": self.mocap,
+                "backend": BACKEND, "crazyflies": str(self.crazyflies), "mocap": self.mocap,
                 "camera": self.camera}
+
+    def document(self) -> dict:
+        """campaign.json: what `--resume` needs to finish the campaign."""
+        document = {"scenario": self.scenario.model_dump(mode="json"), "methods": self.methods,
+                    "speeds": self.speeds, "trials": self.trials, "seed": self.seed,
+                    "workers": 0, "dask": None, "faults": None, "backend": BACKEND,
+                    "crazyflies": str(self.crazyflies), "mocap": self.mocap,
+                    "camera": self.camera, "pause_s": self.pause_s}
+        document["request_sha256"] = request_sha256(document)
+        return document
 
 
 def lab_order(jobs: list[TrialJob], speeds: list[float]) -> list[TrialJob]:
@@ -157,32 +204,74 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
     trials finished; HardwareInputError before anything is written for bad input."""
     from rich.console import Console
 
+    console = Console(stderr=True)
+    check_lab_swarm(request)
+    for speed in request.speeds:
+        scenario_for_speed(request.scenario, speed)  # a speed it cannot fly: ScenarioError
+    results: list[dict] = []
+    if request.resume:  # checked by LabCampaignRequest.from_folder
+        remove_stale_staging(request.out)
+        finished, whole_bytes = read_trials(request.out)
+        cut_torn_tail(request.out, whole_bytes)  # the next record must start its own line
+        results = [public_record(r) for r in finished]
+    else:
+        check_out_folder(request.out, request.force)
+    planned = plan_jobs(request.methods, request.speeds, request.trials, request.seed)
+    jobs = lab_order(planned, request.speeds)
+    done = {job_key(r) for r in results}
+    todo = [(number, job) for number, job in enumerate(jobs, start=1) if job.key not in done]
+    stopped: str | None = None
+    interrupted = False
+    if todo:
+        pause = pause or pause_between(request.pause_s, None if quiet else console)
+        interrupted, stopped = _fly(request, todo, len(jobs), results, pause, on_trial, quiet,
+                                    console)
+    if not results:
+        if interrupted:
+            raise Interrupted("interrupted: the drones landed; no trial finished, nothing "
+                              "written")
+        raise LabStopped(f"campaign stopped {stopped}; no trial finished, nothing written")
+    order = {job.key: n for n, job in enumerate(planned)}
+    results.sort(key=lambda r: order.get(job_key(r), len(order)))
+    document = {"config": request.config(), "trials": results,
+                "summary": summarise(results), "_trajectories": {}}
+    with staged_report(request.out, carry=(REQUEST_FILE, TRIALS_FILE)) as staging:
+        write_report(document, request.scenario, staging)
+    kept = f"{len(results)} of {len(jobs)} trials kept, report in {request.out}"
+    if interrupted:
+        raise Interrupted(f"interrupted: the drones landed; {kept}")
+    if stopped is not None:
+        raise LabStopped(f"campaign stopped {stopped}; {kept}")
+    if not quiet:
+        print((request.out / "table.md").read_text())
+        console.print(f"report written to {request.out}")
+    return document
+
+
+def _fly(request: LabCampaignRequest, todo: list[tuple[int, TrialJob]], total: int,
+         results: list[dict], pause: Pause, on_trial, quiet: bool, console
+         ) -> tuple[bool, str | None]:
+    """Fly `todo` ((number, job) pairs) on one lab connection, appending each kept trial to
+    `results` and to trials.jsonl; returns (interrupted, why it stopped early or None)."""
     from swarmhive.hardware.cli import connect_lab, run_hardware_trial
     from swarmhive.hardware.link import LinkError
     from swarmhive.hardware.status import FlightStatusLine
     from swarmhive.mission.interface import BackendStop
 
-    console = Console(stderr=True)
-    check_lab_swarm(request)
-    for speed in request.speeds:
-        scenario_for_speed(request.scenario, speed)  # a speed it cannot fly: ScenarioError
-    check_out_folder(request.out, request.force)
-    planned = plan_jobs(request.methods, request.speeds, request.trials, request.seed)
-    jobs = lab_order(planned, request.speeds)
-    pause = pause or pause_between(request.pause_s, None if quiet else console)
     backend, scorer = connect_lab(request.scenario, request.crazyflies, request.mocap,
                                   request.camera)
     assert scorer is not None  # check_lab_swarm: the platform is declared
-    results: list[dict] = []
     stopped: str | None = None
     interrupted = False
     try:
-        for number, job in enumerate(jobs, start=1):
+        for flown, (number, job) in enumerate(todo):
             try:
-                if number > 1:
+                if flown > 0:
                     backend.fly_to_start()  # off the pad first: then the robot can be moved
+                elif request.resume:
+                    _back_at_start(backend)
                 with _plain_ctrl_c():
-                    pause(job, number, len(jobs))
+                    pause(job, number, total)
                     backend.prepare()
             except (LinkError, BackendStop) as err:  # a lab fault, or Ctrl-C on the way back
                 if str(err).startswith("interrupted"):
@@ -206,12 +295,14 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
             if not results:  # the folder is made (an older report cleared) by a first trial
                 clear_report(request.out)
                 request.out.mkdir(parents=True, exist_ok=True)
+                write_json_atomic(request.out / REQUEST_FILE, request.document(),
+                                  allow_nan=True)
             append_trial(request.out, record)
             results.append(public_record(record))
             if not quiet:
-                _say(console, trial_line(record, number, len(jobs)))
+                _say(console, trial_line(record, number, total))
             if on_trial is not None:
-                on_trial(record, number, len(jobs))
+                on_trial(record, number, total)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -219,26 +310,22 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
             backend.close()
         finally:
             scorer.close()
-    if not results:
-        if interrupted:
-            raise Interrupted("interrupted: the drones landed; no trial finished, nothing "
-                              "written")
-        raise LabStopped(f"campaign stopped {stopped}; no trial finished, nothing written")
-    order = {job.key: n for n, job in enumerate(planned)}
-    results.sort(key=lambda r: order.get(job_key(r), len(order)))
-    document = {"config": request.config(), "trials": results,
-                "summary": summarise(results), "_trajectories": {}}
-    with staged_report(request.out, carry=(TRIALS_FILE,)) as staging:
-        write_report(document, request.scenario, staging)
-    kept = f"{len(results)} of {len(jobs)} trials kept, report in {request.out}"
-    if interrupted:
-        raise Interrupted(f"interrupted: the drones landed; {kept}")
-    if stopped is not None:
-        raise LabStopped(f"campaign stopped {stopped}; {kept}")
-    if not quiet:
-        print((request.out / "table.md").read_text())
-        console.print(f"report written to {request.out}")
-    return document
+    return interrupted, stopped
+
+
+def _back_at_start(backend, wait_s: float = 2.0) -> None:
+    """A resumed campaign's swarm rests where its last trial left it (on the pad, or where a
+    Ctrl-C landed it), unless the operator carried it back: fly it to its start positions
+    unless every drone is within START_TOLERANCE_M of its own."""
+    deadline = time.monotonic() + wait_s  # motion capture's first frames on a new connection
+    resting = backend.resting_positions()
+    while not np.all(np.isfinite(resting)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+        resting = backend.resting_positions()
+    if (np.all(np.isfinite(resting))
+            and np.all(np.linalg.norm(resting - backend.starts, axis=1) < START_TOLERANCE_M)):
+        return
+    backend.fly_to_start(tolerance_m=START_TOLERANCE_M)
 
 
 def trial_line(record: dict, number: int, total: int) -> str:

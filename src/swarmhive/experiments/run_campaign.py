@@ -39,6 +39,29 @@ from swarmhive.experiments.report_folder import (
 )
 
 
+def checked_request(folder: Path, backend: str | None) -> tuple[dict, Scenario]:
+    """`folder`'s campaign.json and its scenario, checked for a resume on `backend` (None:
+    the simulator): whole and unedited, flown on that backend, its methods known, and every
+    trial written one it plans, once (JournalError, one line, otherwise)."""
+    saved = read_request(folder)
+    if saved.get("backend") != backend:
+        flown = ("the simulator" if saved.get("backend") is None
+                 else f"--backend {saved['backend']}")
+        raise JournalError(f"--resume: {folder} holds a campaign flown with {flown}: resume "
+                           "it with that backend")
+    try:
+        scenario = parse_scenario(saved["scenario"])
+    except ScenarioError as err:
+        raise JournalError(f"--resume: {folder / REQUEST_FILE}: {err}") from None
+    unknown = [m for m in saved["methods"] if m not in scenario.methods]
+    if unknown:
+        raise JournalError(f"--resume: {folder / REQUEST_FILE}: unknown method {unknown[0]!r}")
+    planned = {job.key for job in plan_jobs(saved["methods"], [float(v) for v in saved["speeds"]],
+                                            saved["trials"], saved["seed"])}
+    check_trials(saved, scenario.name, planned, read_trials(folder)[0], folder)
+    return saved, scenario
+
+
 @dataclass
 class CampaignRequest:
     scenario: Scenario
@@ -57,22 +80,10 @@ class CampaignRequest:
     def from_folder(cls, folder: Path) -> CampaignRequest:
         """The request saved in `folder`, checked against itself and the trials written
         (JournalError, one line, otherwise)."""
-        saved = read_request(folder)
-        try:
-            scenario = parse_scenario(saved["scenario"])
-        except ScenarioError as err:
-            raise JournalError(f"--resume: {folder / REQUEST_FILE}: {err}") from None
-        unknown = [m for m in saved["methods"] if m not in scenario.methods]
-        if unknown:
-            raise JournalError(f"--resume: {folder / REQUEST_FILE}: unknown method "
-                               f"{unknown[0]!r}")
-        request = cls(scenario, saved["methods"], [float(v) for v in saved["speeds"]],
-                      saved["trials"], saved["seed"], folder, saved.get("workers", 0),
-                      saved.get("dask"), saved.get("faults"), resume=True)
-        planned = {job.key for job in plan_jobs(request.methods, request.speeds,
-                                                request.trials, request.seed)}
-        check_trials(saved, scenario.name, planned, read_trials(folder)[0], folder)
-        return request
+        saved, scenario = checked_request(folder, backend=None)
+        return cls(scenario, saved["methods"], [float(v) for v in saved["speeds"]],
+                   saved["trials"], saved["seed"], folder, saved.get("workers", 0),
+                   saved.get("dask"), saved.get("faults"), resume=True)
 
     def document(self) -> dict:
         document = {"scenario": self.scenario.model_dump(mode="json"), "methods": self.methods,

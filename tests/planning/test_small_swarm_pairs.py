@@ -1,7 +1,7 @@
 """The planner's plain-arithmetic pair search for small swarms against its numpy one."""
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -34,6 +34,9 @@ def test_small_swarm_pairs_are_the_numpy_pairs(points, cutoff_m, stretch):
 
 @settings(max_examples=100, deadline=None)
 @given(st.integers(2, apf.SMALL_PAIR_LIMIT), st.floats(0.05, 2.0), st.floats(1.0, 4.0))
+# Drawn once under make test: cutoff**2 (pow) is 1 ulp below cutoff*cutoff there, and both
+# searches dropped the pair on the cut-off.
+@example(n=2, cutoff_m=0.8471916444880724, stretch=1.0)
 def test_small_swarm_keeps_a_pair_exactly_on_the_cutoff(n, cutoff_m, stretch):
     scale = metric_scale(stretch)
     points = np.zeros((n, 3))

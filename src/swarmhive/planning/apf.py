@@ -112,7 +112,7 @@ class PairSearch:
 
     def _near_rows(self, cutoff_m: float) -> list[int]:
         """Indices, into every pair, of those within cutoff_m (_near_pairs_loop's test)."""
-        limit = cutoff_m**2
+        limit = cutoff_m * cutoff_m  # not **2: pow() is 1 ulp off x*x for some x
         return [p for p, (_, _, d2) in enumerate(self._measure_all_pairs()) if d2 <= limit]
 
     def small_geometry(self, radii: np.ndarray, cutoff_m: float) -> tuple | None:
@@ -147,14 +147,14 @@ def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) ->
     i, j = _dense_pairs(len(points))
     # Keep only pairs that can interact, so everything downstream is O(close pairs).
     offset = (points.take(i, axis=0) - points.take(j, axis=0)) * scale
-    near = fm.row_dot(offset, offset) <= cutoff_m**2
+    near = fm.row_dot(offset, offset) <= cutoff_m * cutoff_m
     return i[near], j[near]
 
 
 def _near_pairs_loop(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     """_near_pairs_dense in plain arithmetic, for the few agents where numpy's fixed cost per
     call is most of the work: the same products and sums in the same order, the same pairs."""
-    limit = cutoff_m**2
+    limit = cutoff_m * cutoff_m  # as the squared distances are: a product, not pow()
     every = _pair_distances_sq(points, scale)
     return _pair_arrays(every, [p for p, (_, _, d2) in enumerate(every) if d2 <= limit])
 

@@ -10,6 +10,7 @@ flight log: `sink` is passed in (logs.recorder.FlightLogFile.log_hardware).
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -26,6 +27,8 @@ if TYPE_CHECKING:
     from swarmhive.mission.interface import Observations, SwarmCommand
 
 TELEMETRY_PERIOD_S = 0.1  # the drones' state log period (hardware.link.LOG_PERIOD_MS)
+# Ten log periods: over one, a packet a few ms late reads 0 Hz and the next 20 Hz.
+LOG_RATE_WINDOW_S = 1.0
 LINK_STATS = ("latency_ms", "link_quality_pct", "uplink_rssi_dbm", "uplink_rate_hz",
               "downlink_rate_hz")
 
@@ -35,7 +38,7 @@ class HardwareTelemetry:
     """Every drone at backend time `t`, arrays over drones in the swarm's order: battery (V),
     onboard estimate (positions (N, 3) m, quaternions (N, 4) x, y, z, w; world frame, nan
     before the first log), link up, seconds since the drone was last heard (nan: never),
-    state logs received per second since the last telemetry (nan: the first), times each
+    state logs received per second over the last LOG_RATE_WINDOW_S (nan: the first), times each
     link went down this flight, and cflib's link statistics by name (LINK_STATS, (N,) each,
     nan where the link does not report it)."""
 
@@ -70,15 +73,32 @@ class HardwareSnapshot:
 HardwareSink = Callable[[HardwareSnapshot], None]
 
 
-def read_telemetry(backend: CflibBackend, t: float, previous: HardwareTelemetry | None,
-                   previous_logs: np.ndarray | None) -> tuple[HardwareTelemetry, np.ndarray]:
-    """The backend's drones now, and their state-log counts (for the next call's rate)."""
+class LogRate:
+    """Each drone's state logs received per second over the trailing `window_s`: the counts
+    at each call are kept back to the newest one at least `window_s` old (since the first
+    call while the flight is younger than that)."""
+
+    def __init__(self, window_s: float = LOG_RATE_WINDOW_S) -> None:
+        self.window_s = window_s
+        self._history: deque[tuple[float, np.ndarray]] = deque()
+
+    def __call__(self, t: float, counts: np.ndarray) -> np.ndarray:
+        history = self._history
+        if history and (t <= history[-1][0] or np.any(counts < history[-1][1])):
+            history.clear()  # a clock or a counter that went back: a new flight's links
+        history.append((t, counts))
+        while len(history) > 2 and history[1][0] <= t - self.window_s:
+            history.popleft()
+        t0, counts0 = history[0]
+        if t <= t0:
+            return np.full(len(counts), np.nan)
+        return (counts - counts0) / (t - t0)
+
+
+def read_telemetry(backend: CflibBackend, t: float, log_rate: LogRate) -> HardwareTelemetry:
+    """The backend's drones now; `log_rate` keeps their state-log counts between calls."""
     states = [link.onboard_state() for link in backend.links]
-    logs = np.array([s[4] for s in states], float)
-    if previous is None or previous_logs is None or t <= previous.t:
-        rate = np.full(len(states), np.nan)
-    else:
-        rate = (logs - previous_logs) / (t - previous.t)
+    rate = log_rate(t, np.array([s[4] for s in states], float))
     heard = np.array([np.nan if k.last_log_t is None else t - k.last_log_t
                       for k in backend.links])
     stats = {key: np.array([s[3][key] for s in states]) for key in LINK_STATS}
@@ -89,7 +109,7 @@ def read_telemetry(backend: CflibBackend, t: float, previous: HardwareTelemetry 
         link_ok=backend.link_ok(t), seconds_since_heard=heard, log_rate_hz=rate,
         link_drops=backend.safety.link_drops.copy(), link_stats=stats,
         safety_state=str(backend.safety.state.value))
-    return telemetry, logs
+    return telemetry
 
 
 class HardwareTap:
@@ -98,8 +118,7 @@ class HardwareTap:
     def __init__(self, backend: CflibBackend, sink: HardwareSink,
                  period_s: float = TELEMETRY_PERIOD_S) -> None:
         self.backend, self.sink, self.period_s = backend, sink, period_s
-        self._last: HardwareTelemetry | None = None
-        self._last_logs: np.ndarray | None = None
+        self._log_rate = LogRate()
         self._next_t = -np.inf  # telemetry is due: on a schedule, so ticks' jitter averages out
         self._first_t: float | None = None  # the first tick's: images before it are not kept
         self._monitor: SafetyMonitor | None = None  # the flight's (new at each prepare())
@@ -118,9 +137,7 @@ class HardwareTap:
             self._first_t = t
         telemetry = None
         if telemetry_due and t >= self._next_t:
-            telemetry, self._last_logs = read_telemetry(backend, t, self._last,
-                                                        self._last_logs)
-            self._last = telemetry
+            telemetry = read_telemetry(backend, t, self._log_rate)
             self._next_t = max(self._next_t + self.period_s, t)
         monitor = backend.safety
         if monitor is not self._monitor:

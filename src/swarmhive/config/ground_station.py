@@ -313,9 +313,8 @@ class MissionSpec(StrictModel):
     # camera sees the upright tag from there, not from over the pad.
     search_standoff_m: NonNegativeFloat = 1.2
     search_height_above_pad_m: NonNegativeFloat = 0.4
-    # The leader's slow scan while it looks for the tag (rad/s): one turn in 16 s. Flown as
-    # set by a coasting search; the spin with no estimate steps each setpoint from the
-    # measured yaw and turns at about 0.03 rad/s (docs/methods.md).
+    # The leader's slow scan while it looks for the tag (rad/s): one turn in 16 s, by the
+    # spin with no estimate and by a coasting search.
     search_yaw_rate_rad_s: PositiveFloat = 0.4
     # A coasting search looks at the prediction this long, then scans.
     search_scan_after_s: NonNegativeFloat = 2.0

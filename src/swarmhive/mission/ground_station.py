@@ -108,7 +108,10 @@ class GroundStation:
         self.goals: np.ndarray | None = None
         self.hold_point: np.ndarray | None = None  # (N, 3) held while the tag is lost
         self.descent_start_z: np.ndarray | None = None
-        self.search_yaw = 0.0
+        # The spin (MethodSpec.search_pattern "spin"): the leader's yaw and the time when it
+        # began, at the first search without an estimate; it turns on from there through the
+        # search's retries.
+        self._spin_from: tuple[float, float] | None = None
         # The spiral search (MethodSpec.search_pattern), built at the first search without an
         # estimate; its clock runs from then on, through the search's retries.
         self.spiral: SpiralSearch | None = None
@@ -538,8 +541,14 @@ class GroundStation:
                 # centre, and the pad's 28 cm spacing left a follower inside the leader's reach.
                 spread = self._search_spread()
             else:
-                scan_step = mission.search_yaw_rate_rad_s / mission.control_rate_hz
-                heading = look = yaws[self.leader] + scan_step
+                # The followers keep the take-off heading's formation round the leader; the
+                # leader's yaw setpoint turns at the configured rate from where it began (a
+                # setpoint one step past the measured yaw turned it at a tenth of that).
+                if self._spin_from is None:
+                    self._spin_from = (t, float(yaws[self.leader]))
+                since, from_yaw = self._spin_from
+                heading = float(self.home_yaws[self.leader])
+                look = float(wrap_angle(from_yaw + mission.search_yaw_rate_rad_s * (t - since)))
             goals = self.formation.around_leader(leader_goal, heading)
             if spread != 1.0:
                 goals = leader_goal + spread * (goals - leader_goal)

@@ -22,10 +22,13 @@ from swarmhive.config import load_scenario  # noqa: E402
 from swarmhive.experiments.campaign import plan_jobs, scenario_for_speed  # noqa: E402
 from swarmhive.experiments.lab_campaign import (  # noqa: E402
     LabCampaignRequest,
+    flight_log_name,
     lab_order,
     run_lab_campaign,
 )
 from swarmhive.experiments.report_folder import Interrupted  # noqa: E402
+from swarmhive.logs.log_reader import read_flight_log  # noqa: E402
+from swarmhive.logs.replay import replay_flight  # noqa: E402
 from swarmhive.sitl import SitlProcesses  # noqa: E402
 from tests.hardware.conftest import free_base_port, time_bound  # noqa: E402
 from tests.hardware.sitl_truth import wait_at_rest  # noqa: E402
@@ -72,6 +75,7 @@ def test_a_lab_campaign_scores_landings_as_the_world_saw_them_and_keeps_them_on_
         after = wait_at_rest(sitl, "LANDED_FLOOR")
         interrupted = json.loads((out / "results.json").read_text())
         kept = (out / "trials.jsonl").read_text().splitlines()
+        logs_kept = sorted(path.name for path in out.glob("flight_*.mcap"))
         resumed = run_lab_campaign(LabCampaignRequest.from_folder(out), quiet=True,
                                    pause=lambda job, n, total: paused.append((n, total)),
                                    on_trial=lambda record, n, total: truths.append(
@@ -86,6 +90,18 @@ def test_a_lab_campaign_scores_landings_as_the_world_saw_them_and_keeps_them_on_
     # The resume kept the two trials as written and added the third.
     lines = (out / "trials.jsonl").read_text().splitlines()
     assert lines[:2] == kept and len(lines) == 3 and len(truths) == 3
+    # Each kept trial's flight log beside it, the dropped one's nowhere (nor a scratch folder),
+    # each log what `swarmhive replay` reruns to the same commands and phases.
+    jobs = plan_jobs(["paper"], [SPEED], 3, 0)
+    assert logs_kept == sorted(flight_log_name(job) for job in jobs[:2])
+    assert sorted(p.name for p in out.glob("flight_*.mcap")) == sorted(
+        flight_log_name(job) for job in jobs)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["crazyflies.yaml", "lab"]
+    for job, line in zip(jobs, lines, strict=True):
+        replayed = replay_flight(read_flight_log(out / flight_log_name(job)))
+        assert replayed.first_divergence is None, (job, replayed.first_divergence)
+        assert [p.phase for p in replayed.phases_logged] == [
+            p["phase"] for p in json.loads(line)["phases"]]
     results = json.loads((out / "results.json").read_text())
     assert results["trials"][:2] == interrupted["trials"]
     assert len(resumed["trials"]) == 3

@@ -11,7 +11,8 @@ each trial the swarm flies itself back to its start positions (`CflibBackend.fly
 on the same links. Each trial is scored by the swarm file's `platform:` rigid body
 (hardware.platform_scoring), so the landing errors, success rule, results.json and table.md
 are the simulated campaign's (experiments.metrics, experiments.report); each finished trial
-is appended to trials.jsonl as it lands.
+is appended to trials.jsonl as it lands, its flight log (what `swarmhive replay` reruns) beside
+it as flight_<method>_<speed>mps_<seed>.mcap.
 
 Trials fly by speed, then trial index, then method: the operator sets each robot speed once
 and every method flies the same condition back to back. Seeds and keys are plan_jobs', so
@@ -27,6 +28,7 @@ exit 2). A trial a safety watchdog stopped is a trial like any other (outcome ab
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -62,10 +64,12 @@ from swarmhive.experiments.report_folder import (
     check_out_folder,
     clear_report,
     remove_stale_staging,
+    scratch_folder,
     staged_report,
 )
 from swarmhive.hardware.cli import HardwareInputError
 
+FLIGHT_LOGS = "flight_*.mcap"  # each kept trial's flight log (flight_log_name)
 # A measured robot speed this far from the declared one (m/s, or this fraction of it, the
 # larger) is pointed out to the operator after the trial.
 SPEED_CHECK_MPS, SPEED_CHECK_FRACTION = 0.1, 0.2
@@ -235,7 +239,7 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
     results.sort(key=lambda r: order.get(job_key(r), len(order)))
     document = {"config": request.config(), "trials": results,
                 "summary": summarise(results), "_trajectories": {}}
-    with staged_report(request.out, carry=(REQUEST_FILE, TRIALS_FILE)) as staging:
+    with staged_report(request.out, carry=(REQUEST_FILE, TRIALS_FILE, FLIGHT_LOGS)) as staging:
         write_report(document, request.scenario, staging)
     kept = f"{len(results)} of {len(jobs)} trials kept, report in {request.out}"
     if interrupted:
@@ -248,19 +252,45 @@ def run_lab_campaign(request: LabCampaignRequest, quiet: bool = False,
     return document
 
 
+def flight_log_name(job: TrialJob) -> str:
+    """The file of a lab trial's flight log in the campaign's folder."""
+    return f"flight_{job.method}_{job.speed_mps:g}mps_{job.seed}.mcap"
+
+
 def _fly(request: LabCampaignRequest, todo: list[tuple[int, TrialJob]], total: int,
          results: list[dict], pause: Pause, on_trial, quiet: bool, console
          ) -> tuple[bool, str | None]:
     """Fly `todo` ((number, job) pairs) on one lab connection, appending each kept trial to
-    `results` and to trials.jsonl; returns (interrupted, why it stopped early or None)."""
-    from swarmhive.hardware.cli import connect_lab, run_hardware_trial
-    from swarmhive.hardware.link import LinkError
-    from swarmhive.hardware.status import FlightStatusLine
-    from swarmhive.mission.interface import BackendStop
+    `results` and to trials.jsonl, its flight log beside them (flight_log_name); returns
+    (interrupted, why it stopped early or None)."""
+    from swarmhive.hardware.cli import connect_lab
 
     backend, scorer = connect_lab(request.scenario, request.crazyflies, request.mocap,
                                   request.camera)
     assert scorer is not None  # check_lab_swarm: the platform is declared
+    try:
+        # A trial's log is written beside the folder while it flies, and moved in when the
+        # trial is kept: a dropped trial (Ctrl-C) leaves none, and an older report is only
+        # cleared by a first kept trial.
+        with scratch_folder(request.out) as scratch:
+            return _fly_trials(request, todo, total, results, pause, on_trial, quiet, console,
+                               backend, scorer, scratch)
+    finally:
+        try:
+            backend.close()
+        finally:
+            scorer.close()
+
+
+def _fly_trials(request: LabCampaignRequest, todo: list[tuple[int, TrialJob]], total: int,
+                results: list[dict], pause: Pause, on_trial, quiet: bool, console, backend,
+                scorer, scratch: Path) -> tuple[bool, str | None]:
+    from swarmhive.hardware.cli import run_hardware_trial
+    from swarmhive.hardware.link import LinkError
+    from swarmhive.hardware.status import FlightStatusLine
+    from swarmhive.logs.recorder import FlightLogFile
+    from swarmhive.mission.interface import BackendStop
+
     stopped: str | None = None
     interrupted = False
     try:
@@ -280,14 +310,18 @@ def _fly(request: LabCampaignRequest, todo: list[tuple[int, TrialJob]], total: i
                     stopped = f"before trial {number}: {err}"
                 break
             status = None if quiet else FlightStatusLine(backend.batteries)
+            flown_scenario = scenario_for_speed(request.scenario, job.speed_mps)
+            log_file = FlightLogFile(scratch, flown_scenario, job.method,
+                                     name=flight_log_name(job))
             try:
                 record = run_hardware_trial(
-                    backend, scenario_for_speed(request.scenario, job.speed_mps), job.method,
-                    seed=job.seed, sinks=[] if status is None else [status], keep_open=True,
-                    scorer=scorer)
+                    backend, flown_scenario, job.method, seed=job.seed, tick_sink=log_file,
+                    hardware_sink=log_file.log_hardware,
+                    sinks=[] if status is None else [status], keep_open=True, scorer=scorer)
             finally:
                 if status is not None:
                     status.stop()
+                log = log_file.finish()
             if str(record.get("safety_stop", "")).startswith("interrupted"):
                 interrupted = True  # the operator stopped it: not a trial of the campaign
                 break
@@ -297,6 +331,8 @@ def _fly(request: LabCampaignRequest, todo: list[tuple[int, TrialJob]], total: i
                 request.out.mkdir(parents=True, exist_ok=True)
                 write_json_atomic(request.out / REQUEST_FILE, request.document(),
                                   allow_nan=True)
+            if log is not None:
+                os.replace(log, request.out / log.name)
             append_trial(request.out, record)
             results.append(public_record(record))
             if not quiet:
@@ -305,11 +341,6 @@ def _fly(request: LabCampaignRequest, todo: list[tuple[int, TrialJob]], total: i
                 on_trial(record, number, total)
     except KeyboardInterrupt:
         interrupted = True
-    finally:
-        try:
-            backend.close()
-        finally:
-            scorer.close()
     return interrupted, stopped
 
 

@@ -24,9 +24,10 @@ REPORT_FILES = frozenset({
     "swarmhive.log",  # library warnings (logs.python_logging)
     "campaign.json", "trials.jsonl", "results.json", "table.md", "rmse.png", "faults.md",
 })
-REPORT_PATTERNS = ("trajectories_*.png", ".*.partial", ".*.partial.*")
+# flight_*.mcap: a lab campaign's flight log of each kept trial (experiments.lab_campaign)
+REPORT_PATTERNS = ("trajectories_*.png", "flight_*.mcap", ".*.partial", ".*.partial.*")
 JOURNAL_FILES = ("campaign.json", "trials.jsonl")  # a campaign's request and finished trials
-_STAGING, _OLD = "staging", "old"
+_STAGING, _OLD, _SCRATCH = "staging", "old", "scratch"
 
 
 class ReportFolderError(ValueError):
@@ -86,11 +87,12 @@ def _pid_alive(pid: int) -> bool:
 
 
 def remove_stale_staging(out: Path) -> None:
-    """Remove what a killed run left beside `out`: its staging folder, and an old report it
-    had moved aside (put back if `out` itself is missing: the kill fell between two renames)."""
+    """Remove what a killed run left beside `out`: its staging and scratch folders, and an old
+    report it had moved aside (put back if `out` itself is missing: the kill fell between two
+    renames)."""
     if not out.parent.is_dir():
         return
-    for kind in (_OLD, _STAGING):
+    for kind in (_OLD, _STAGING, _SCRATCH):
         for entry in out.parent.glob(f".{glob_escape(out.name)}.{kind}-*"):
             try:
                 pid = int(entry.name[len(out.name) + len(kind) + 3:].split("-")[0])
@@ -102,6 +104,19 @@ def remove_stale_staging(out: Path) -> None:
                 os.rename(entry, out)
             else:
                 shutil.rmtree(entry, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def scratch_folder(out: Path) -> Iterator[Path]:
+    """A folder beside `out` (the same file system: its files are renamed into `out`) for what
+    is made before it belongs in the report, removed when the block ends; one a killed run
+    left is removed by the next run's remove_stale_staging."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=_sibling(out, _SCRATCH), dir=out.parent))
+    try:
+        yield scratch
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
 
 
 def glob_escape(name: str) -> str:

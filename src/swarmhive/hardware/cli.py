@@ -204,8 +204,8 @@ def run_hardware_trial(backend: CflibBackend, scenario: Scenario, method: str,
         scorer.begin()
         all_sinks.append(scorer)
     # Unscored, "landed" is judged from motion capture: where the drones came to rest, not
-    # where they were when their motors were cut (up to touchdown_height_m above the pad's
-    # height as the camera estimated it, not as configured). The scorer settles itself.
+    # where they were when their motors were cut (touchdown_height_m above the pad, and a
+    # drone cut over the pad's edge falls off it). The scorer settles itself.
     result = fly(backend, gs, sinks=all_sinks, truth=scorer, close=not keep_open,
                  settle_s=SETTLE_S if scorer is None else 0.0)
     if keep_open:

@@ -98,18 +98,18 @@ class GroundStationRecorder:
 
 
 class FlightLogFile:
-    """A sink that opens `out/flight.mcap` on the first tick and puts it in place on
+    """A sink that opens `out/name` (flight.mcap) on the first tick and puts it in place on
     `finish()`: a flight that never starts (a bad swarm file, a failed dry run) writes nothing,
     and one that ends in an exception still leaves its log, which is then most needed.
     `log_hardware` is the hardware path's snapshot sink (logs.hardware_topics)."""
 
     def __init__(self, out: Path, scenario: Scenario, method: str,
-                 live: LiveOptions | None = None) -> None:
-        self.out = out
+                 live: LiveOptions | None = None, name: str = "flight.mcap") -> None:
+        self.out, self.name = out, name
         self.scenario, self.method = scenario, method
         self.live = live  # serve the log to Foxglove while it is written (logs.live)
         self._server: foxglove.WebSocketServer | None = None
-        self._partial = out / ".flight.mcap.partial"
+        self._partial = out / f".{name}.partial"
         self._log: FlightLog | None = None
         self._recorder: GroundStationRecorder | None = None
         self._hardware: HardwareTopics | None = None
@@ -143,6 +143,6 @@ class FlightLogFile:
             return None
         self._log.close()
         self._log, self._hardware = None, None
-        final = self.out / "flight.mcap"
+        final = self.out / self.name
         os.replace(self._partial, final)
         return final

@@ -16,7 +16,13 @@ import pytest
 from tests.signals import interruptible
 
 from swarmhive.cli import main
-from swarmhive.experiments.report_folder import ERROR_LOG, ReportFolderError, staged_report
+from swarmhive.experiments.report_folder import (
+    ERROR_LOG,
+    ReportFolderError,
+    remove_stale_staging,
+    scratch_folder,
+    staged_report,
+)
 
 FLY = ["fly", "--quiet", "--seed", "2"]
 
@@ -163,3 +169,21 @@ def test_the_staging_never_replaces_a_folder_of_other_files(tmp_path):
         with staged_report(tmp_path) as staging:
             (staging / "trial.json").write_text("{}")
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_a_scratch_folder_goes_when_its_block_ends_or_its_killed_run_is_followed(tmp_path):
+    out = tmp_path / "lab"
+    with scratch_folder(out) as scratch:
+        (scratch / ".flight_paper_0mps_1.mcap.partial").write_bytes(b"mcap")
+        assert scratch.parent == tmp_path and not out.exists()
+        remove_stale_staging(out)  # this process's own: kept
+        assert scratch.is_dir()
+    assert list(tmp_path.iterdir()) == []
+    # One a killed run left (its process gone) is removed by the next run on the same --out.
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    left = tmp_path / f".lab.scratch-{int(dead.stdout)}-abc123"
+    left.mkdir()
+    (left / ".flight_paper_0mps_1.mcap.partial").write_bytes(b"mcap")
+    remove_stale_staging(out)
+    assert list(tmp_path.iterdir()) == []

@@ -36,6 +36,8 @@ def test_a_silent_drone_reads_zero_and_a_new_flights_counters_start_over() -> No
     for t in np.arange(0.0, 2.0, 0.1):
         reading = rate(t, np.array([10 * t, 5.0]))  # the second drone stopped logging
     np.testing.assert_allclose(reading, [10.0, 0.0], atol=1e-9)
+    # The same instant read again is the same window, not a new flight.
+    np.testing.assert_allclose(rate(t, np.array([10 * t, 5.0])), [10.0, 0.0], atol=1e-9)
     # The links re-made for the next trial count from zero: no negative rate.
     assert np.isnan(rate(2.0, np.array([0.0, 0.0]))).all()
     assert np.all(rate(2.5, np.array([5.0, 5.0])) == 10.0)

@@ -84,8 +84,10 @@ class LogRate:
 
     def __call__(self, t: float, counts: np.ndarray) -> np.ndarray:
         history = self._history
-        if history and (t <= history[-1][0] or np.any(counts < history[-1][1])):
+        if history and (t < history[-1][0] or np.any(counts < history[-1][1])):
             history.clear()  # a clock or a counter that went back: a new flight's links
+        elif history and t == history[-1][0]:
+            history.pop()  # the same instant read again: its newer counts replace it
         history.append((t, counts))
         while len(history) > 2 and history[1][0] <= t - self.window_s:
             history.popleft()

@@ -1,7 +1,8 @@
 """Which drone takes which pad slot, and the formation's goals in the world.
 
 The pad's slots come from its declared layout (`config.pad_layout`); the assignment is made
-once, from where the drones take off, with the leader pinned to the centre slot. A follower's
+once, from where the drones take off and the leader's heading then, with the leader pinned to
+the centre slot. A follower's
 goal is the leader's goal plus its slot offset rotated by the platform heading: the followers
 carry no sensing, so nothing else enters their goals.
 """
@@ -21,14 +22,20 @@ class FormationPlan:
         # Before assignment, drone i takes slot i (the scenario's order).
         self.slots = self.pad_slots.copy()
 
-    def assign(self, positions: np.ndarray) -> None:
+    def assign(self, positions: np.ndarray, heading: float = 0.0) -> None:
         """Give each drone the slot that minimises total travel; the leader takes the centre.
 
-        Positions are where the swarm takes off, behind the robot (which heads +x at start),
-        so the platform frame and the world frame share their axes for this choice.
+        `positions` are where the swarm takes off and `heading` (rad) the heading the
+        formation is first flown in (the leader's yaw at take-off): the slots are laid out in
+        that heading's frame, so the drones' offsets from the leader are measured in it too.
+        Measured in the world frame, a swarm facing any other way than +x was given slots
+        across each other, and a follower crossed the leader to reach its own.
         """
         centre = int(np.argmin(np.linalg.norm(self.pad_slots, axis=1)))
-        relative = positions[:, :2] - positions[self.leader, :2]
+        c, s = float(np.cos(heading)), float(np.sin(heading))
+        offset = positions[:, :2] - positions[self.leader, :2]
+        relative = np.column_stack([c * offset[:, 0] + s * offset[:, 1],
+                                    -s * offset[:, 0] + c * offset[:, 1]])
         order = assign_slots(relative, self.pad_slots - self.pad_slots[centre],
                              fixed={self.leader: centre})
         self.slots = self.pad_slots[order]

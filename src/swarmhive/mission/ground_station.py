@@ -441,7 +441,7 @@ class GroundStation:
         if self.home is None:
             self.home = positions.copy()
             self.home_yaws = yaws.copy()
-            self.formation.assign(positions)
+            self.formation.assign(positions, float(yaws[self.leader]))
         self._check_health(t, obs, positions)
         positions = self.health.believed_positions(t, positions)
         estimate = self._platform_goal(t)

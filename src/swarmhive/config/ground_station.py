@@ -455,6 +455,12 @@ class MethodSpec(StrictModel):
     # where it moves with it. 0: off (the paper's fixed slots).
     approach_spread: NonNegativeFloat = 0.0
     approach_spread_range_m: PositiveFloat = 1.0
+    # ...and the leader counts as farther by this many seconds of the fastest drone's speed
+    # relative to its slot beyond settle_speed_mps: a swarm still catching up with the pad
+    # (tracking errors of 10-16 cm at 1.5-2 m/s) closes up only once it moves with it; the
+    # pad's layout leaves 9 cm between bodies. Opened too wherever the swarm flies with the
+    # prediction away from the pad (a search or hold after a loss). 0: off.
+    approach_settle_s: NonNegativeFloat = 0.0
     # While tracking, move the formation's goals back along the platform's heading until the
     # leader's camera sees the tag's lower edge at least tag_view_margin_deg inside the frame,
     # level at the leader's measured height, with the tag where the robot can be at the
@@ -509,7 +515,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  settle_speed_mps=0.15, leader_yield_weight=0.1,
                                  # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
                                  # coordinated-turn prediction still has it within ~0.3 m
-                                 coast_when_lost_s=5.0, approach_spread=1.0,
+                                 coast_when_lost_s=5.0, approach_spread=1.0, approach_settle_s=1.0,
                                  keep_tag_in_view=True,
                                  climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                                  retries_back_after_track_s=2.0, found_needs_new_fix=True,
@@ -520,7 +526,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           descend_when_confident=True, confidence_at_touchdown=True,
                           confidence_std_m=0.10,
                           look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
-                          coast_when_lost_s=5.0, approach_spread=1.0,
+                          coast_when_lost_s=5.0, approach_spread=1.0, approach_settle_s=1.0,
                           keep_tag_in_view=True,
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,

@@ -450,7 +450,7 @@ class GroundStation:
         # Phases judge the estimate's freshness; goals fall back on the last valid estimate
         # (a committed descent finishes blind on it).
         goal_estimate = estimate if estimate is not None and estimate.valid else self.last_estimate
-        self._goals_xy = self._compute_goals_xy(goal_estimate, positions, yaws)
+        self._goals_xy = self._compute_goals_xy(t, goal_estimate, positions)
         self._update_phase(t, positions, estimate)
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
         self._cut_touchdowns(t, positions)
@@ -481,8 +481,8 @@ class GroundStation:
             reason = self.health.retirements[self.leader].reason
             self._enter(t, Phase.ABORT, f"leader lost: {reason}")
 
-    def _compute_goals_xy(self, estimate: PlatformEstimate | None, positions: np.ndarray,
-                          yaws: np.ndarray) -> np.ndarray | None:
+    def _compute_goals_xy(self, t: float, estimate: PlatformEstimate | None,
+                          positions: np.ndarray) -> np.ndarray | None:
         if estimate is None or not estimate.valid:
             return None
         x, y = estimate.position[:2].tolist()
@@ -491,11 +491,30 @@ class GroundStation:
         if spread > 0 and self.phase != Phase.DESCEND:
             leader_goal = goals[self.leader]
             far = np.linalg.norm(positions[self.leader, :2] - leader_goal)
+            far += self._still_catching_up_m(t, estimate)
             reach = (far - self.config.mission.landing_threshold_m) / \
                 self.method.approach_spread_range_m
             scale = 1.0 + spread * float(np.clip(reach, 0.0, 1.0))
             goals = leader_goal + scale * (goals - leader_goal)
         return goals
+
+    def _still_catching_up_m(self, t: float, estimate: PlatformEstimate) -> float:
+        """The approach's extra reach (m): method.approach_settle_s times the fastest live
+        drone's horizontal speed relative to its slot beyond the method's settle_speed_mps,
+        as `_settled` judges it (the slots' velocities of the last tick, the pad's before
+        there are any); unknown velocities count as catching up. Zero once the swarm is
+        settled, so the layout the descent starts from is the pad's own."""
+        hold = self.method.approach_settle_s
+        if hold <= 0:
+            return 0.0
+        velocity = self._measured_velocities(t)
+        if velocity is None:
+            return math.inf
+        slots = (self._slot_velocities if self._slot_velocities is not None
+                 else np.tile(estimate.velocity, (self.n, 1)))
+        relative = np.linalg.norm((velocity - slots)[:, :2], axis=1)
+        fastest = float(relative[~self.cut].max(initial=0.0))
+        return hold * max(fastest - (self.method.settle_speed_mps or 0.0), 0.0)
 
     def _goals(self, t: float, positions: np.ndarray, yaws: np.ndarray,
                estimate: PlatformEstimate | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -525,6 +544,8 @@ class GroundStation:
                 leader_goal[:2] = e.position[:2] - behind
                 leader_goal[2] = e.position[2] + mission.search_height_above_pad_m
                 look = self._search_look(t, positions[self.leader], e)
+                if self.method.approach_settle_s > 0:  # away from the pad: opened
+                    spread = self._search_spread()
                 if self.method.coast_when_lost_s > 0:
                     # The stand-off point moves with the prediction: fly with it, or a fast
                     # robot leaves the swarm v / (2 xi) behind (2 m at 4.2 m/s).
@@ -563,6 +584,9 @@ class GroundStation:
             # Follow where the platform is predicted to be, at the hold's climbed height.
             centre = np.append(coasted.position[:2], 0.0)
             goals = self.formation.goals(centre, coasted.yaw)
+            if self.method.approach_settle_s > 0:  # away from the pad: opened
+                leader_goal = goals[self.leader]
+                goals = leader_goal + self._search_spread() * (goals - leader_goal)
             goals[:, 2] = self.hold_point[:, 2]
             velocity = np.tile(coasted.velocity, (n, 1))
             velocity[:, 2] = 0.0

@@ -90,8 +90,10 @@ def test_without_the_check_the_swarm_lands_behind_the_pad_that_drove_off():
 
 def test_a_climb_back_re_descends_low_without_the_track_height_condition():
     # A nudge of 8 cm: the swarm, dragged along, is within the landing threshold again at
-    # once, still low.
-    gs, _, starts = _fly("imm", {"descend_from_track_height_m": None}, hop_m=0.08)
+    # once, still low. (The look back before a descent, steady_before_descent_s, would also
+    # hold it until the nudge is half a second old: off here, to show the height condition.)
+    gs, _, starts = _fly("imm", {"descend_from_track_height_m": None,
+                                 "steady_before_descent_s": None}, hop_m=0.08)
     track = gs.config.mission.track_height_above_pad_m
     assert any(p.reason.startswith("platform manoeuvring") for p in gs.log.phases)
     assert starts and np.min(starts[0]) < track - 0.05

@@ -481,6 +481,17 @@ class MethodSpec(StrictModel):
     # paper's descent).
     climb_on_manoeuvre_m: PositiveFloat | None = None
     manoeuvre_fixes: int = Field(2, ge=1)
+    # The same test looking back before a descent begins (mission.recent_motion): the estimate
+    # as it stood this long ago (s), carried on its own motion model, must have foreseen every
+    # decoded fix since, never manoeuvre_fixes in a row farther than steady_limit_m. A descent
+    # begun while the robot brakes, stops or changes its turn lands where the estimate carried
+    # the pad. None: off.
+    # 0.5 s (the descent's length) and 3 cm, twice the descent's own limit: the shipped line,
+    # circle, stop-and-go and windy scenarios' descents start within 0.8 cm of the reference
+    # (16 trials), the S-curve's within 1.5-3.3 cm (its turn rate changes; the descent's own
+    # check climbs back from those), and 0.5 s into a 2 m/s^2 brake the pad is 25 cm off.
+    steady_before_descent_s: PositiveFloat | None = None
+    steady_limit_m: PositiveFloat = 0.03
     # A descent begins only with every live drone within this (m) of the tracking height: a
     # swarm that has just climbed back from a manoeuvre is still low, and a descent begun
     # there reaches the cut before a fix can show the next one. None: from any height.
@@ -518,6 +529,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  coast_when_lost_s=5.0, approach_spread=1.0, approach_settle_s=1.0,
                                  keep_tag_in_view=True,
                                  climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
+                                 steady_before_descent_s=0.5,
                                  retries_back_after_track_s=2.0, found_needs_new_fix=True,
                                  search_pattern="spiral"),
         # predictive with the IMM estimator, its confidence judged at touchdown
@@ -529,6 +541,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           coast_when_lost_s=5.0, approach_spread=1.0, approach_settle_s=1.0,
                           keep_tag_in_view=True,
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
+                          steady_before_descent_s=0.5,
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,
                           search_pattern="spiral"),
     }

@@ -31,6 +31,7 @@ from swarmhive.mission.health import PlatformGate, SwarmHealth
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
 from swarmhive.mission.mocap_history import MocapHistory
 from swarmhive.mission.phases import TERMINAL, Phase, PhaseChange
+from swarmhive.mission.recent_motion import RecentMotion
 from swarmhive.mission.search_pattern import SpiralSearch
 from swarmhive.mission.tag_view import TagView, braking_reach_m
 from swarmhive.planning import ApfPlanner
@@ -134,6 +135,10 @@ class GroundStation:
         # fixes it does not explain (MethodSpec.climb_on_manoeuvre_m).
         self._descent_reference: PlatformEstimator | None = None
         self._unexplained_fixes = 0
+        # The platform's last moments against the estimate's foresight (a descent's start).
+        window = self.method.steady_before_descent_s
+        self.recent_motion = (None if window is None else RecentMotion(
+            window, self.method.steady_limit_m, self.method.manoeuvre_fixes))
         # Retries spent since the track last held (MethodSpec.retries_back_after_track_s).
         self._retries_spent = 0
         # This tick's decoded fixes the platform gate let through, whether or not the
@@ -222,7 +227,8 @@ class GroundStation:
                   and self._confident(estimate, 1.0, t, positions)
                   and self._settled(t, positions)
                   and self._at_track_height(positions)
-                  and t - self.last_decoded_fix_t <= mission.descent_fix_max_age_s):
+                  and t - self.last_decoded_fix_t <= mission.descent_fix_max_age_s
+                  and (self.recent_motion is None or self.recent_motion.steady(t))):
                 self._begin_descent(t, positions)
         elif self.phase == Phase.DESCEND:
             above_pad = positions[:, 2] - self._pad_z
@@ -450,6 +456,12 @@ class GroundStation:
         # Phases judge the estimate's freshness; goals fall back on the last valid estimate
         # (a committed descent finishes blind on it).
         goal_estimate = estimate if estimate is not None and estimate.valid else self.last_estimate
+        if self.recent_motion is not None:
+            if self.phase in (Phase.TRACK, Phase.DESCEND):
+                self.recent_motion.record(t, self.plausible_fixes,
+                                          lambda: self.estimator.estimate(t))
+            else:
+                self.recent_motion.clear()
         self._goals_xy = self._compute_goals_xy(t, goal_estimate, positions)
         self._update_phase(t, positions, estimate)
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)

@@ -8,6 +8,7 @@ Camera frame as OpenCV (x right, y down, z forward).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import overload
 
@@ -83,6 +84,18 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray: ...
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
     """Wrap to [-pi, pi)."""
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def coordinated_turn_xy(x: float, y: float, vx: float, vy: float, yaw_rate: float,
+                        dt: float) -> tuple[float, float]:
+    """Where a body at (x, y) m moving at (vx, vy) m/s is `dt` s later if its velocity turns
+    at `yaw_rate` rad/s (a differential drive moves along its heading): the coordinated turn
+    the platform estimator predicts with. Straight within 1e-9 rad of turn."""
+    w = yaw_rate
+    if abs(w * dt) < 1e-9:
+        return x + vx * dt, y + vy * dt
+    s, c = math.sin(w * dt) / w, (1.0 - math.cos(w * dt)) / w
+    return x + s * vx - c * vy, y + s * vy + c * vx
 
 
 def camera_in_body(pitch_down_rad: float, mount_m: np.ndarray) -> Pose:

@@ -25,7 +25,7 @@ from swarmhive.estimation import (
     PlatformMeasurement,
     make_estimator,
 )
-from swarmhive.geometry import camera_in_body, rot_z, wrap_angle, yaw_of
+from swarmhive.geometry import camera_in_body, coordinated_turn_xy, rot_z, wrap_angle, yaw_of
 from swarmhive.mission.formation_plan import FormationPlan
 from swarmhive.mission.health import PlatformGate, SwarmHealth
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
@@ -121,6 +121,9 @@ class GroundStation:
         self.last_estimate: PlatformEstimate | None = None
         # (N, 3) the slots' velocities at the last TRACK goals
         self._slot_velocities: np.ndarray | None = None
+        # _measured_velocities of this tick (t, value): asked by the planner, the approach's
+        # spread and the settle check.
+        self._velocities_memo: tuple[float, np.ndarray | None] | None = None
         self._last_t: float | None = None
         self._command: SwarmCommand | None = None
         # Capture time of the newest accepted detection the decoder saw (not flow-carried): a
@@ -150,6 +153,7 @@ class GroundStation:
     # --- observations ----------------------------------------------------------------------
 
     def _ingest(self, obs: Observations) -> None:
+        self._velocities_memo = None  # the history changes
         for frame in obs.mocap:
             self.mocap.add(self.health.screen(frame, ~self.cut))
         self.ingested = []
@@ -347,6 +351,15 @@ class GroundStation:
         motion capture's latency: past the newest frame the history can only hold it, which
         shortens the true baseline (a 23 ms latency read 1 m/s as 0.5). None while any drone's
         newest frame is older than mission.velocity_max_age_s, or its history is too short."""
+        if self._velocities_memo is not None and self._velocities_memo[0] == t:
+            return self._velocities_memo[1]  # asked again within the tick
+        velocities = self._velocities_from_history(t)
+        if velocities is not None:
+            velocities.flags.writeable = False  # shared by this tick's callers
+        self._velocities_memo = (t, velocities)
+        return velocities
+
+    def _velocities_from_history(self, t: float) -> np.ndarray | None:
         mission = self.config.mission
         baseline = mission.velocity_baseline_s
         ends = self.mocap.last_seen
@@ -772,10 +785,14 @@ class GroundStation:
     def _safe_landing_offset(self, centroid: np.ndarray) -> np.ndarray:
         """Where an abort lands the swarm, from where it is: mission.safe_landing_offset_m
         turned to the platform's last heading, or that offset reversed or turned by 90 degrees,
-        whichever keeps the landing spot farthest from where the robot will drive in the next
-        mission.abort_clear_horizon_s (the last estimate carried at its velocity). Judged from
-        the robot's last position alone, a swarm tracking a little ahead of a moving pad
-        turned its landing spot forward, onto the robot's path, and was run over."""
+        whichever keeps the landing spot farthest from where the robot may drive in the next
+        mission.abort_clear_horizon_s: the last estimate carried on its coordinated turn, and
+        anywhere along its heading line, forward or back, at the declared platform top speed.
+        Judged from the robot's last position alone, a swarm tracking a little ahead of a moving
+        pad turned its landing spot forward, onto the robot's path, and was run over; judged
+        from the estimate alone, a standing robot's velocity noise (7 mm/s backward) chose the
+        spot 2 m ahead of it, and it drove on into the landing swarm. A differential drive
+        cannot move sideways: beside its line is where it cannot come in a hurry."""
         offset = np.array(self.config.mission.safe_landing_offset_m, dtype=float)
         e = self.last_estimate
         if e is None:
@@ -783,8 +800,15 @@ class GroundStation:
         away = rot_z(e.yaw) @ offset
         candidates = [away, rot_z(np.pi) @ away, rot_z(np.pi / 2) @ away,
                       rot_z(-np.pi / 2) @ away]
-        horizon = np.linspace(0.0, self.config.mission.abort_clear_horizon_s, 26)
-        track = e.position[:2] + horizon[:, None] * e.velocity[:2]
+        horizon_s = self.config.mission.abort_clear_horizon_s
+        x, y = e.position[:2].tolist()
+        vx, vy = e.velocity[:2].tolist()
+        predicted = [coordinated_turn_xy(x, y, vx, vy, e.yaw_rate, dt)
+                     for dt in np.linspace(0.0, horizon_s, 26).tolist()]
+        reach = self.config.platform.max_speed_mps * horizon_s
+        line = e.position[:2] + np.outer(np.linspace(-reach, reach, 51),
+                                         [np.cos(e.yaw), np.sin(e.yaw)])
+        track = np.vstack([np.array(predicted), line])
 
         def clearance(candidate: np.ndarray) -> float:
             spot = centroid[:2] + candidate[:2]

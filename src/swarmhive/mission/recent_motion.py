@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from swarmhive.estimation import PlatformEstimate, PlatformMeasurement
+from swarmhive.geometry import coordinated_turn_xy
 
 _REFERENCE_EVERY_S = 0.1  # how often a reference estimate is kept (s)
 
@@ -40,12 +41,7 @@ class _Reference:
 
     def predict(self, t: float) -> tuple[float, float]:
         """The pad's horizontal position at `t`, carried on the coordinated turn."""
-        dt = t - self.t
-        w = self.yaw_rate
-        if abs(w * dt) < 1e-9:
-            return self.x + self.vx * dt, self.y + self.vy * dt
-        s, c = math.sin(w * dt) / w, (1.0 - math.cos(w * dt)) / w
-        return self.x + s * self.vx - c * self.vy, self.y + s * self.vy + c * self.vx
+        return coordinated_turn_xy(self.x, self.y, self.vx, self.vy, self.yaw_rate, t - self.t)
 
 
 class RecentMotion:

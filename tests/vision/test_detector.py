@@ -110,7 +110,14 @@ def test_roi_detection_gives_the_full_frame_pose(scene, detector):
 
 
 def test_decimation_and_threads_are_exposed(scene):
+    """Each decimation finds the tag, and the thread count reaches the C detector. Detection
+    runs on one thread here: AprilTag's multi-threaded clustering has a data race
+    (AprilRobotics/apriltag issue 387, unionfind), and a detect on 2 threads crashed a test
+    worker once with a segfault."""
     frame = scene.frame(2.0)
-    for decimate, threads in [(1.0, 1), (2.0, 2), (4.0, 1)]:
-        found = TagDetector(scene.camera, quad_decimate=decimate, threads=threads).detect(frame)
+    for decimate in (1.0, 2.0, 4.0):
+        found = TagDetector(scene.camera, quad_decimate=decimate).detect(frame)
         assert len(found) == 1
+    for threads in (1, 2, 4):
+        detector = TagDetector(scene.camera, threads=threads)
+        assert detector._detector.tag_detector_ptr.contents.nthreads == threads

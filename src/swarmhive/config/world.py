@@ -117,6 +117,8 @@ class LatencyModel(StrictModel):
 
 class VisionSpec(StrictModel):
     quad_decimate: PositiveFloat = 2.0
+    # AprilTag's threads. Above 1 its clustering has a data race upstream (AprilRobotics/
+    # apriltag issue 387): a detect on 2 threads crashed a test process once (a segfault).
     threads: int = Field(1, ge=1)
     roi_margin_px: int = Field(40, ge=0)
     max_predicted_frames: int = Field(5, ge=0)  # flow keeps the track this many frames

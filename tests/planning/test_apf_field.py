@@ -112,7 +112,7 @@ def test_neighbour_cut_off_for_large_swarms_equals_all_pairs(monkeypatch) -> Non
     radii = rng.choice([0.07, 0.12], n)
     goals = positions + rng.normal(0, 0.3, positions.shape)
     spec = PlannerSpec(vertical_stretch=1.5)
-    assert n > apf.DENSE_PAIR_LIMIT
+    monkeypatch.setattr(apf, "DENSE_PAIR_LIMIT", 0)  # the KD-tree's pairs
     sparse = apf_force(positions, goals, radii, spec)
     monkeypatch.setattr(apf, "DENSE_PAIR_LIMIT", 10**6)
     dense = apf_force(positions, goals, radii, spec)

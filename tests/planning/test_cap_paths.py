@@ -1,6 +1,6 @@
-"""The braking cap's shortcuts against its plain rule: the plain-arithmetic path for a few pairs
-and the watched pairs (_PairWatch) give the numbers that looking at every pair with numpy gives,
-bit for bit, squeezes and their fallback included."""
+"""The braking cap's shortcuts against its plain rule: the plain-arithmetic path for a few pairs,
+the compiled passes (planning/compiled.py) and the watched pairs (_PairWatch) give the numbers
+that looking at every pair with numpy gives, bit for bit, squeezes and their fallback included."""
 
 import numpy as np
 from hypothesis import given, settings
@@ -36,13 +36,20 @@ def cap_problems(draw, max_agents):
 
 
 def _cap(problem, small_pairs=fm.SMALL_CAP_PAIRS, skin=fm._WATCH_SKIN_MPS,
-         watch_all_up_to=fm._WATCH_EVERY_PAIR_UP_TO):
+         watch_all_up_to=fm._WATCH_EVERY_PAIR_UP_TO, numpy=False):
+    """cap_closing_speed with its shortcuts set; numpy: its numpy passes instead of the
+    compiled ones (which it takes on finite inputs above small_pairs pairs)."""
     saved = fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS, fm._WATCH_EVERY_PAIR_UP_TO
     fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS, fm._WATCH_EVERY_PAIR_UP_TO = (
         small_pairs, skin, watch_all_up_to)
     try:
         velocities, movable, pairs, grad, gap, options = problem
-        return fm.cap_closing_speed(velocities, movable, pairs, grad, gap, **options)
+        if not numpy:
+            return fm.cap_closing_speed(velocities, movable, pairs, grad, gap, **options)
+        limit = fm.braking_speed_limit(gap, options["brake_accel"], options["dt"],
+                                       options.get("response_time_s", 0.0))
+        return fm._cap_numpy(np.array(velocities, dtype=float), movable, pairs, grad, limit, 8,
+                             options.get("max_speed", np.inf), options.get("yield_weights"))
     finally:
         fm.SMALL_CAP_PAIRS, fm._WATCH_SKIN_MPS, fm._WATCH_EVERY_PAIR_UP_TO = saved
 
@@ -51,8 +58,9 @@ def _cap(problem, small_pairs=fm.SMALL_CAP_PAIRS, skin=fm._WATCH_SKIN_MPS,
 @given(cap_problems(max_agents=10))
 def test_plain_arithmetic_cap_is_the_numpy_cap(problem):
     plain = _cap(problem)
-    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0))
-    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0, skin=np.inf))
+    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0, numpy=True))
+    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0, skin=np.inf, numpy=True))
+    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0))  # compiled
 
 
 @settings(max_examples=200, deadline=None)
@@ -60,11 +68,22 @@ def test_plain_arithmetic_cap_is_the_numpy_cap(problem):
 def test_watched_pairs_give_what_every_pair_gives(problem):
     """An infinite skin watches every pair (the rule as written); a tiny one makes the watch
     look again after nearly every pass; the watch looks at any number of pairs."""
-    every_pair = _cap(problem, small_pairs=0, skin=np.inf, watch_all_up_to=0)
-    np.testing.assert_array_equal(_cap(problem, small_pairs=0), every_pair)
-    np.testing.assert_array_equal(_cap(problem, small_pairs=0, watch_all_up_to=0), every_pair)
-    np.testing.assert_array_equal(_cap(problem, small_pairs=0, skin=1e-3, watch_all_up_to=0),
-                                  every_pair)
+    every_pair = _cap(problem, small_pairs=0, skin=np.inf, watch_all_up_to=0, numpy=True)
+    for numpy in (True, False):  # the numpy passes' _PairWatch, and the compiled passes' own
+        np.testing.assert_array_equal(_cap(problem, small_pairs=0, numpy=numpy), every_pair)
+        np.testing.assert_array_equal(
+            _cap(problem, small_pairs=0, watch_all_up_to=0, numpy=numpy), every_pair)
+        np.testing.assert_array_equal(
+            _cap(problem, small_pairs=0, skin=1e-3, watch_all_up_to=0, numpy=numpy), every_pair)
+    np.testing.assert_array_equal(_cap(problem, small_pairs=0, skin=np.inf), every_pair)
+
+
+@settings(max_examples=40, deadline=None)
+@given(cap_problems(max_agents=150))
+def test_compiled_passes_are_the_numpy_passes_for_large_swarms(problem):
+    """Up to some 11 000 pairs, as a swarm of 100 flying fast gives the cap (bench_planning)."""
+    np.testing.assert_array_equal(_cap(problem, small_pairs=0),
+                                  _cap(problem, small_pairs=0, numpy=True))
 
 
 def test_the_plain_path_hands_a_squeeze_to_numpy(monkeypatch):
@@ -81,8 +100,9 @@ def test_the_plain_path_hands_a_squeeze_to_numpy(monkeypatch):
     monkeypatch.setattr(fm, "_squeeze_fallback", lambda *a: calls.append(1) or fallback(*a))
     plain = _cap(problem)
     assert calls == [1]
-    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0))
-    assert calls == [1, 1]
+    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0))  # compiled
+    np.testing.assert_array_equal(plain, _cap(problem, small_pairs=0, numpy=True))
+    assert calls == [1, 1, 1]
     np.testing.assert_array_equal(plain[[0, 2]], velocities[[0, 2]])  # fixed: untouched
     # Sliding along the lines cannot help: the cluster moves at its fixed members' mean.
     np.testing.assert_array_equal(plain[1], velocities[[0, 2]].mean(axis=0))

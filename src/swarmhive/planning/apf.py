@@ -26,7 +26,7 @@ paper's with the same stiffness at the zone's edge: without it a 1 mm drift into
 would command over 2 m/s. Safety near such a pair is the braking cap's job (ApfPlanner).
 
 Pairs: all i < j (filtered by distance) up to `DENSE_PAIR_LIMIT` agents (a plain loop up to
-`SMALL_PAIR_LIMIT`, numpy above), else a cKDTree query
+`SMALL_PAIR_LIMIT`, compiled above), else a cKDTree query
 within the cut-off; farther pairs contribute exactly nothing: O(N) for a sparse swarm.
 """
 
@@ -42,8 +42,13 @@ from scipy.spatial import cKDTree
 from swarmhive.config import PlannerSpec
 from swarmhive.planning import failure_modes as fm
 
-DENSE_PAIR_LIMIT = 50  # agents; measured cross-over of triu pairs vs a KD-tree (bench_planning)
+# Agents; up to here every pair is looked at (compiled: planning/compiled.py), above it a KD-tree
+# finds the near ones: the measured cross-over (docs/benchmarks.md, "Compiled inner loops").
+DENSE_PAIR_LIMIT = 500
 SMALL_PAIR_LIMIT = 8  # agents; up to here a plain loop over the pairs beats numpy's call costs
+# Above SMALL_PAIR_LIMIT the pairs' geometry and the field's repulsion are compiled loops
+# (planning/compiled.py) with numpy's numbers; False: numpy's (the loops' reference in tests).
+COMPILED_PAIRS = True
 # Clearances below this (m) are treated as this: bodies already touching get the largest push
 # the field can give instead of a division by zero.
 RHO_FLOOR_M = 1e-3
@@ -144,11 +149,12 @@ class PairSearch:
 
 
 def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
-    i, j = _dense_pairs(len(points))
+    """Every pair i < j within cutoff_m, in triu order, looked at one by one (compiled)."""
+    from swarmhive.planning import compiled  # numba: imported with the first larger swarm
+
     # Keep only pairs that can interact, so everything downstream is O(close pairs).
-    offset = (points.take(i, axis=0) - points.take(j, axis=0)) * scale
-    near = fm.row_dot(offset, offset) <= cutoff_m * cutoff_m
-    return i[near], j[near]
+    return compiled.near_pairs(np.ascontiguousarray(points, dtype=float),
+                               np.ascontiguousarray(scale, dtype=float), float(cutoff_m))
 
 
 def _near_pairs_loop(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
@@ -188,10 +194,18 @@ def pair_geometry(
         return PairGeometry(pairs[0], pairs[1], np.array(grads, dtype=float).reshape(-1, 3),
                             np.array(clearances, dtype=float))
     i, j = pairs
-    # ndarray.take: the same rows as positions[i], at a fraction of fancy indexing's cost.
-    offset = positions.take(i, axis=0) - positions.take(j, axis=0)
     # Unstretched, the products with the scale (x * 1.0 == x) are skipped: the same numbers.
     stretched = not bool((scale == 1.0).all())
+    if COMPILED_PAIRS and len(positions) > SMALL_PAIR_LIMIT:
+        from swarmhive.planning import compiled  # numba: imported with the first larger swarm
+
+        grad, clearance = compiled.pair_geometry(
+            np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(radii, float),
+            np.ascontiguousarray(i, np.intp), np.ascontiguousarray(j, np.intp),
+            np.ascontiguousarray(scale, float), stretched)
+        return PairGeometry(i, j, grad, clearance)
+    # ndarray.take: the same rows as positions[i], at a fraction of fancy indexing's cost.
+    offset = positions.take(i, axis=0) - positions.take(j, axis=0)
     scaled = offset * scale if stretched else offset
     distance = fm.row_norm(scaled)
     safe = np.maximum(distance, 1e-12)[:, None]
@@ -346,6 +360,9 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
         u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
         return u_att + u_rep, attraction, repulsion, geometry_all
     geometry = pair_geometry(positions, radii, pairs, scale)
+    if COMPILED_PAIRS and not with_potential and np.isfinite(positions).all():
+        return None, attraction, _repulsion_compiled(geometry, anchors, radii, spec, scale,
+                                                     yield_weights, n), geometry
     if (geometry.clearance > spec.d0_m).any():  # the braking cap's wider pairs: not the field's
         near = geometry.clearance <= spec.d0_m
         geometry_all, geometry = geometry, PairGeometry(
@@ -373,6 +390,24 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     )
     u_att = spec.xi * fm.row_dot(positions - goals, positions - goals)
     return u_att + u_rep, attraction, repulsion, geometry_all
+
+
+def _repulsion_compiled(geometry: PairGeometry, anchors, radii, spec: PlannerSpec, scale,
+                        yield_weights, n: int) -> np.ndarray:
+    """_field's repulsion (N,3), compiled (planning/compiled.py): the numpy path's numbers."""
+    from swarmhive.planning import compiled
+
+    if yield_weights is None:
+        share_i = share_j = np.zeros(len(geometry.i))
+    else:
+        share_i, share_j = fm.yield_shares(geometry.i, geometry.j, np.ones(n, bool),
+                                           yield_weights)
+    return compiled.pair_repulsion(
+        n, np.ascontiguousarray(geometry.i, np.intp), np.ascontiguousarray(geometry.j, np.intp),
+        geometry.grad, geometry.clearance, np.ascontiguousarray(anchors, dtype=float), radii,
+        np.ascontiguousarray(scale, float), float(spec.d0_m), float(spec.eta),
+        bool(spec.goal_aware_influence), RHO_FLOOR_M, share_i, share_j,
+        yield_weights is not None)
 
 
 def apf_potential(positions, goals, radii, spec: PlannerSpec) -> np.ndarray:

@@ -34,10 +34,10 @@ _SLIDE_ROUNDS = 3  # of cap_closing_speed's fallback, before it stops agents dea
 _PASS_CONTRACTION = 0.9
 _MAX_PASSES = 64
 _AXES = np.arange(3)
-# Up to this many pairs cap_closing_speed works in plain arithmetic (_cap_small): ten agents'
-# (the swarm10 scenario). On the benchmark's ticks plain arithmetic took 0.23x numpy's time at
-# 3 pairs, 0.58x at 28, 0.82x at 45 and 1.9x at 190.
-SMALL_CAP_PAIRS = 45
+# Up to this many pairs cap_closing_speed works in plain arithmetic (_cap_small), above it in
+# compiled loops (planning/compiled.py): eight agents' pairs, as the planner's own float path
+# (apf.SMALL_PAIR_LIMIT), so that the paper's swarm never imports numba.
+SMALL_CAP_PAIRS = 28
 # cap_closing_speed's _PairWatch: how far (m/s) an agent's velocity may move before the pairs
 # it watches are looked for again among all of them. The passes move the swarm's fastest agent
 # 0.1-0.2 m/s (bench_planning), so one look a call is the rule, and it keeps a few pairs per
@@ -209,7 +209,21 @@ def cap_closing_speed(
                            iterations, response_time_s, yield_weights)
         if small is not None:
             return small
+    if len(i) > SMALL_CAP_PAIRS:
+        capped = _cap_compiled(v, movable, pairs, grad, gap_m, brake_accel, dt, iterations,
+                               max_speed, response_time_s, yield_weights)
+        if capped is not None:
+            return capped
     limit = braking_speed_limit(gap_m, brake_accel, dt, response_time_s)
+    return _cap_numpy(v, movable, pairs, grad, limit, iterations, max_speed, yield_weights)
+
+
+def _cap_numpy(v: np.ndarray, movable: np.ndarray, pairs: tuple, grad: np.ndarray,
+               limit: np.ndarray, iterations: int, max_speed: float,
+               yield_weights: np.ndarray | None) -> np.ndarray:
+    """cap_closing_speed's passes and fallback in numpy, on v (N,3) in place, for inputs
+    that are not all finite (numpy's rules for those) and as the compiled passes' reference."""
+    i, j = pairs
     n = len(v)
     # The passes and the fallback below act on closing-too-fast pairs only, and a far pair
     # cannot become one without its agents' velocities moving far: they look only at the
@@ -257,6 +271,34 @@ def cap_closing_speed(
     # The passes may lengthen v a little where several pushes add up: back to max_speed.
     v *= np.minimum(1.0, max_speed / np.maximum(row_norm(v), _TINY))[:, None]
     return _squeeze_fallback(v, movable, pairs, grad, limit, changed_any, watch)
+
+
+def _cap_compiled(v: np.ndarray, movable: np.ndarray, pairs: tuple, grad: np.ndarray,
+                  gap_m: np.ndarray, brake_accel: float, dt: float, iterations: int,
+                  max_speed: float, response_time_s: float,
+                  yield_weights: np.ndarray | None) -> np.ndarray | None:
+    """cap_closing_speed compiled (planning/compiled.py): the numpy code's numbers; a squeeze
+    the passes leave goes on in numpy (_squeeze_fallback). None: an input not finite."""
+    from swarmhive.planning import compiled  # numba: imported with the first large cap
+
+    i, j = pairs
+    grad = np.ascontiguousarray(grad, dtype=float)
+    gap = np.ascontiguousarray(gap_m, dtype=float)
+    weights = (np.zeros(len(v)) if yield_weights is None
+               else np.ascontiguousarray(yield_weights, dtype=float))
+    v, changed_any, status = compiled.cap_passes(
+        v, np.ascontiguousarray(movable, dtype=bool), np.ascontiguousarray(i, dtype=np.intp),
+        np.ascontiguousarray(j, dtype=np.intp), grad, gap, float(brake_accel), float(dt),
+        float(response_time_s), weights, yield_weights is not None, iterations, _MAX_PASSES,
+        _CLOSING_TOLERANCE_MPS, _PASS_CONTRACTION, float(max_speed), _WATCH_SKIN_MPS,
+        _WATCH_MARGIN_MPS, _TINY)
+    if status == 2:
+        return None
+    if status == 0:
+        return v
+    limit = braking_speed_limit(gap, brake_accel, dt, response_time_s)
+    return _squeeze_fallback(v, movable, pairs, grad, limit, changed_any,
+                             _PairWatch(i, j, grad, limit, v, movable, yield_weights))
 
 
 def _squeeze_fallback(v: np.ndarray, movable: np.ndarray, pairs: tuple, grad: np.ndarray,

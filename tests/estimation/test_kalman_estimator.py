@@ -187,3 +187,22 @@ def test_estimates_are_reproducible_and_reset_forgets() -> None:
         assert not estimator.estimate(0.0).valid
         runs.append(fly_stream(estimator, truth, arrivals, 4.0)["horizontal"])
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_constant_velocity_matrices_are_the_block_matrices_of_the_model():
+    """F = [[I, dt I], [0, I]] and Q = q [[|dt|^3/3 I, dt^2/2 I], [dt^2/2 I, |dt| I]], byte for
+    byte as np.block assembles them (a negative dt's -0.0 entries included)."""
+    from swarmhive.estimation.kalman import _cv_matrices
+
+    rng = np.random.default_rng(5)
+    for dt in [*rng.normal(0.0, 0.1, 300), 0.0, -0.0, -0.07]:
+        for n in (1, 2, 3):
+            psd = float(rng.uniform(0.0, 4.0))
+            eye = np.eye(n)
+            adt = abs(dt)
+            want_f = np.block([[eye, dt * eye], [np.zeros_like(eye), eye]])
+            want_q = psd * np.block([[adt**3 / 3 * eye, adt**2 / 2 * eye],
+                                     [adt**2 / 2 * eye, adt * eye]])
+            got_f, got_q = _cv_matrices(float(dt), psd, n)
+            assert got_f.tobytes() == want_f.tobytes()
+            assert got_q.tobytes() == want_q.tobytes()

@@ -106,11 +106,17 @@ def _rebased(m: PlatformMeasurement, heading: float) -> np.ndarray:
 def _cv_matrices(dt: float, accel_psd: float, n_axes: int) -> tuple[np.ndarray, np.ndarray]:
     """Transition and process noise of a constant-velocity model over dt (s) on n_axes axes,
     with continuous white acceleration of spectral density accel_psd (units^2 / s^3)."""
+    # Block by block into one array: the numbers np.block gives ([[I, dt I], [0, I]] and the
+    # blocks of Q, each scaled as written), at a fraction of its cost per call.
     eye = np.eye(n_axes)
-    F = np.block([[eye, dt * eye], [np.zeros_like(eye), eye]])
+    F = np.eye(2 * n_axes)
+    F[:n_axes, n_axes:] = dt * eye
     adt = abs(dt)  # predicting backwards still adds uncertainty
-    Q = accel_psd * np.block([[adt**3 / 3 * eye, adt**2 / 2 * eye],
-                              [adt**2 / 2 * eye, adt * eye]])
+    Q = np.empty((2 * n_axes, 2 * n_axes))
+    Q[:n_axes, :n_axes] = adt**3 / 3 * eye
+    Q[:n_axes, n_axes:] = Q[n_axes:, :n_axes] = adt**2 / 2 * eye
+    Q[n_axes:, n_axes:] = adt * eye
+    Q *= accel_psd
     return F, Q
 
 

@@ -1,5 +1,7 @@
-"""Ideal point agents that follow the planner's velocity setpoint exactly: the planner's own
-limits (max velocity, max acceleration, braking cap) are the only dynamics."""
+"""Ideal point agents that fly the planner's setpoints as the onboard controller does, without
+its lag: the velocity setpoint plus the position loop's pull toward the position setpoint
+(PlannerSpec.tracking_gain_per_s, the drones' kp_pos), the velocity the braking cap limits. The
+planner's own limits (max velocity, max acceleration, braking cap) are the only dynamics."""
 
 from __future__ import annotations
 
@@ -38,7 +40,7 @@ def fly(start, goals, radii, spec: PlannerSpec, duration_s: float, dt: float = 0
     min_clearance, reached = np.inf, None
     for k in range(int(round(duration_s / dt))):
         out = planner.step(p, goals, dt, goal_velocities=goal_velocities, active=active)
-        p = p + out.velocity * dt
+        p = p + (out.velocity + spec.tracking_gain_per_s * (out.position - p)) * dt
         if goal_velocities is not None:
             goals = goals + np.asarray(goal_velocities) * dt
         trace.append(p.copy())

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -112,29 +113,47 @@ def test_compiled_field_is_the_numpy_field(swarm):
 
 
 def _fly(n, seed):
-    """A swarm of n from a lattice into a disc formation over 60 ticks; the planner's
-    setpoints and state tick by tick."""
-    from swarmhive.planning import ApfPlanner, formation_goals, pad_slots
+    """A swarm of n scattered about, each drone's goal another's start on its side; drone 0's
+    goal straight behind drone 1, landed (inactive) on its line (a local minimum: an escape, as
+    in test_failure_modes); a floor some fly below (climbs), a few drones inactive for a while,
+    measured velocities: the planner's setpoints, flags and state tick by tick, 150 ticks."""
+    from swarmhive.planning import ApfPlanner
 
     rng = np.random.default_rng(seed)
     radii = np.where(rng.random(n) < 0.2, 0.12, 0.07)
-    slots = pad_slots(n, "disc", 0.3, 100.0, radii)
-    positions = rng.uniform(-1.0, 1.0, (n, 3)) + [-1.5, 0.0, 1.0]
+    positions = rng.uniform(-2.0, 2.0, (n, 3)) * [1.0, 1.0, 0.1] + [0.0, 0.0, 1.0]
+    positions[2:, 1] += np.where(positions[2:, 1] < 0, -0.8, 0.8)  # clear of drone 0's line
+    positions[:2] = [[0.0, 0.0, 1.0], [0.5, 0.0, 1.0]]
+    order = np.arange(n)
+    for side in (positions[:, 1] < -0.5, positions[:, 1] > 0.5):  # nobody crosses its line
+        order[side] = rng.permutation(order[side])
+    goals = positions[order]
+    goals[0] = [1.2, 0.0, 1.0]
     planner = ApfPlanner(PlannerSpec(), radii, yield_weights=rng.choice([0.0, 1.0], n))
+    floor = np.where(rng.random(n) < 0.3, 1.05, 0.2)
+    floor[:2] = 0.2
+    measurement_noise = rng.normal(0.0, 0.01, (150, n, 3))
+    measurement_noise[:, :2] = 0.0  # drone 0 stalls: nothing shakes it off its line
     trace = []
-    for _ in range(60):
-        goals = formation_goals(np.array([0.0, 0.0, 1.0]), 0.3, slots, 0)
-        out = planner.step(positions, goals, 0.02, measured_velocities=planner._velocity,
-                           floor_z=0.2)
-        trace.append((out.position, out.velocity, out.acceleration, out.overridden))
-        positions = positions + out.velocity * 0.02 + rng.normal(0.0, 0.002, (n, 3))
+    for tick in range(150):
+        active = np.ones(n, bool)
+        active[1] = False
+        if 20 <= tick < 40:
+            active[-max(1, n // 5):] = False
+        out = planner.step(positions, goals, 0.02, active=active, floor_z=floor,
+                           measured_velocities=planner._velocity + measurement_noise[tick])
+        trace.append((out.position, out.velocity, out.acceleration, out.overridden,
+                      out.local_minimum, out.oscillating, planner._reversals.copy(),
+                      planner._escape_side.copy(), planner._stalled_s.copy()))
+        noise = rng.normal(0.0, 0.002, (n, 3))
+        noise[:2] = 0.0  # drone 0 stays on its line
+        positions = positions + np.where(active[:, None], out.velocity * 0.02 + noise, 0.0)
     return trace
 
 
-@settings(max_examples=6, deadline=None)
-@given(st.sampled_from([9, 30, 100]), st.integers(0, 1000))
-def test_the_planner_flies_the_same_setpoints_compiled_or_not(n, seed):
-    """ApfPlanner.step tick for tick, braking cap and yield weights included."""
+def _fly_both(n, seed):
+    """_fly compiled, then on the numpy code (the braking cap's numpy passes included): both
+    traces, asserted equal tick for tick."""
     compiled_trace = _fly(n, seed)
     saved, apf.COMPILED_PAIRS = apf.COMPILED_PAIRS, False
     saved_cap = fm._cap_compiled
@@ -145,7 +164,24 @@ def test_the_planner_flies_the_same_setpoints_compiled_or_not(n, seed):
         numpy_trace = _fly(n, seed)
     finally:
         apf.COMPILED_PAIRS, fm._cap_compiled = saved, saved_cap
-    assert any(tick[3].any() for tick in numpy_trace)  # the cap acted
     for got, want in zip(compiled_trace, numpy_trace, strict=True):
         for a, b in zip(got, want, strict=True):
             np.testing.assert_array_equal(a, b)
+    return numpy_trace
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.sampled_from([9, 30, 100]), st.integers(0, 1000))
+def test_the_planner_flies_the_same_setpoints_compiled_or_not(n, seed):
+    """ApfPlanner.step tick for tick, braking cap and yield weights included."""
+    _fly_both(n, seed)
+
+
+@pytest.mark.parametrize("n", [9, 100])
+def test_the_compared_flight_takes_every_branch(n):
+    """The flight compared above overrides (the cap, the floor), escapes a local minimum and
+    counts force reversals: the compiled steer, cap and settle each meet their branches."""
+    trace = _fly_both(n, 1)
+    assert any(tick[3].any() for tick in trace)
+    assert any(tick[4].any() for tick in trace)
+    assert any(tick[6].any() for tick in trace)

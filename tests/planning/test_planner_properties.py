@@ -31,9 +31,11 @@ def _spread_points(rng, radii, low, high, gap_m, stretch=1.0):
 
 @st.composite
 def swarms(draw, stretch=1.0):
-    n = draw(st.integers(2, 20))
-    seed = draw(st.integers(0, 2**32 - 1))
-    planar = draw(st.booleans())
+    return _swarm(draw(st.integers(2, 20)), draw(st.integers(0, 2**32 - 1)),
+                  draw(st.booleans()), stretch)
+
+
+def _swarm(n, seed, planar, stretch=1.0):
     rng = np.random.default_rng(seed)
     radii = np.where(rng.random(n) < 0.3, LEADER_RADIUS_M, FOLLOWER_RADIUS_M)
     radii[0] = LEADER_RADIUS_M
@@ -46,6 +48,10 @@ def swarms(draw, stretch=1.0):
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(swarms())
+# Two drones crossing at 0.03 m closed 0.45 mm inside it, 0.6 mm/s for 0.2 s, while the cap
+# had them opening: points that flew the velocity setpoint alone missed the position loop's
+# pull, which the cap counts (point_swarm flies it now).
+@example(_swarm(12, 12, True))
 def test_random_swarms_stay_clear_and_reach_their_goals(swarm) -> None:
     start, goals, radii = swarm
     spec = PlannerSpec()

@@ -229,6 +229,16 @@ def pair_influence(
     return np.clip(goal_clearance, 2.0 * RHO_FLOOR_M, spec.d0_m)
 
 
+def _stiffness(d0: np.ndarray, spec: PlannerSpec) -> np.ndarray:
+    """Per pair eta (P,): a shrunken zone keeps the paper's stiffness at its edge, eta scaled
+    by (d0_ij / d0)^4, which makes the field a scaled copy of the paper's, so the planner's
+    step stays as stable. Products, not a power: numpy's power runs SIMD code on some CPUs
+    (AVX-512) and libm's elsewhere, 1 ulp apart, and the float and compiled paths must give
+    the same numbers on every machine."""
+    shrink = (d0 / spec.d0_m) * (d0 / spec.d0_m)
+    return spec.eta * (shrink * shrink)
+
+
 def _pair_terms(geometry: PairGeometry, d0: np.ndarray, eta: np.ndarray):
     """Per pair: the repulsive potential (P,) and its force magnitude along drho/dp (P,)."""
     rho = np.maximum(geometry.clearance, RHO_FLOOR_M)
@@ -295,7 +305,8 @@ def _pair_field_small(positions, radii, spec, anchors, pairs, yield_weights, sca
             gx, gy, gz = (ax - bx) * sx, (ay - by) * sy, (az - bz) * sz
             goal_clearance = math.sqrt((gx * gx + gz * gz) + gy * gy) - r[a] - r[b]
             d0 = min(max(goal_clearance, 2.0 * RHO_FLOOR_M), spec.d0_m)
-        eta = spec.eta * (d0 / spec.d0_m) ** 4
+        shrink = (d0 / spec.d0_m) * (d0 / spec.d0_m)
+        eta = spec.eta * (shrink * shrink)  # _stiffness's products
         rho = max(clearance, RHO_FLOOR_M)  # _pair_terms
         excess = 1.0 / rho - 1.0 / d0 if rho <= d0 else 0.0
         potential = 0.5 * eta * (excess * excess)
@@ -370,9 +381,7 @@ def _field(positions, goals, radii, spec, anchors, pairs=None, yield_weights=Non
     else:
         geometry_all = geometry
     d0 = pair_influence(anchors, radii, geometry, spec)
-    # A shrunken zone keeps the paper's stiffness at its edge: eta scaled by (d0_ij / d0)^4
-    # makes the field a scaled copy of the paper's, so the planner's step stays as stable.
-    potential, magnitude = _pair_terms(geometry, d0, spec.eta * (d0 / spec.d0_m) ** 4)
+    potential, magnitude = _pair_terms(geometry, d0, _stiffness(d0, spec))
     per_pair = magnitude[:, None] * geometry.grad
     if yield_weights is None:
         repulsion = _scatter3(geometry.i, geometry.j, per_pair, n)
@@ -571,8 +580,16 @@ class ApfPlanner:
                     else np.asarray(measured_velocities, dtype=float).reshape(n, 3))
         small = _SmallSwarm.of(n, positions, anchors, feed_forward, measured, floor,
                                attraction, repulsion, self)
+        compiled_swarm = (small is None and COMPILED_PAIRS and n > SMALL_PAIR_LIMIT
+                          and _all_finite(positions, anchors, feed_forward, attraction, repulsion,
+                                          self._model, self._velocity, self._previous_force,
+                                          measured, floor))
         if small is not None:
             velocity, pull, climbed, local_minimum = small.steer(self, active, dt)
+        elif compiled_swarm:
+            velocity, pull, climbed, local_minimum = self._steer_compiled(
+                positions, anchors, feed_forward, active, dt, floor, measured, attraction,
+                repulsion)
         else:
             velocity, pull, climbed, local_minimum = self._steer(
                 positions, anchors, feed_forward, active, dt, floor, measured,
@@ -594,6 +611,9 @@ class ApfPlanner:
         if small is not None:
             velocity, acceleration, overridden = small.settle(self, aimed, uncapped, pull,
                                                               climbed, active, dt)
+        elif compiled_swarm and np.isfinite(aimed).all():
+            velocity, acceleration, overridden = self._settle_compiled(
+                positions, aimed, uncapped, pull, climbed, active, dt, floor)
         else:
             velocity, acceleration, overridden = self._settle(
                 positions, aimed, uncapped, pull, climbed, active, dt, floor)
@@ -612,7 +632,9 @@ class ApfPlanner:
         spec, n = self.spec, len(self.radii)
         force = attraction + repulsion
         local_minimum = self._update_escape(positions, anchors, feed_forward, active, dt)
-        if spec.escape_gain > 0:
+        # No agent escaping adds only zeros, and attraction + repulsion is never -0.0 (the
+        # repulsion's sums start at +0.0): skipping them leaves the force bit for bit.
+        if spec.escape_gain > 0 and local_minimum.any():
             push = spec.escape_gain * fm.row_norm(attraction)[:, None]
             side = (local_minimum * self._escape_side)[:, None]
             force += side * push * fm.escape_direction(attraction)
@@ -640,6 +662,50 @@ class ApfPlanner:
         pull = np.where(active[:, None],
                         spec.tracking_gain_per_s * (self._model + velocity * dt - positions), 0.0)
         return velocity, pull, climbed, local_minimum
+
+    def _steer_compiled(self, positions, anchors, feed_forward, active, dt, floor, measured,
+                        attraction, repulsion):
+        """_steer compiled (planning/compiled.py), on finite inputs: its numbers."""
+        from swarmhive.planning import compiled
+
+        spec = self.spec
+        state = [np.array(a, dtype=float) for a in (self._stalled_s, self._escape_left_s,
+                                                     self._escape_side)]
+        flags = [np.array(a, dtype=bool) for a in (self._escaped_before, self._oscillating)]
+        reversals, previous = np.array(self._reversals, dtype=float), self._previous_force.copy()
+        settings = (spec.local_min_speed_mps, spec.local_min_goal_distance_m,
+                    spec.local_min_time_s, spec.escape_hold_s, spec.escape_gain, fm._TINY,
+                    spec.local_min_speed_mps / spec.velocity_gain,
+                    float(np.exp(-dt / spec.oscillation_window_s)), spec.oscillation_flips,
+                    spec.oscillation_damping, spec.velocity_gain, spec.max_velocity_mps,
+                    spec.max_accel_mps2 * dt, FLOOR_CLIMB_GAIN, FLOOR_CLIMB_MPS,
+                    spec.tracking_gain_per_s)
+        none = np.zeros((0, 3))
+        out = compiled.steer(
+            positions, self._velocity, feed_forward, attraction, repulsion,
+            np.ascontiguousarray(anchors, dtype=float), self._model, previous,
+            none if measured is None else np.ascontiguousarray(measured),
+            measured is not None, np.zeros(0) if floor is None else np.ascontiguousarray(floor),
+            floor is not None, np.ascontiguousarray(active, dtype=bool), state[0], state[1],
+            state[2], flags[0], reversals, flags[1], float(dt), settings)
+        self._stalled_s, self._escape_left_s, self._escape_side = state
+        self._escaped_before, self._oscillating = flags
+        self._reversals, self._previous_force = reversals, previous
+        return out
+
+    def _settle_compiled(self, positions, aimed, uncapped, pull, climbed, active, dt, floor):
+        """_settle compiled (planning/compiled.py), on finite inputs: its numbers."""
+        from swarmhive.planning import compiled
+
+        assert self._model is not None  # set by step before
+        spec = self.spec
+        velocity, acceleration, self._model, overridden = compiled.settle(
+            positions, self._velocity, self._model, aimed, uncapped, pull, climbed,
+            np.ascontiguousarray(active, dtype=bool),
+            np.zeros(0) if floor is None else np.ascontiguousarray(floor, dtype=float),
+            floor is not None, float(dt), spec.max_velocity_mps, spec.max_lead_m)
+        self._velocity = velocity
+        return velocity, acceleration, overridden
 
     def _settle(self, positions, aimed, uncapped, pull, climbed, active, dt, floor):
         """After the braking cap: the setpoints' velocity (N,3), acceleration (N,3) and the
@@ -713,6 +779,11 @@ class ApfPlanner:
                              spec.oscillation_flips)
         self._oscillating = active & (self._reversals >= threshold)
         return self._oscillating
+
+
+def _all_finite(*arrays) -> bool:
+    """Every value of the arrays given (None: none) finite."""
+    return all(a is None or bool(np.isfinite(a).all()) for a in arrays)
 
 
 def _row_norm(x: list[float]) -> float:

@@ -228,9 +228,9 @@ def pair_geometry(positions, radii, i, j, scale, stretched):
 def pair_repulsion(n, i, j, grad, clearance, anchors, radii, scale, d0_m, eta, goal_aware,
                    rho_floor, share_i, share_j, shared):
     """(N,3) repulsion of the pairs (i, j) whose clearance is at most d0_m: apf._field's
-    numbers (pair_influence, _pair_terms and the scatters, in their order; (d0_ij / d0)^4 by
-    pow, as numpy's power computes it). shared: each pair's push split by share_i, share_j
-    and doubled (yield weights), else given whole to both."""
+    numbers (pair_influence, _stiffness, _pair_terms and the scatters, in their order).
+    shared: each pair's push split by share_i, share_j and doubled (yield weights), else
+    given whole to both."""
     on_i = np.zeros((n, 3))
     on_j = np.zeros((n, 3))
     for p in range(i.shape[0]):
@@ -244,7 +244,8 @@ def pair_repulsion(n, i, j, grad, clearance, anchors, radii, scale, d0_m, eta, g
             gz = (anchors[a, 2] - anchors[b, 2]) * scale[2]
             goal_clearance = (np.sqrt((gx * gx + gz * gz) + gy * gy) - radii[a]) - radii[b]
             d0 = min(max(goal_clearance, 2.0 * rho_floor), d0_m)
-            pair_eta = eta * (d0 / d0_m) ** 4.0
+            shrink = (d0 / d0_m) * (d0 / d0_m)
+            pair_eta = eta * (shrink * shrink)  # apf._stiffness
         rho = max(clearance[p], rho_floor)
         excess = 1.0 / rho - 1.0 / d0 if rho <= d0 else 0.0
         magnitude = pair_eta * excess / (rho * rho)
@@ -260,3 +261,139 @@ def pair_repulsion(n, i, j, grad, clearance, anchors, radii, scale, d0_m, eta, g
     if shared:
         repulsion = 2.0 * repulsion
     return repulsion
+
+
+@_jit
+def _norm3(x, y, z):
+    return np.sqrt((x * x + z * z) + y * y)  # row_norm's order
+
+
+@_jit
+def _clip_factor(x, y, z, limit):
+    return min(1.0, limit / max(_norm3(x, y, z), 1e-12))  # apf._clip_norm's factor
+
+
+@_jit
+def steer(p, v, ff, att, rep, anchor, model, previous, measured, has_measured, floor,
+          has_floor, active, stalled_s, left_s, sides, before, reversals, oscillating, dt,
+          settings):
+    """ApfPlanner._steer drone by drone, as apf._SmallSwarm.steer does it in floats: the same
+    operations in the same order, so numpy's numbers. The escape and oscillation state
+    (stalled_s ... oscillating, (N,)) and `previous` (N,3) are updated in place. settings:
+    (local_min_speed, local_min_goal_distance, local_min_time, escape_hold, escape_gain, tiny,
+    strong, decay, flips, damping, velocity_gain, max_speed, accel_step, floor_climb_gain,
+    floor_climb_max, tracking_gain). Returns (velocity, pull (N,3), climbed, local_minimum)."""
+    (min_speed, min_distance, min_time, hold, escape_gain, tiny, strong, decay, flips,
+     damping, velocity_gain, max_speed, accel_step, climb_gain, climb_max, tracking) = settings
+    n = p.shape[0]
+    velocity = np.empty((n, 3))
+    pull = np.zeros((n, 3))
+    climbed = np.zeros(n, dtype=np.bool_)
+    local_minimum = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        px, py, pz = p[i, 0], p[i, 1], p[i, 2]
+        vx, vy, vz = v[i, 0], v[i, 1], v[i, 2]
+        fx, fy, fz = ff[i, 0], ff[i, 1], ff[i, 2]
+        ax, ay, az = att[i, 0], att[i, 1], att[i, 2]
+        force_x, force_y, force_z = ax + rep[i, 0], ay + rep[i, 1], az + rep[i, 2]
+        # _update_escape
+        slow = _norm3(vx - fx, vy - fy, vz - fz) < min_speed
+        away = _norm3(px - anchor[i, 0], py - anchor[i, 1], pz - anchor[i, 2]) > min_distance
+        stalled = active[i] and slow and away and left_s[i] <= 0
+        stalled_s[i] = stalled_s[i] + dt if stalled else 0.0
+        trigger = stalled_s[i] >= min_time
+        left_s[i] = hold if trigger else max(left_s[i] - dt, 0.0)
+        if trigger:
+            stalled_s[i] = 0.0
+        if not away:
+            sides[i] = 1.0
+        elif trigger and before[i]:
+            sides[i] = -sides[i]
+        before[i] = (before[i] or trigger) and away
+        escaping = active[i] and left_s[i] > 0
+        local_minimum[i] = escaping
+        if escape_gain > 0 and escaping:  # not escaping adds zeros (see _steer)
+            push = escape_gain * _norm3(ax, ay, az)
+            side = 1.0 * sides[i]
+            tx, ty = -ay, ax  # fm.escape_direction: z x a, its z zero
+            norm = np.sqrt((tx * tx + 0.0 * 0.0) + ty * ty)
+            if norm > tiny:
+                safe = max(norm, tiny)
+                ux, uy, uz = tx / safe, ty / safe, 0.0 / safe
+            else:
+                ux, uy, uz = 1.0, 0.0, 0.0
+            force_x = force_x + side * push * ux
+            force_y = force_y + side * push * uy
+            force_z = force_z + side * push * uz
+        # _update_oscillation
+        significant = _norm3(force_x, force_y, force_z) > strong
+        qx, qy, qz = previous[i, 0], previous[i, 1], previous[i, 2]
+        dot = (force_x * qx + force_z * qz) + force_y * qy
+        counted = reversals[i] * decay + (1.0 if dot < 0.0 else 0.0)
+        reversals[i] = counted if active[i] and significant else reversals[i] * decay
+        if significant:
+            previous[i, 0], previous[i, 1], previous[i, 2] = force_x, force_y, force_z
+        threshold = 0.5 * flips if oscillating[i] else flips
+        oscillating[i] = active[i] and reversals[i] >= threshold
+        gain = velocity_gain * (damping if oscillating[i] else 1.0)
+        dx, dy, dz = fx + gain * force_x, fy + gain * force_y, fz + gain * force_z
+        factor = _clip_factor(dx, dy, dz, max_speed)
+        dx, dy, dz = dx * factor, dy * factor, dz * factor
+        cx, cy, cz = dx - vx, dy - vy, dz - vz
+        factor = _clip_factor(cx, cy, cz, accel_step)
+        wx, wy, wz = vx + cx * factor, vy + cy * factor, vz + cz * factor
+        if has_floor:
+            climb = min(climb_gain * (floor[i] - pz), climb_max)
+            if active[i] and climb > 0 and climb > wz:
+                wz = climb
+                climbed[i] = True
+        if active[i]:
+            pull[i, 0] = tracking * ((model[i, 0] + wx * dt) - px)
+            pull[i, 1] = tracking * ((model[i, 1] + wy * dt) - py)
+            pull[i, 2] = tracking * ((model[i, 2] + wz * dt) - pz)
+        elif has_measured:
+            wx, wy, wz = measured[i, 0], measured[i, 1], measured[i, 2]
+        else:
+            wx, wy, wz = 0.0, 0.0, 0.0
+        velocity[i, 0], velocity[i, 1], velocity[i, 2] = wx, wy, wz
+    return velocity, pull, climbed, local_minimum
+
+
+@_jit
+def settle(p, v, model, aimed, uncapped, pull, climbed, active, floor, has_floor, dt,
+           max_speed, max_lead):
+    """ApfPlanner._settle drone by drone, as apf._SmallSwarm.settle does it in floats.
+    Returns (velocity, acceleration, the new modelled points (N,3), overridden (N,))."""
+    n = p.shape[0]
+    velocity = np.zeros((n, 3))
+    acceleration = np.zeros((n, 3))
+    new_model = model.copy()
+    overridden = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        changed = (aimed[i, 0] != uncapped[i, 0] or aimed[i, 1] != uncapped[i, 1]
+                   or aimed[i, 2] != uncapped[i, 2])
+        flagged = active[i] and (climbed[i] or changed)
+        wx, wy, wz = 0.0, 0.0, 0.0
+        if active[i]:
+            lx = aimed[i, 0] - pull[i, 0]
+            ly = aimed[i, 1] - pull[i, 1]
+            lz = aimed[i, 2] - pull[i, 2]
+            factor = _clip_factor(lx, ly, lz, max_speed)
+            wx, wy, wz = lx * factor, ly * factor, lz * factor
+        if has_floor and model[i, 2] + wz * dt < floor[i] and wz < 0:
+            wz = 0.0
+            flagged = flagged or active[i]
+        overridden[i] = flagged
+        velocity[i, 0], velocity[i, 1], velocity[i, 2] = wx, wy, wz
+        if active[i]:
+            acceleration[i, 0] = (wx - v[i, 0]) / dt
+            acceleration[i, 1] = (wy - v[i, 1]) / dt
+            acceleration[i, 2] = (wz - v[i, 2]) / dt
+            ex = (model[i, 0] + wx * dt) - p[i, 0]
+            ey = (model[i, 1] + wy * dt) - p[i, 1]
+            ez = (model[i, 2] + wz * dt) - p[i, 2]
+            factor = _clip_factor(ex, ey, ez, max_lead)
+            new_model[i, 0] = p[i, 0] + ex * factor
+            new_model[i, 1] = p[i, 1] + ey * factor
+            new_model[i, 2] = p[i, 2] + ez * factor
+    return velocity, acceleration, new_model, overridden

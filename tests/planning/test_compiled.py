@@ -71,6 +71,46 @@ print("numba" in sys.modules)
     assert result.stdout.strip() == "False"
 
 
+def test_a_planner_compiles_every_loop_before_its_first_tick():
+    """ApfPlanner's construction compiles (or loads) every loop the swarm flies through
+    (apf.warm_up): a flight afterwards, fed read-only, strided and Fortran-ordered arrays with
+    and without measured velocities, a floor and inactive drones, compiles nothing more. In
+    a fresh process, where nothing was compiled before."""
+    code = """
+import numpy as np
+from swarmhive.config import PlannerSpec
+from swarmhive.planning import ApfPlanner, compiled
+from numba.core.registry import CPUDispatcher
+
+def signatures():
+    return {name: len(f.signatures) for name, f in vars(compiled).items()
+            if isinstance(f, CPUDispatcher)}
+
+n = 40
+radii = np.full(n, 0.07)
+planner = ApfPlanner(PlannerSpec(), radii, yield_weights=np.linspace(0.0, 1.0, n))
+before = signatures()
+rng = np.random.default_rng(3)
+positions = np.asfortranarray(rng.uniform(0.0, 1.0, (n, 3)) + [0.0, 0.0, 1.0])
+goals = np.repeat(positions[::-1], 2, axis=0)[::2]  # a strided view
+goals.setflags(write=False)
+for tick in range(40):
+    active = np.broadcast_to(np.array(tick % 7 != 3), (n,))  # read-only, stride 0
+    measured = None if tick % 2 else np.asfortranarray(planner._velocity)
+    floor = [None, 0.2, np.full(n, 1.1)][tick % 3]
+    out = planner.step(positions, goals, 0.02, active=active, floor_z=floor,
+                       measured_velocities=measured)
+    positions = np.asfortranarray(positions + out.velocity * 0.02)
+after = signatures()
+assert all(before[name] > 0 for name in ("steer", "settle", "cap_passes", "near_pairs",
+                                          "pair_geometry", "pair_repulsion")), before
+print(after == before, before, after)
+"""
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.startswith("True"), result.stdout
+
+
 @st.composite
 def crowded_swarms(draw):
     """More agents than the plain-arithmetic path takes, crowded so that many pairs are inside

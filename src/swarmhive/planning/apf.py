@@ -506,6 +506,7 @@ class ApfPlanner:
         self._field_cutoff = max(spec.d0_m, spec.safety_clearance_m) + self._widest_pair_m
         self._brake = spec.braking_accel_fraction * spec.max_accel_mps2
         self.reset()
+        warm_up(spec, self.radii, self.yield_weights)
 
     def reset(self) -> None:
         n = len(self.radii)
@@ -543,15 +544,15 @@ class ApfPlanner:
         response_time_s whatever is commanded: that distance comes off the pair's gap."""
         spec, radii = self.spec, self.radii
         n = len(radii)
-        positions = np.asarray(positions, dtype=float).reshape(n, 3)
-        goals = np.asarray(goals, dtype=float).reshape(n, 3)
+        positions = _owned(positions, float, (n, 3))
+        goals = _owned(goals, float, (n, 3))
         if not dt > 0:
             raise ValueError(f"dt must be positive, got {dt}")
         feed_forward = (
             np.zeros((n, 3)) if goal_velocities is None
-            else np.asarray(goal_velocities, dtype=float).reshape(n, 3)
+            else _owned(goal_velocities, float, (n, 3))
         )
-        active = np.ones(n, bool) if active is None else np.asarray(active, bool).reshape(n)
+        active = np.ones(n, bool) if active is None else _owned(active, bool, (n,))
         if self._model is None:
             self._model = positions.copy()
         woken = active & ~self._was_active
@@ -575,9 +576,9 @@ class ApfPlanner:
             positions, anchors, radii, spec, anchors, pairs, self.yield_weights,
             None if small_pairs is None else small_pairs[1:], with_potential=False)
         floor = (None if floor_z is None else np.full(n, floor_z) if isinstance(floor_z, float)
-                 else np.broadcast_to(np.asarray(floor_z, float), (n,)))
+                 else _owned(np.broadcast_to(np.asarray(floor_z, float), (n,)), float, (n,)))
         measured = (None if measured_velocities is None
-                    else np.asarray(measured_velocities, dtype=float).reshape(n, 3))
+                    else _owned(measured_velocities, float, (n, 3)))
         small = _SmallSwarm.of(n, positions, anchors, feed_forward, measured, floor,
                                attraction, repulsion, self)
         compiled_swarm = (small is None and COMPILED_PAIRS and n > SMALL_PAIR_LIMIT
@@ -673,13 +674,14 @@ class ApfPlanner:
                                                      self._escape_side)]
         flags = [np.array(a, dtype=bool) for a in (self._escaped_before, self._oscillating)]
         reversals, previous = np.array(self._reversals, dtype=float), self._previous_force.copy()
-        settings = (spec.local_min_speed_mps, spec.local_min_goal_distance_m,
+        settings = tuple(float(x) for x in (  # one tuple type: floats, whatever the spec
+                    spec.local_min_speed_mps, spec.local_min_goal_distance_m,
                     spec.local_min_time_s, spec.escape_hold_s, spec.escape_gain, fm._TINY,
                     spec.local_min_speed_mps / spec.velocity_gain,
                     float(np.exp(-dt / spec.oscillation_window_s)), spec.oscillation_flips,
                     spec.oscillation_damping, spec.velocity_gain, spec.max_velocity_mps,
                     spec.max_accel_mps2 * dt, FLOOR_CLIMB_GAIN, FLOOR_CLIMB_MPS,
-                    spec.tracking_gain_per_s)
+                    spec.tracking_gain_per_s))
         none = np.zeros((0, 3))
         out = compiled.steer(
             positions, self._velocity, feed_forward, attraction, repulsion,
@@ -779,6 +781,43 @@ class ApfPlanner:
                              spec.oscillation_flips)
         self._oscillating = active & (self._reversals >= threshold)
         return self._oscillating
+
+
+def _owned(values, dtype, shape: tuple) -> np.ndarray:
+    """values as a C-contiguous, writable array of `shape`: the one array type the compiled
+    loops are compiled for (numba compiles anew, mid-flight, for another layout or a read-only
+    array; warm_up compiled them at construction). A copy only when values are not already."""
+    array = np.asarray(values, dtype=dtype).reshape(shape)
+    if array.flags.c_contiguous and array.flags.writeable:
+        return array
+    return np.array(array, dtype=dtype, order="C")
+
+
+def warm_up(spec: PlannerSpec, radii: np.ndarray, yield_weights: np.ndarray | None) -> None:
+    """Compile (or load from numba's cache) every loop a swarm of len(radii) flies through, by
+    a few ticks of a throwaway planner over a packed swarm: the field, the braking cap's passes
+    and the steer and settle, with and without measured velocities and a floor. A first
+    compilation takes 10-20 s and a load from the cache 0.2 s, which a ground station must not
+    spend in its first tick in flight. Once per process and swarm size class."""
+    n = len(radii)
+    if not COMPILED_PAIRS or n <= SMALL_PAIR_LIMIT or (n > DENSE_PAIR_LIMIT) in _WARMED:
+        return
+    _WARMED.add(n > DENSE_PAIR_LIMIT)
+    rng = np.random.default_rng(0)
+    side = 0.3 * np.cbrt(n)  # every drone within a few tenths of a metre of its neighbours
+    positions = rng.uniform(0.0, side, (n, 3)) + [0.0, 0.0, 1.0]
+    goals = positions[::-1].copy()
+    planner = ApfPlanner(spec, radii, yield_weights)
+    for tick in range(3):
+        measured = planner._velocity.copy() if tick else None
+        out = planner.step(positions, goals, 0.02, floor_z=None if tick == 1 else 0.2,
+                           measured_velocities=measured)
+        positions = positions + out.velocity * 0.02
+
+
+# Which swarm size classes warm_up has run in this process: the dense pair search (False) or
+# the KD-tree's (True).
+_WARMED: set[bool] = set()
 
 
 def _all_finite(*arrays) -> bool:

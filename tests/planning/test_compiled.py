@@ -71,7 +71,8 @@ print("numba" in sys.modules)
     assert result.stdout.strip() == "False"
 
 
-def test_a_planner_compiles_every_loop_before_its_first_tick():
+@pytest.mark.parametrize("n", [apf.SMALL_PAIR_LIMIT + 1, 40])
+def test_a_planner_compiles_every_loop_before_its_first_tick(n):
     """ApfPlanner's construction compiles (or loads) every loop the swarm flies through
     (apf.warm_up): a flight afterwards, fed read-only, strided and Fortran-ordered arrays with
     and without measured velocities, a floor and inactive drones, compiles nothing more. In
@@ -86,7 +87,7 @@ def signatures():
     return {name: len(f.signatures) for name, f in vars(compiled).items()
             if isinstance(f, CPUDispatcher)}
 
-n = 40
+n = {n}
 radii = np.full(n, 0.07)
 planner = ApfPlanner(PlannerSpec(), radii, yield_weights=np.linspace(0.0, 1.0, n))
 before = signatures()
@@ -106,8 +107,8 @@ assert all(before[name] > 0 for name in ("steer", "settle", "cap_passes", "near_
                                           "pair_geometry", "pair_repulsion")), before
 print(after == before, before, after)
 """
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True)
+    result = subprocess.run([sys.executable, "-c", code.replace("{n}", str(n))],
+                            capture_output=True, text=True, check=True)
     assert result.stdout.startswith("True"), result.stdout
 
 

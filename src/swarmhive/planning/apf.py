@@ -44,7 +44,7 @@ from swarmhive.planning import failure_modes as fm
 
 # Agents; up to here every pair is looked at (compiled: planning/compiled.py), above it a KD-tree
 # finds the near ones: the measured cross-over (docs/benchmarks.md, "Compiled inner loops").
-DENSE_PAIR_LIMIT = 500
+DENSE_PAIR_LIMIT = 700
 SMALL_PAIR_LIMIT = 8  # agents; up to here a plain loop over the pairs beats numpy's call costs
 # Above SMALL_PAIR_LIMIT the pairs' geometry and the field's repulsion are compiled loops
 # (planning/compiled.py) with numpy's numbers; False: numpy's (the loops' reference in tests).
@@ -807,9 +807,13 @@ def warm_up(spec: PlannerSpec, radii: np.ndarray, yield_weights: np.ndarray | No
     side = 0.3 * np.cbrt(n)  # every drone within a few tenths of a metre of its neighbours
     positions = rng.uniform(0.0, side, (n, 3)) + [0.0, 0.0, 1.0]
     goals = positions[::-1].copy()
+    # Measured at 1 m/s, half one way, half the other: the braking cap sees every pair (its
+    # compiled passes run only above SMALL_CAP_PAIRS pairs), and some close.
+    closing = np.zeros((n, 3))
+    closing[:, 0] = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
     planner = ApfPlanner(spec, radii, yield_weights)
     for tick in range(3):
-        measured = planner._velocity.copy() if tick else None
+        measured = closing if tick else None
         out = planner.step(positions, goals, 0.02, floor_z=None if tick == 1 else 0.2,
                            measured_velocities=measured)
         positions = positions + out.velocity * 0.02

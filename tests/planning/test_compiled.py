@@ -112,6 +112,25 @@ print(after == before, before, after)
     assert result.stdout.startswith("True"), result.stdout
 
 
+def test_the_compiled_loops_run_where_numba_can_write_no_cache():
+    """A read-only install with no writable home: numba finds no cache folder, and the swarm
+    still flies, compiled in the process (in a fresh one, the locators taken away)."""
+    code = """
+import numba.core.caching
+numba.core.caching.CacheImpl._locator_classes = []
+import numpy as np
+from swarmhive.config import PlannerSpec
+from swarmhive.planning import ApfPlanner
+n = 9
+planner = ApfPlanner(PlannerSpec(), np.full(n, 0.07))
+positions = np.random.default_rng(0).uniform(0.0, 1.0, (n, 3))
+out = planner.step(positions, positions[::-1], 0.02)
+print(np.isfinite(out.velocity).all())
+"""
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout.strip() == "True", result.stderr[-2000:]
+
+
 @st.composite
 def crowded_swarms(draw):
     """More agents than the plain-arithmetic path takes, crowded so that many pairs are inside

@@ -18,8 +18,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-# IEEE arithmetic only (no fast-math: it would reorder sums); compiled once, cached on disk.
-_jit = numba.njit(cache=True, nogil=True)
+
+def _jit(function):
+    """numba.njit: IEEE arithmetic only (no fast-math: it would reorder sums), compiled once
+    and cached on disk; where numba finds no folder it can write its cache to (a read-only
+    install and no writable home), compiled in each process instead of failing the import."""
+    try:
+        return numba.njit(cache=True, nogil=True)(function)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return numba.njit(nogil=True)(function)
 
 
 @_jit

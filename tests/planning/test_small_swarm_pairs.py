@@ -161,7 +161,7 @@ def test_small_field_is_the_numpy_field_over_many_close_pairs():
     for _ in range(2000):
         start = rng.uniform(-0.12, 0.12, (8, 3))
         goals = start + rng.normal(0.0, 0.2, (8, 3))
-        pairs = apf._dense_pairs(8)
+        pairs = np.triu_indices(8, k=1)  # every pair
         small = apf._field(start, goals, radii, spec, goals, pairs)
         apf.SMALL_PAIR_LIMIT = 0
         try:
@@ -264,7 +264,7 @@ def test_small_goal_conflicts_are_resolved_as_numpy_resolves_them(n, seed, stret
     radii = np.where(rng.random(n) < 0.3, 0.12, 0.07)
     movable = rng.random(n) < 0.8
     scale = metric_scale(stretch)
-    pairs = apf._dense_pairs(n)
+    pairs = np.triu_indices(n, k=1)  # every pair
     small = fm.resolve_unreachable(anchors, radii, movable, 0.1, scale, pairs)
     saved = fm.SMALL_CAP_PAIRS
     fm.SMALL_CAP_PAIRS = 0

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -66,12 +65,6 @@ class PairGeometry:
     j: np.ndarray
     grad: np.ndarray
     clearance: np.ndarray
-
-
-@lru_cache(maxsize=8)
-def _dense_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
-    i, j = np.triu_indices(n, k=1)
-    return i.astype(np.intp), j.astype(np.intp)
 
 
 def candidate_pairs(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:

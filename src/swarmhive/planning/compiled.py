@@ -1,4 +1,5 @@
-"""The planner's inner loops over pairs compiled with numba, for swarms of more than a few.
+"""The planner's inner loops, over pairs and over drones, compiled with numba for swarms of
+more than 8.
 
 numpy pays a fixed cost of about a microsecond per call, and `cap_closing_speed` makes some
 thirty calls a pass for up to 64 passes: at N = 100 that overhead, not the arithmetic, was 58 %
@@ -6,11 +7,14 @@ of the planner's tick. Compiled, a pass is one loop over the pairs. The loops do
 passes' operations on the same numbers in the same order (each row dot summed (x0 y0 + x2 y2)
 + x1 y1 as `row_dot` sums it; each agent's pushes summed from 0 in pair order as bincount sums
 them, the i-role pushes apart from the j-role ones; IEEE arithmetic, no fast-math), so they give
-the same velocities: tests/planning/test_cap_paths.py compares the two bit for bit.
+the same velocities: tests/planning/test_cap_paths.py and test_compiled.py compare them bit
+for bit. So do the pair search, the pairs' geometry, the field's repulsion and the per-drone
+steer and settle.
 
-failure_modes imports this module (and numba) on its first large cap, not with the package: a
-trial of the paper's three drones never takes this path and never pays for the import or the
-compilation (cached on disk by the first process that compiles it).
+The planner imports this module (and numba) when it is built for more than 8 agents
+(apf.warm_up, which compiles every loop then, or loads it from numba's disk cache), not with
+the package: a trial of the paper's three drones never takes this path and never pays for the
+import or the compilation.
 """
 
 from __future__ import annotations

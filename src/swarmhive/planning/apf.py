@@ -143,7 +143,7 @@ class PairSearch:
 
 def _near_pairs_dense(points: np.ndarray, cutoff_m: float, scale: np.ndarray) -> tuple:
     """Every pair i < j within cutoff_m, in triu order, looked at one by one (compiled)."""
-    from swarmhive.planning import compiled  # numba: imported with the first larger swarm
+    from swarmhive.planning import compiled  # numba: imported by the planner for N > 8
 
     # Keep only pairs that can interact, so everything downstream is O(close pairs).
     return compiled.near_pairs(np.ascontiguousarray(points, dtype=float),
@@ -190,7 +190,7 @@ def pair_geometry(
     # Unstretched, the products with the scale (x * 1.0 == x) are skipped: the same numbers.
     stretched = not bool((scale == 1.0).all())
     if COMPILED_PAIRS and len(positions) > SMALL_PAIR_LIMIT:
-        from swarmhive.planning import compiled  # numba: imported with the first larger swarm
+        from swarmhive.planning import compiled  # numba: imported by the planner for N > 8
 
         grad, clearance = compiled.pair_geometry(
             np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(radii, float),

@@ -279,7 +279,7 @@ def _cap_compiled(v: np.ndarray, movable: np.ndarray, pairs: tuple, grad: np.nda
                   yield_weights: np.ndarray | None) -> np.ndarray | None:
     """cap_closing_speed compiled (planning/compiled.py): the numpy code's numbers; a squeeze
     the passes leave goes on in numpy (_squeeze_fallback). None: an input not finite."""
-    from swarmhive.planning import compiled  # numba: imported with the first large cap
+    from swarmhive.planning import compiled  # numba: imported by the planner for N > 8
 
     i, j = pairs
     grad = np.ascontiguousarray(grad, dtype=float)

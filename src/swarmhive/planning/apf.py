@@ -669,7 +669,7 @@ class ApfPlanner:
         reversals, previous = np.array(self._reversals, dtype=float), self._previous_force.copy()
         settings = tuple(float(x) for x in (  # one tuple type: floats, whatever the spec
                     spec.local_min_speed_mps, spec.local_min_goal_distance_m,
-                    spec.local_min_time_s, spec.escape_hold_s, spec.escape_gain, fm._TINY,
+                    spec.local_min_time_s, spec.escape_hold_s, spec.escape_gain,
                     spec.local_min_speed_mps / spec.velocity_gain,
                     float(np.exp(-dt / spec.oscillation_window_s)), spec.oscillation_flips,
                     spec.oscillation_damping, spec.velocity_gain, spec.max_velocity_mps,
@@ -909,19 +909,9 @@ class _SmallSwarm:
             before[i] = (before[i] or trigger) and away
             escaping = act[i] and left_s[i] > 0
             local_minimum.append(escaping)
-            if escape_gain > 0:
-                push = escape_gain * _norm3(ax, ay, az)
-                side = float(escaping) * sides[i]
-                tx, ty = -ay, ax  # fm.escape_direction: z x a, its z zero
-                norm = math.sqrt((tx * tx + 0.0 * 0.0) + ty * ty)
-                if norm > fm._TINY:
-                    safe = max(norm, fm._TINY)
-                    ux, uy, uz = tx / safe, ty / safe, 0.0 / safe
-                else:
-                    ux, uy, uz = 1.0, 0.0, 0.0
-                force_x = force_x + side * push * ux
-                force_y = force_y + side * push * uy
-                force_z = force_z + side * push * uz
+            if escape_gain > 0 and escaping:  # not escaping adds zeros (see _steer)
+                ex, ey, ez = fm.escape_push_floats(ax, ay, az, 1.0 * sides[i], escape_gain)
+                force_x, force_y, force_z = force_x + ex, force_y + ey, force_z + ez
             # _update_oscillation
             significant = _norm3(force_x, force_y, force_z) > strong
             qx, qy, qz = previous[i]

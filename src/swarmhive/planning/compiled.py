@@ -22,6 +22,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from swarmhive.planning import failure_modes as fm
+
 
 def _jit(function):
     """numba.njit: IEEE arithmetic only (no fast-math: it would reorder sums), compiled once
@@ -274,6 +276,10 @@ def pair_repulsion(n, i, j, grad, clearance, anchors, radii, scale, d0_m, eta, g
     return repulsion
 
 
+# The float path's own function, compiled: one escape push for both paths.
+_escape_push = _jit(fm.escape_push_floats)
+
+
 @_jit
 def _norm3(x, y, z):
     return np.sqrt((x * x + z * z) + y * y)  # row_norm's order
@@ -291,10 +297,10 @@ def steer(p, v, ff, att, rep, anchor, model, previous, measured, has_measured, f
     """ApfPlanner._steer drone by drone, as apf._SmallSwarm.steer does it in floats: the same
     operations in the same order, so numpy's numbers. The escape and oscillation state
     (stalled_s ... oscillating, (N,)) and `previous` (N,3) are updated in place. settings:
-    (local_min_speed, local_min_goal_distance, local_min_time, escape_hold, escape_gain, tiny,
+    (local_min_speed, local_min_goal_distance, local_min_time, escape_hold, escape_gain,
     strong, decay, flips, damping, velocity_gain, max_speed, accel_step, floor_climb_gain,
     floor_climb_max, tracking_gain). Returns (velocity, pull (N,3), climbed, local_minimum)."""
-    (min_speed, min_distance, min_time, hold, escape_gain, tiny, strong, decay, flips,
+    (min_speed, min_distance, min_time, hold, escape_gain, strong, decay, flips,
      damping, velocity_gain, max_speed, accel_step, climb_gain, climb_max, tracking) = settings
     n = p.shape[0]
     velocity = np.empty((n, 3))
@@ -324,18 +330,8 @@ def steer(p, v, ff, att, rep, anchor, model, previous, measured, has_measured, f
         escaping = active[i] and left_s[i] > 0
         local_minimum[i] = escaping
         if escape_gain > 0 and escaping:  # not escaping adds zeros (see _steer)
-            push = escape_gain * _norm3(ax, ay, az)
-            side = 1.0 * sides[i]
-            tx, ty = -ay, ax  # fm.escape_direction: z x a, its z zero
-            norm = np.sqrt((tx * tx + 0.0 * 0.0) + ty * ty)
-            if norm > tiny:
-                safe = max(norm, tiny)
-                ux, uy, uz = tx / safe, ty / safe, 0.0 / safe
-            else:
-                ux, uy, uz = 1.0, 0.0, 0.0
-            force_x = force_x + side * push * ux
-            force_y = force_y + side * push * uy
-            force_z = force_z + side * push * uz
+            ex, ey, ez = _escape_push(ax, ay, az, 1.0 * sides[i], escape_gain)
+            force_x, force_y, force_z = force_x + ex, force_y + ey, force_z + ez
         # _update_oscillation
         significant = _norm3(force_x, force_y, force_z) > strong
         qx, qy, qz = previous[i, 0], previous[i, 1], previous[i, 2]

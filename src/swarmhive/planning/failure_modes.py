@@ -557,6 +557,23 @@ def escape_direction(attraction: np.ndarray) -> np.ndarray:
     return np.where(norm > _TINY, left / np.maximum(norm, _TINY), fallback)
 
 
+def escape_push_floats(ax: float, ay: float, az: float, side: float,
+                       gain: float) -> tuple[float, float, float]:
+    """One agent's escape push on floats: side x gain x |a| along escape_direction(a), with
+    escape_direction's and the numpy planner's operations in their order (|a| summed as
+    row_norm sums it). The planner's float path calls it, and planning/compiled.py compiles
+    this same function for its loop (numba: plain arithmetic and math only)."""
+    push = gain * math.sqrt((ax * ax + az * az) + ay * ay)
+    tx, ty = -ay, ax  # z x a, its z zero
+    norm = math.sqrt((tx * tx + 0.0 * 0.0) + ty * ty)
+    if norm > _TINY:
+        safe = max(norm, _TINY)
+        ux, uy, uz = tx / safe, ty / safe, 0.0 / safe
+    else:
+        ux, uy, uz = 1.0, 0.0, 0.0
+    return side * push * ux, side * push * uy, side * push * uz
+
+
 def scatter_rows(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
     """Sum rows of values (P,3) into (n,3) by index (P,): np.add.at, but with bincount's speed."""
     flat = (3 * index[:, None] + _AXES).ravel()

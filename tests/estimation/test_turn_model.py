@@ -96,9 +96,100 @@ def test_the_velocity_direction_holds_the_heading_through_a_burst_of_bad_tag_yaw
            if 3.0 <= a.measurement.t_capture < 3.6 else a for a in arrivals]
     errors = {}
     for constrained in (False, True):
-        spec = EstimatorSpec(heading_from_velocity_min_speed_mps=0.8 if constrained else None)
+        # The restart after a run of refused yaws is off: it is a remedy of its own (below).
+        spec = EstimatorSpec(heading_from_velocity_min_speed_mps=0.8 if constrained else None,
+                             max_consecutive_heading_refusals=10**6)
         errors[constrained] = fly_stream(KalmanPlatformEstimator(spec), truth, bad, 6.0)
     worst = {k: float(np.max(np.abs(e["yaw"]))) for k, e in errors.items()}
     assert worst[False] > 0.15  # the burst drags the heading by ~10 degrees or more
     assert worst[True] < 0.5 * worst[False]
     assert rms(errors[True]["velocity"]) < rms(errors[False]["velocity"])
+
+
+def _close_in_stream(truth, rng: np.random.Generator, duration_s: float,
+                     outlier_share: float) -> list:
+    """Fixes at 30 Hz from 0.45 m, as in the track before a descent: positions within 3 mm,
+    yaws within 0.002 rad except `outlier_share` of them, 0.06-0.2 rad off either way (the
+    tag's yaw error close in, measured on fast at 4.2-5 m/s)."""
+    from dataclasses import replace
+
+    arrivals = measurement_stream(truth, rng, duration_s, rate_hz=30.0, noise_m=0.003,
+                                  yaw_noise_rad=0.002)
+    out = []
+    for a in arrivals:
+        m = replace(a.measurement, range_m=0.45)
+        if rng.random() < outlier_share:
+            m = replace(m, yaw=m.yaw + rng.choice([-1.0, 1.0]) * rng.uniform(0.06, 0.2))
+        out.append(replace(a, measurement=m))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_heavy_tailed_tag_yaws_close_in_leave_the_heading_and_its_rate_steady(seed: int):
+    """One close-in yaw in ten 0.06-0.2 rad off: the Gaussian update takes the ones its gate
+    passes at full weight and swings the yaw rate; the Student-t update gives each far yaw
+    less weight the farther off it is. Measured over seeds 0-2: worst heading error 0.036-0.050
+    rad against 0.066-0.075, worst yaw rate 0.22-0.26 rad/s against 0.40-0.47."""
+    truth = straight_line((4.2, 0.0))
+    arrivals = _close_in_stream(truth, np.random.default_rng(seed), 8.0, outlier_share=0.1)
+    errors = {}
+    for dof in (None, 4.0):
+        spec = EstimatorSpec(yaw_noise_dof=dof)
+        errors[dof] = fly_stream(KalmanPlatformEstimator(spec), truth, arrivals, 8.0)
+    worst_yaw = {k: float(np.max(e["yaw"])) for k, e in errors.items()}
+    worst_rate = {k: float(np.max(np.abs(e["yaw_rate"]))) for k, e in errors.items()}
+    assert worst_yaw[4.0] < 0.85 * worst_yaw[None]
+    assert worst_rate[4.0] < 0.7 * worst_rate[None]
+    assert rms(errors[4.0]["velocity"]) < 0.8 * rms(errors[None]["velocity"])
+    assert worst_yaw[4.0] < 0.06  # rad: 3 cm at the pad's edge, 0.48 m from the tag
+
+
+def test_the_student_t_heading_follows_a_real_turn_as_the_gaussian_one_does():
+    """Without outliers the weight is one for the innovations a turn gives: the two-metre
+    circle's heading and velocity are tracked as closely as by the Gaussian update."""
+    truth = circle(radius_m=2.0, speed_mps=1.0)
+    arrivals = measurement_stream(truth, np.random.default_rng(2), 12.0, rate_hz=15.0)
+    errors = {dof: fly_stream(KalmanPlatformEstimator(EstimatorSpec(yaw_noise_dof=dof)), truth,
+                              arrivals, 12.0) for dof in (None, 4.0)}
+    assert rms(errors[4.0]["yaw"]) < 1.1 * rms(errors[None]["yaw"])
+    assert rms(errors[4.0]["velocity"]) < 1.1 * rms(errors[None]["velocity"])
+
+
+def _fixes_after_two_far_yaws(rng: np.random.Generator) -> list[PlatformMeasurement]:
+    """A robot at 4.2 m/s seen from 0.4 m at 30 Hz, each fix's pad centre derived from the tag
+    with the fix's own yaw (the tag 0.48 m ahead of it), as the ground station derives them:
+    at 3 s six flow-carried poses and two detections 0.17 rad off (the tag cut by the frame's
+    edge, traced on fast, dev seed 4200000011), then right ones again."""
+    truth = straight_line((4.2, 0.0))
+    far = {96: 0.17, 97: 0.175}
+    fixes = []
+    for k in range(150):
+        t = k / 30
+        predicted = 90 <= k < 96
+        yaw = 0.18 if predicted else far.get(k, 0.002 * rng.standard_normal())
+        tag = truth.position(t) + 0.003 * rng.standard_normal(3) + [0.48, 0.0, 0.0]
+        centre = tag - 0.48 * np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        fixes.append(PlatformMeasurement(t, centre, yaw, predicted, range_m=0.4,
+                                         tag_offset_xy=(0.48, 0.0)))
+    return fixes
+
+
+def test_a_heading_its_gate_holds_off_the_right_yaws_restarts_on_them():
+    """Two far yaws in a row turn the heading 0.16 rad and its rate to about 0.7 rad/s; the
+    fixes' centres, re-derived with that heading, turn the velocity, so the direction of
+    motion agrees with it; and the gate refuses every right yaw after them while the rate
+    carries the heading farther (0.34 rad in 0.3 s). Three refused detections restart it."""
+
+    def errors_after(refusals: int) -> tuple[float, float]:
+        estimator = KalmanPlatformEstimator(
+            EstimatorSpec(max_consecutive_heading_refusals=refusals))
+        errors = []
+        for m in _fixes_after_two_far_yaws(np.random.default_rng(0)):
+            estimator.update(m)
+            errors.append(abs(estimator.estimate(m.t_capture).yaw))
+        return max(errors[90:]), errors[90 + 12]  # the worst, and 0.4 s after the far yaws
+
+    restarted, locked_out = errors_after(3), errors_after(10**6)
+    assert locked_out[1] > 0.2  # measured 0.29, and turning away
+    assert restarted[1] < 0.02  # measured 0.001
+    assert restarted[0] < locked_out[0]

@@ -121,3 +121,17 @@ def test_decimation_and_threads_are_exposed(scene):
     for threads in (1, 2, 4):
         detector = TagDetector(scene.camera, threads=threads)
         assert detector._detector.tag_detector_ptr.contents.nthreads == threads
+
+
+def test_the_scenario_s_vision_range_gates_the_detector_the_flight_uses(scene, paper_renderer):
+    """vision.max_range_m reaches the detector the simulator and the camera node build: a tag
+    4 m away is found with the default 6 m and refused with a 3 m range."""
+    from swarmhive.config import load_scenario
+
+    frame = scene.frame(4.0)
+    scenario = load_scenario()
+    found = TagDetector.from_scenario(paper_renderer.camera, scenario).detect(frame)
+    near_only = scenario.model_copy(update={
+        "vision": scenario.vision.model_copy(update={"max_range_m": 3.0})})
+    refused = TagDetector.from_scenario(paper_renderer.camera, near_only).detect(frame)
+    assert len(found) == 1 and refused == []

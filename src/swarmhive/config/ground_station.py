@@ -279,6 +279,15 @@ class EstimatorSpec(StrictModel):
     # Innovation gates, NIS against chi-square at p = 0.999: 3 dof 16.27, 1 dof 10.83.
     gate_nis_position: PositiveFloat = 16.27
     gate_nis_yaw: PositiveFloat = 10.83
+    # The tag's yaw error has heavy tails: close in (under 0.7 m, the track before a descent)
+    # it is within 0.002 rad in most frames and 0.06-0.2 rad off in one of ten (fast, 4.2-5
+    # m/s, dev seed 4200). Inside the gate it is taken as Student-t with this many degrees of
+    # freedom about measurement_yaw_std: a yaw beyond 1 sigma of its innovation counts for
+    # less the farther off it is. None: Gaussian.
+    yaw_noise_dof: PositiveFloat | None = 4.0
+    # Detections in a row whose heading evidence (the tag's yaw and the direction of motion)
+    # the gates all refused; then the heading restarts on the latest (HeadingFilter).
+    max_consecutive_heading_refusals: int = Field(3, ge=1)
     max_consecutive_rejections: int = Field(5, ge=1)  # then re-initialise on the measurement
     # Measurements this much older than the newest are too late to apply (PX4: 0.02-0.25 s lag;
     # our Pi latency is about 0.045 s plus spikes).

@@ -74,6 +74,7 @@ class _ImmState:
     Ph: np.ndarray
     consecutive_rejections: int
     t_last_fix: float
+    heading_refusals: int = 0  # detections in a row whose heading evidence was all refused
 
 
 def _transition(mode: str, dt: float, yaw_rate: float, imm: ImmSpec
@@ -199,7 +200,8 @@ class ImmPlatformEstimator(HeadingFilter, LagBufferEstimator[_ImmState]):
         h, Ph = self._predict_yaw(state.h, state.Ph, dt)
         pz = state.Pz + self.spec.process_height_psd_m2_s * abs(dt)
 
-        h_new, Ph_new = self._update_yaw(h, Ph, m.yaw, measurement_yaw_std(m, self.spec))
+        h_new, Ph_new, tag_taken = self._judge_yaw(h, Ph, m.yaw,
+                                                   measurement_yaw_std(m, self.spec))
         position = _rebased(m, float(h_new[0]))
         r = measurement_std(m, self.spec)**2
         # The gate: the combined prediction's NIS on (x, y, z).
@@ -231,17 +233,15 @@ class ImmPlatformEstimator(HeadingFilter, LagBufferEstimator[_ImmState]):
         gain = pz / (pz + r)
         z = state.z + gain * nu_z
         pz = (1.0 - gain) * pz
-        h_new, Ph_new = self._heading_from_motion(xs, Ps, mu, h_new, Ph_new)
-        return _ImmState(m.t_capture, xs, Ps, mu, z, pz, h_new, Ph_new, 0, m.t_capture), True
-
-    def _heading_from_motion(self, xs: np.ndarray, Ps: np.ndarray, mu: np.ndarray,
-                             h: np.ndarray, Ph: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The Kalman estimator's non-holonomic heading update on the combined velocity."""
+        # The Kalman estimator's heading update from the motion, on the combined velocity.
         mean, cov = _combine(xs, Ps, mu)
         x6 = np.array([mean[0], mean[1], 0.0, mean[2], mean[3], 0.0])
         P6 = np.zeros((6, 6))
         P6[3:5, 3:5] = cov[2:4, 2:4]
-        return self._heading_from_velocity(x6, P6, h, Ph)
+        h_new, Ph_new, refusals = self._heading_after_fix(m, x6, P6, h_new, Ph_new, tag_taken,
+                                                          state.heading_refusals)
+        return _ImmState(m.t_capture, xs, Ps, mu, z, pz, h_new, Ph_new, 0, m.t_capture,
+                         refusals), True
 
     def _restart(self, m: PlatformMeasurement, xs: np.ndarray, Ps: np.ndarray, mu: np.ndarray,
                  pz: float, h: np.ndarray, Ph: np.ndarray) -> _ImmState:

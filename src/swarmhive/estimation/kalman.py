@@ -70,6 +70,7 @@ class _FilterState:
     Ph: np.ndarray
     consecutive_rejections: int
     t_last_fix: float
+    heading_refusals: int = 0  # detections in a row whose heading evidence was all refused
 
 
 def _turn_transition(dt: float, yaw_rate: float) -> np.ndarray:
@@ -122,7 +123,14 @@ def _cv_matrices(dt: float, accel_psd: float, n_axes: int) -> tuple[np.ndarray, 
 
 class HeadingFilter:
     """The heading / yaw-rate filter the predictive estimators share: a constant-rate model on
-    (yaw, yaw rate) fed by the tags' yaw and, above a speed, by the direction of motion."""
+    (yaw, yaw rate) fed by the tags' yaw and, above a speed, by the direction of motion.
+
+    A run of detections whose heading evidence the gate refused, every piece of it, says the
+    filter, not the tags, is off: one far yaw the gate let through turned the heading and its
+    rate, and the gate then refused every right yaw after it while the rate carried the
+    heading farther (fast, 4.2 m/s, dev seed 4200: 0.34 rad off in 0.25 s, the tag lost from
+    0.4 m). After `EstimatorSpec.max_consecutive_heading_refusals` the heading restarts on the
+    latest detection's yaw, as the position filter restarts after its own run of rejections."""
 
     spec: EstimatorSpec
 
@@ -130,41 +138,71 @@ class HeadingFilter:
         F, Q = _cv_matrices(dt, self.spec.process_yaw_accel_std_rad_s2**2, 1)
         return F @ h, F @ Ph @ F.T + Q
 
+    def _heading_after_fix(self, m: PlatformMeasurement, x: np.ndarray, P: np.ndarray,
+                           h: np.ndarray, Ph: np.ndarray, tag_taken: bool,
+                           refusals: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """After an accepted fix `m` (its own yaw already judged: `tag_taken`), the heading
+        from the filtered motion, then the count of refused detections and the restart."""
+        h, Ph, motion_taken = self._heading_from_velocity(x, P, h, Ph)
+        if m.predicted:
+            return h, Ph, refusals  # a flow-carried yaw is the last detection's: no evidence
+        if tag_taken or motion_taken:
+            return h, Ph, 0
+        refusals += 1
+        if refusals < self.spec.max_consecutive_heading_refusals:
+            return h, Ph, refusals
+        Ph = np.diag([measurement_yaw_std(m, self.spec)**2, _INITIAL_YAW_RATE_STD_RAD_S**2])
+        return np.array([float(wrap_angle(m.yaw)), 0.0]), Ph, 0
+
     def _heading_from_velocity(self, x: np.ndarray, P: np.ndarray, h: np.ndarray,
-                               Ph: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                               Ph: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool | None]:
         """The non-holonomic constraint as a heading measurement: a robot moving faster than
         `heading_from_velocity_min_speed_mps` points along its velocity (or against it, when
         that is nearer the filtered heading: driving backwards). Its noise is the velocity's
-        error across its direction over the speed (inflated, see below)."""
+        error across its direction over the speed (inflated, see below). The flag: whether
+        the gate took it (None: no such measurement)."""
         min_speed = self.spec.heading_from_velocity_min_speed_mps
         vx, vy = float(x[3]), float(x[4])
         speed = float(np.hypot(vx, vy))
         if min_speed is None or speed < min_speed:
-            return h, Ph
+            return h, Ph, None
         across = np.array([-vy, vx]) / speed
         across_std = float(np.sqrt(across @ P[3:5, 3:5] @ across))
         if speed < 5.0 * across_std:
-            return h, Ph  # the direction is not known well enough to say anything
+            return h, Ph, None  # the direction is not known well enough to say anything
         # The same velocity error enters every fix's pseudo-measurement (it is not white):
         # inflated threefold, at least 0.03 rad, it steadies the heading without overruling it.
         std = max(3.0 * across_std / speed, 0.03)
         direction = float(np.arctan2(vy, vx))
         if abs(wrap_angle(direction - h[0])) > np.pi / 2:
             direction = float(wrap_angle(direction + np.pi))
-        return self._update_yaw(h, Ph, direction, std)
+        return self._judge_yaw(h, Ph, direction, std)
 
-    def _update_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float, yaw_std: float):
+    def _update_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float,
+                    yaw_std: float) -> tuple[np.ndarray, np.ndarray]:
+        h, Ph, _ = self._judge_yaw(h, Ph, yaw, yaw_std)
+        return h, Ph
+
+    def _judge_yaw(self, h: np.ndarray, Ph: np.ndarray, yaw: float,
+                   yaw_std: float) -> tuple[np.ndarray, np.ndarray, bool]:
         """Heading update with the innovation wrapped to (-pi, pi]; gated on its own so a bad yaw
-        from an otherwise good tag pose does not spin the formation."""
+        from an otherwise good tag pose does not spin the formation. The flag: taken."""
         innovation = float(wrap_angle(yaw - h[0]))
-        s = Ph[0, 0] + yaw_std**2
-        if innovation**2 / s > self.spec.gate_nis_yaw:
-            return h, Ph
+        r = yaw_std**2
+        s = Ph[0, 0] + r
+        nis = innovation**2 / s
+        if nis > self.spec.gate_nis_yaw:
+            return h, Ph, False
+        dof = self.spec.yaw_noise_dof
+        if dof is not None and nis > 1.0:
+            # Heavy-tailed noise inside the gate (one IRLS step of a Student-t likelihood): the
+            # measurement's variance grows with its normalised innovation.
+            s = Ph[0, 0] + r * (dof + nis) / (dof + 1.0)
         k = Ph[:, 0] / s
         h = h + k * innovation
         h[0] = wrap_angle(h[0])
         Ph = Ph - np.outer(k, Ph[0, :])
-        return h, 0.5 * (Ph + Ph.T)
+        return h, 0.5 * (Ph + Ph.T), True
 
 
 class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
@@ -228,7 +266,8 @@ class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
         h, Ph = self._predict_yaw(state.h, state.Ph, dt)
 
         yaw_std = measurement_yaw_std(m, self.spec)
-        h_new, Ph_new = self._update_yaw(h, Ph, m.yaw, yaw_std)  # kept only if m is accepted
+        # The heading after the fix's yaw, kept only if the fix is accepted.
+        h_new, Ph_new, tag_taken = self._judge_yaw(h, Ph, m.yaw, yaw_std)
         position = _rebased(m, float(h_new[0]))
         R = np.eye(3) * self._measurement_std(m) ** 2
         innovation = position - x[:3]
@@ -246,8 +285,9 @@ class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
         x = x + K @ innovation
         IKH = _I6 - K @ _H
         P = IKH @ P @ IKH.T + K @ R @ K.T  # Joseph form: stays symmetric positive definite
-        h_new, Ph_new = self._heading_from_velocity(x, P, h_new, Ph_new)
-        return _FilterState(m.t_capture, x, P, h_new, Ph_new, 0, m.t_capture), True
+        h_new, Ph_new, refusals = self._heading_after_fix(m, x, P, h_new, Ph_new, tag_taken,
+                                                          state.heading_refusals)
+        return _FilterState(m.t_capture, x, P, h_new, Ph_new, 0, m.t_capture, refusals), True
 
     def _restart_position(self, m: PlatformMeasurement, x: np.ndarray, P: np.ndarray,
                           h: np.ndarray, Ph: np.ndarray) -> _FilterState:

@@ -66,10 +66,7 @@ def run_vision_sweep(out_dir: Path, quick: bool = False, seed: int = 0,
     `quick`: 3 frames per condition on a coarser grid (for tests and smoke runs)."""
     scenario = scenario if scenario is not None else load_scenario()
     renderer = FrameRenderer(scenario)
-    vision = scenario.vision
-    detector = TagDetector(renderer.camera, tag_size_m=scenario.tag.size_m,
-                           tag_ids=(scenario.tag.tag_id,), quad_decimate=vision.quad_decimate,
-                           threads=vision.threads, max_range_m=vision.max_range_m)
+    detector = TagDetector.from_scenario(renderer.camera, scenario)
     rng = np.random.default_rng(seed)
     ranges = RANGES_M[::3] if quick else RANGES_M
     angles = ANGLES_DEG[::2] if quick else ANGLES_DEG

@@ -309,10 +309,7 @@ class CameraNode:
         from swarmhive.vision import Camera, FlowMotionBound, LeaderTracker, TagDetector
 
         camera = Camera.from_spec(scenario.camera)
-        detector = TagDetector(camera, tag_size_m=scenario.tag.size_m,
-                               tag_ids=(scenario.tag.tag_id,), family=scenario.tag.family,
-                               quad_decimate=scenario.vision.quad_decimate,
-                               threads=scenario.vision.threads)
+        detector = TagDetector.from_scenario(camera, scenario)
         return cls(frames, LeaderTracker(camera, detector, scenario.vision,
                                          motion_bound=FlowMotionBound.from_sections(scenario)),
                    address, frame_every=frame_every)

@@ -52,10 +52,7 @@ class SimBackend:
         self.leader = scenario.leader_index
         self.renderer = FrameRenderer(scenario)
         camera = Camera.from_spec(scenario.camera)
-        detector = TagDetector(camera, tag_size_m=scenario.tag.size_m,
-                               tag_ids=(scenario.tag.tag_id,), family=scenario.tag.family,
-                               quad_decimate=scenario.vision.quad_decimate,
-                               threads=scenario.vision.threads)
+        detector = TagDetector.from_scenario(camera, scenario)
         self.tracker = LeaderTracker(camera, detector, scenario.vision,
                                      motion_bound=FlowMotionBound.from_sections(scenario))
         self.latency = PiLatencyModel(scenario.vision.latency, latency_rng)

@@ -105,6 +105,14 @@ class TagDetector:
                                   refine_edges=1, decode_sharpening=0.25)
         self._object_corners = tag_corners_tag_frame(self.tag_size_m)
 
+    @classmethod
+    def from_scenario(cls, camera: Camera, scenario) -> TagDetector:
+        """The detector a scenario's tag and vision sections configure (sim and hardware)."""
+        vision = scenario.vision
+        return cls(camera, tag_size_m=scenario.tag.size_m, tag_ids=(scenario.tag.tag_id,),
+                   family=scenario.tag.family, quad_decimate=vision.quad_decimate,
+                   threads=vision.threads, max_range_m=vision.max_range_m)
+
     def detect(self, gray: np.ndarray, roi: tuple[int, int, int, int] | None = None
                ) -> list[Detection]:
         """Detect in `gray` (H, W) uint8, or only in `roi` = (x0, y0, x1, y1) pixels (x1, y1

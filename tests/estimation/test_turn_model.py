@@ -193,3 +193,27 @@ def test_a_heading_its_gate_holds_off_the_right_yaws_restarts_on_them():
     assert locked_out[1] > 0.2  # measured 0.29, and turning away
     assert restarted[1] < 0.02  # measured 0.001
     assert restarted[0] < locked_out[0]
+
+
+def test_detections_refused_whole_count_towards_the_heading_restart():
+    """A fix whose position the gate refuses has its yaw judged too: three detections in a
+    row refused in both (the pad 0.3 m aside and turned 0.5 rad within 0.1 s unseen, as a
+    heading gone wrong re-derives the centres) restart the heading on their yaw, before the
+    position's own restart after five."""
+
+    def heading_after(fixes: int, refusals: int) -> float:
+        estimator = KalmanPlatformEstimator(
+            EstimatorSpec(max_consecutive_heading_refusals=refusals))
+        rng = np.random.default_rng(6)
+        for k in range(60):  # a pad standing 0.6 m away, converged
+            estimator.update(PlatformMeasurement(k / 30, np.array([0.0, 0.0, 0.7])
+                                                 + 0.003 * rng.standard_normal(3),
+                                                 0.005 * rng.standard_normal(), range_m=0.6))
+        for k in range(fixes):
+            verdict = estimator.update(PlatformMeasurement(
+                2.1 + k / 30, np.array([0.0, 0.3, 0.7]), 0.5, range_m=0.6))
+            assert not verdict  # refused: fewer than the position's five
+        return estimator.estimate(2.1 + (fixes - 1) / 30).yaw
+
+    assert heading_after(3, refusals=3) == pytest.approx(0.5, abs=1e-9)
+    assert abs(heading_after(3, refusals=10**6)) < 0.1

@@ -214,8 +214,9 @@ class ImmPlatformEstimator(HeadingFilter, LagBufferEstimator[_ImmState]):
             rejections = state.consecutive_rejections + 1
             if rejections >= self.spec.max_consecutive_rejections:
                 return self._restart(m, xs, Ps, c, pz, h, Ph), True  # a real jump
+            h, Ph, refusals = self._heading_judged(m, h, Ph, tag_taken, state.heading_refusals)
             return _ImmState(m.t_capture, xs, Ps, c, state.z, pz, h, Ph, rejections,
-                             state.t_last_fix), False
+                             state.t_last_fix, refusals), False
 
         log_likelihood = np.empty(_N)
         R = r * np.eye(2)

@@ -125,12 +125,13 @@ class HeadingFilter:
     """The heading / yaw-rate filter the predictive estimators share: a constant-rate model on
     (yaw, yaw rate) fed by the tags' yaw and, above a speed, by the direction of motion.
 
-    A run of detections whose heading evidence the gate refused, every piece of it, says the
-    filter, not the tags, is off: one far yaw the gate let through turned the heading and its
-    rate, and the gate then refused every right yaw after it while the rate carried the
-    heading farther (fast, 4.2 m/s, dev seed 4200: 0.34 rad off in 0.25 s, the tag lost from
-    0.4 m). After `EstimatorSpec.max_consecutive_heading_refusals` the heading restarts on the
-    latest detection's yaw, as the position filter restarts after its own run of rejections."""
+    A run of detections whose heading evidence the gate refused, every piece of it (whether
+    the fix's position was accepted or not), says the filter, not the tags, is off: one far
+    yaw the gate let through turned the heading and its rate, and the gate then refused every
+    right yaw after it while the rate carried the heading farther (fast, 4.2 m/s, dev seed
+    4200: 0.34 rad off in 0.25 s, the tag lost from 0.4 m). After
+    `EstimatorSpec.max_consecutive_heading_refusals` the heading restarts on the
+latest detection's yaw, as the position filter restarts after its own run of rejections."""
 
     spec: EstimatorSpec
 
@@ -144,9 +145,15 @@ class HeadingFilter:
         """After an accepted fix `m` (its own yaw already judged: `tag_taken`), the heading
         from the filtered motion, then the count of refused detections and the restart."""
         h, Ph, motion_taken = self._heading_from_velocity(x, P, h, Ph)
+        return self._heading_judged(m, h, Ph, tag_taken or bool(motion_taken), refusals)
+
+    def _heading_judged(self, m: PlatformMeasurement, h: np.ndarray, Ph: np.ndarray,
+                        taken: bool, refusals: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """The count of detections in a row whose heading evidence was refused (`taken`: some
+        of `m`'s was), whether the fix's position was accepted or not, and the restart."""
         if m.predicted:
             return h, Ph, refusals  # a flow-carried yaw is the last detection's: no evidence
-        if tag_taken or motion_taken:
+        if taken:
             return h, Ph, 0
         refusals += 1
         if refusals < self.spec.max_consecutive_heading_refusals:
@@ -278,8 +285,9 @@ class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
             rejections = state.consecutive_rejections + 1
             if rejections >= self.spec.max_consecutive_rejections:
                 return self._restart_position(m, x, P, h, Ph), True  # a real jump
+            h, Ph, refusals = self._heading_judged(m, h, Ph, tag_taken, state.heading_refusals)
             return replace(state, t=m.t_capture, x=x, P=P, h=h, Ph=Ph,
-                           consecutive_rejections=rejections), False
+                           consecutive_rejections=rejections, heading_refusals=refusals), False
 
         K = P @ _H.T @ S_inv
         x = x + K @ innovation

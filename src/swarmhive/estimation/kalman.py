@@ -131,7 +131,7 @@ class HeadingFilter:
     right yaw after it while the rate carried the heading farther (fast, 4.2 m/s, dev seed
     4200: 0.34 rad off in 0.25 s, the tag lost from 0.4 m). After
     `EstimatorSpec.max_consecutive_heading_refusals` the heading restarts on the
-latest detection's yaw, as the position filter restarts after its own run of rejections."""
+    latest detection's yaw, as the position filter restarts after its own run of rejections."""
 
     spec: EstimatorSpec
 

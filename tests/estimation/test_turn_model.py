@@ -217,3 +217,16 @@ def test_detections_refused_whole_count_towards_the_heading_restart():
 
     assert heading_after(3, refusals=3) == pytest.approx(0.5, abs=1e-9)
     assert abs(heading_after(3, refusals=10**6)) < 0.1
+
+
+def test_a_quad_off_its_square_weighs_its_heading_less():
+    """A detection's heading noise is at least 0.05 rad per px of its quad's corner residual:
+    a whole tag (under 0.25 px) keeps the range model's, a cut one (2 px) counts 5x less."""
+    spec = EstimatorSpec()
+
+    def yaw_std(residual_px):
+        return measurement_yaw_std(PlatformMeasurement(0.0, np.zeros(3), 0.0, range_m=0.5,
+                                                       corner_residual_px=residual_px), spec)
+
+    assert yaw_std(None) == yaw_std(0.2) == pytest.approx(0.02)
+    assert yaw_std(2.0) == pytest.approx(0.1)

@@ -135,3 +135,28 @@ def test_the_scenario_s_vision_range_gates_the_detector_the_flight_uses(scene, p
         "vision": scenario.vision.model_copy(update={"max_range_m": 3.0})})
     refused = TagDetector.from_scenario(paper_renderer.camera, near_only).detect(frame)
     assert len(found) == 1 and refused == []
+
+
+def test_a_tag_cut_by_the_frame_s_edge_fits_no_square(scene, detector):
+    """Cut at its black square's lower edge (the white border below it out of the frame, as a
+    level camera close behind the robot sees it), the quad is pixels off a square under its
+    pose and its yaw is mirrored: corner_residual_px tells it from a whole tag."""
+    from swarmhive.vision import corner_residual_px
+
+    range_m, azimuth_deg = 1.0, 10.0
+    frame = scene.frame(range_m, azimuth_deg)
+    _, corners = scene.truth(range_m, azimuth_deg)
+    cut = np.ascontiguousarray(frame[: int(corners[:, 1].max())])
+
+    def seen(image):
+        (found,) = detector.detect(image)
+        residual = corner_residual_px(scene.camera, scene.tag_size, found.corners_px,
+                                      found.rotation, found.position_m)
+        normal = found.rotation[:, 2]
+        return residual, np.degrees(np.arctan2(normal[0], normal[2]))
+
+    whole_residual, whole_yaw = seen(frame)
+    cut_residual, cut_yaw = seen(cut)
+    assert whole_residual < 0.25 and abs(whole_yaw - azimuth_deg) < 1.0  # measured 0.05 px
+    assert cut_residual > 1.0  # measured 1.9 px
+    assert abs(cut_yaw - azimuth_deg) > 5.0  # measured -10.4 degrees: mirrored

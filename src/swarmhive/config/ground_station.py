@@ -257,6 +257,11 @@ class EstimatorSpec(StrictModel):
     # every good fix that follows one bad one, and a 0.005 rad yaw floor into yaw-rate jumps.
     range_std_floor_m: PositiveFloat = 0.01
     range_yaw_std_floor_rad: PositiveFloat = 0.02
+    # A detection's heading noise is at least this times its quad's corner residual (RMS px
+    # off the tag's square under its pose, vision.corner_residual_px). Whole tags give under
+    # 0.25 px (at most 0.0125 rad here, below the floor); a tag cut by the frame's edge gave
+    # 0.9-4 px with yaws up to 0.09 rad per px off (fast, dev seed 4200). 0: off.
+    yaw_std_per_corner_residual_rad_px: NonNegativeFloat = 0.05
     # Coordinated-turn prediction: rotate the velocity by the filtered yaw rate over each step
     # (estimation.kalman); False gives the plain constant-velocity model.
     coordinated_turn: bool = True

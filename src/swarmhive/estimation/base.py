@@ -38,6 +38,9 @@ class PlatformMeasurement:
     # The tag's (x, y) in the platform frame (m), when the pose came from a tag there: lets the
     # Kalman filter re-derive the centre with its filtered heading (estimation.kalman._rebased).
     tag_offset_xy: tuple[float, float] | None = None
+    # How far the detection's quad is from the tag's square under its pose (RMS px,
+    # vision.corner_residual_px), when known: the heading's noise grows with it.
+    corner_residual_px: float | None = None
 
     def __post_init__(self) -> None:
         position = np.asarray(self.position, dtype=float)
@@ -95,12 +98,15 @@ def measurement_std(measurement: PlatformMeasurement, spec: EstimatorSpec) -> fl
 
 def measurement_yaw_std(measurement: PlatformMeasurement, spec: EstimatorSpec) -> float:
     """Heading noise of a measurement, 1 sigma (rad): from its range when known, else the
-    configured constant, and never below the optical-flow bound for a predicted pose."""
+    configured constant; no less than its quad's corner residual allows; and never below the
+    optical-flow bound for a predicted pose."""
     if measurement.range_m is None:
         std = spec.measurement_yaw_std_rad
     else:
         std = max(spec.range_yaw_std_floor_rad,
                   spec.range_yaw_std_slope * (measurement.range_m - spec.range_std_offset_m))
+    if measurement.corner_residual_px is not None:
+        std = max(std, spec.yaw_std_per_corner_residual_rad_px * measurement.corner_residual_px)
     return max(std, spec.predicted_measurement_yaw_std_rad) if measurement.predicted else std
 
 

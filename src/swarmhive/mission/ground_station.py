@@ -35,7 +35,7 @@ from swarmhive.mission.recent_motion import RecentMotion
 from swarmhive.mission.search_pattern import SpiralSearch
 from swarmhive.mission.tag_view import TagView, braking_reach_m
 from swarmhive.planning import ApfPlanner
-from swarmhive.vision import platform_from_detection
+from swarmhive.vision import Camera, corner_residual_px, platform_from_detection
 
 _GRAVITY_MPS2 = 9.81  # a cut drone's fall onto the pad
 
@@ -77,6 +77,11 @@ class GroundStation:
         leader_vehicle = config.vehicles[config.drones[self.leader].vehicle]
         self.camera_pose = camera_in_body(np.deg2rad(config.camera.pitch_down_deg),
                                           np.asarray(leader_vehicle.camera_mount_m))
+        # The camera's model, for the decoded quads' fit to the tag's square: only the
+        # estimators with a heading noise model weigh a fix by it.
+        self.camera = (Camera.from_spec(config.camera)
+                       if self.method.estimator != "hold_last"
+                       and config.estimator.yaw_std_per_corner_residual_rad_px > 0 else None)
         self.radii = np.array(config.body_radii_m)
         self.formation = FormationPlan(config, self.radii)
         weights = None
@@ -174,11 +179,15 @@ class GroundStation:
         position, yaw = platform_from_detection(
             det.position_m, det.rotation, leader_pose[0], leader_pose[1],
             self.camera_pose, self.config.tag)
-        # The range sets the fix's noise in the Kalman filter (pose error grows with it).
+        # The range sets the fix's noise in the Kalman filter (pose error grows with it), and
+        # a decoded quad's fit to the tag's square its heading's (a flow-carried outline is
+        # the last detection's moved rigidly: its fit says nothing new).
+        residual = None if det.predicted or self.camera is None else corner_residual_px(
+            self.camera, self.config.tag.size_m, det.corners_px, det.rotation, det.position_m)
         measurement = PlatformMeasurement(
             det.t_capture, position, yaw, det.predicted,
             range_m=float(np.linalg.norm(det.position_m)),
-            tag_offset_xy=self.config.tag.position_m[:2])
+            tag_offset_xy=self.config.tag.position_m[:2], corner_residual_px=residual)
         plausible = self.platform_gate.accept(det.t_capture, position, yaw)
         if plausible and not det.predicted:
             self.plausible_fixes.append(measurement)

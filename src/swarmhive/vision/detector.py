@@ -30,6 +30,19 @@ _APRILTAG_PIXEL_OFFSET = 0.5
 _ROI_ALIGN_PX = 8  # a multiple of every practical quad_decimate (1, 2, 4)
 
 
+def corner_residual_px(camera: Camera, tag_size_m: float, corners_px: np.ndarray,
+                       rotation: np.ndarray, position_m: np.ndarray) -> float:
+    """RMS distance (px) between a detection's corners (4, 2) and the tag's square projected
+    with its pose (`rotation` (3, 3) tag -> camera, `position_m` (3,)): how far the quad is
+    from a square seen in perspective. Whole tags give under 0.25 px at every range; a tag cut
+    by the frame's edge (its white border lost) 1-4 px, its yaw 0.06-0.2 rad off."""
+    projected, _ = cv2.projectPoints(tag_corners_tag_frame(tag_size_m),
+                                     cv2.Rodrigues(np.asarray(rotation, float))[0],
+                                     np.asarray(position_m, float), camera.K, camera.dist)
+    residual = projected.reshape(-1, 2) - np.asarray(corners_px, float)
+    return float(np.sqrt(np.mean(np.sum(residual * residual, axis=1))))
+
+
 class PupilDetector(Detector):
     """pupil-apriltags' Detector with its destructor fixed: the original destroys the tag
     families before the detector, whose destructor still reads them, and crashes the process

@@ -106,6 +106,34 @@ def test_retired_drone_over_a_static_pad_lands_in_place_at_once():
     assert health.retirements[2].move_s == 0.0
 
 
+@pytest.mark.parametrize("drone_xy, pad_velocity", [
+    ((0.1, -0.3), (0.5, 0.0)),  # over a moving pad: hovers until it has passed, then descends
+    ((0.5, -0.2), (0.0, 0.0)),  # inside the keep-out beside a standing pad: moves out first
+    ((0.1, -0.1), (0.0, 0.0)),  # over a standing pad: lands in place
+])
+def test_an_unseen_retired_drone_moves_for_the_braking_cap_as_it_is_believed_to(drone_xy,
+                                                                                 pad_velocity):
+    """Its motion capture lost, what its history reads (here a drone carried off at 1.5 m/s)
+    is not its motion: the planner is told the velocity of the blind landing, the rate of
+    change of believed_positions, while the drones still seen keep their measured one."""
+    health = SwarmHealth(3, SPEC, keep_out_m=0.8, pad_safe_m=0.2)
+    positions = np.array([[0.0, 0.0, 1.0], [0.0, 0.3, 1.0], [*drone_xy, 1.0]])
+    health.update(1.0, np.array([1.0, 1.0, 0.0]), positions, None, np.ones(3, bool),
+                  np.zeros(2), np.array(pad_velocity))
+    assert 2 in health.retirements
+    measured = np.array([[0.2, 0.0, 0.0], [0.2, 0.0, 0.0], [1.5, 0.0, 0.0]])
+    assert health.believed_velocities(1.5, None) is None
+    h, moved = 1e-4, False
+    for t in np.arange(1.01, 6.0, 0.05):
+        believed = health.believed_velocities(t, measured)
+        np.testing.assert_array_equal(believed[:2], measured[:2])
+        rate = (health.believed_positions(t + h, positions)[2]
+                - health.believed_positions(t - h, positions)[2]) / (2 * h)
+        np.testing.assert_allclose(believed[2], rate, atol=1e-6, err_msg=f"t={t:.2f}")
+        moved |= bool(np.any(rate != 0.0))
+    assert moved  # it did descend (or move) within the window
+
+
 def _frames(paths, t0=0.0, dt=0.01, hidden=()):
     """MocapFrames of drones flying `paths` (list over time of (N,3)); `hidden` frame indices
     carry no valid sample (a dropout)."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from swarmhive.config import load_scenario
@@ -66,6 +66,10 @@ windows = st.lists(st.tuples(st.floats(0.0, 14.0), st.floats(0.05, 6.0)), max_si
        gaps=st.lists(st.tuples(st.integers(0, 2), st.floats(0.0, 14.0), st.floats(0.05, 1.0)),
                      max_size=3),
        never_seen=st.booleans())
+# A drone retired for its lost motion capture, then carried off by the world: its history's
+# 1.5 m/s, given to the braking cap, kept the last drone's abort landing from ever finishing.
+@example(method="predictive", speed=1.5, distance=1.0, occlusions=[(0.0, 3.0)],
+         gaps=[(0, 0.0, 1.0), (1, 5.0, 1.0)], never_seen=False)
 def test_ground_station_never_raises_and_always_ends_with_every_drone_cut(
         method, speed, distance, occlusions, gaps, never_seen):
     def occluded(t: float) -> bool:

@@ -105,3 +105,64 @@ def test_no_setpoint_is_pushed_below_the_floor():
     free = ApfPlanner(spec, RADII, yield_weights=np.array([0.0, 1.0])).step(
         positions, positions, 0.02)
     assert free.velocity[1, 2] < 0.0  # without the floor it would sink
+
+
+def fly_gusted(lag_margin, gust_mps2=4.0, thrust_mps2=4.0, dt=0.02, substeps=10):
+    """Leader and follower side by side at 1.5 m/s, 6-11 cm apart; for a second a gust pushes
+    the follower toward the leader at gust_mps2, while its thrust can accelerate it at
+    thrust_mps2 at most: it trails its setpoint by the planner's whole leash (max_lead_m), as
+    the followers of the random scenario's gust collisions did. (min clearance m, largest lag m)."""
+    spec = PlannerSpec(max_velocity_mps=2.0)
+    planner = ApfPlanner(spec, RADII, yield_weights=np.array([0.1, 1.0]),
+                         lag_margin=lag_margin, lag_deadband_m=0.075)
+    p = np.array([[0.0, 0.0, 1.0], [0.0, -0.30, 1.0]])
+    v = np.tile([1.5, 0.0, 0.0], (2, 1))
+    g, gv = p.copy(), v.copy()
+    worst, lag = np.inf, 0.0
+    for tick in range(150):
+        out = planner.step(p, g, dt, goal_velocities=gv, measured_velocities=v)
+        lag = max(lag, float(np.linalg.norm(out.position[1, :2] - p[1, :2])))
+        gust = np.zeros((2, 3))
+        if 0.5 < tick * dt < 1.5:
+            gust[1, 1] = gust_mps2
+        h = dt / substeps
+        for _ in range(substeps):
+            accel = (out.velocity + KP_POS * (out.position - p) - v) / TAU_S
+            norm = np.linalg.norm(accel, axis=1, keepdims=True)
+            accel *= np.minimum(1.0, thrust_mps2 / np.maximum(norm, 1e-9))
+            v = v + (accel + gust) * h
+            p = p + v * h
+        g = g + gv * dt
+        worst = min(worst, float(np.linalg.norm(p[0] - p[1]) - RADII.sum()))
+    return worst, lag
+
+
+def test_a_follower_saturated_in_a_gust_touches_unless_the_cap_counts_its_lag():
+    touched, lag = fly_gusted(lag_margin=0.0)
+    assert lag > 0.14  # held at the 15 cm leash: the follower cannot do what it is told
+    assert touched < 0.0
+    clear, _ = fly_gusted(lag_margin=3.0)
+    assert clear > 0.05
+
+
+def test_drones_that_follow_within_the_deadband_fly_the_lag_blind_setpoints():
+    spec = PlannerSpec(max_velocity_mps=2.0)
+    blind, counting = ApfPlanner(spec, RADII), ApfPlanner(spec, RADII, lag_margin=3.0,
+                                                           lag_deadband_m=0.075)
+    p = np.array([[0.0, 0.0, 1.0], [0.0, -0.25, 1.0]])
+    goals = np.array([[1.0, 0.0, 1.0], [1.0, -0.20, 1.0]])  # closing on each other
+    for _ in range(40):
+        a, b = (planner.step(p, goals, 0.02, measured_velocities=np.zeros((2, 3)))
+                for planner in (blind, counting))
+        np.testing.assert_array_equal(a.velocity, b.velocity)
+        np.testing.assert_array_equal(a.position, b.position)
+        # the drones trail their setpoints by 3 cm, inside the deadband
+        p = a.position - 0.03 * np.array([1.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf")])
+def test_lag_settings_must_be_finite_and_non_negative(bad):
+    with pytest.raises(ValueError, match="lag_margin"):
+        ApfPlanner(PlannerSpec(), RADII, lag_margin=bad)
+    with pytest.raises(ValueError, match="lag_deadband_m"):
+        ApfPlanner(PlannerSpec(), RADII, lag_deadband_m=bad)

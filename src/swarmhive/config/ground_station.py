@@ -458,6 +458,15 @@ class MethodSpec(StrictModel):
     # seed 3: contact); 0.25 let followers push the leader off the tag on the circle (80 % over
     # 20); 0.1: no contact in 20 static and 20 circle trials. 1 is the paper's equal split.
     leader_yield_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
+    # The braking cap takes this many times the two drones' horizontal lags behind their
+    # position setpoints, beyond tracking_lag_deadband_m each, off each pair's gap
+    # (planning.apf). The cap plans the setpoints; a drone trailing its setpoint by the
+    # planner's whole 15 cm leash (max_lead_m) in gusts is saturated and does not fly the
+    # velocity it is told: two of them closed from 8-10 cm to contact in a quarter of a
+    # second while their setpoints kept 8-13 cm apart. The deadband, half the leash, spares
+    # the 6 cm a drone trails by at 4.2 m/s (fast). 0: off (the paper's cap).
+    tracking_lag_margin: NonNegativeFloat = 0.0
+    tracking_lag_deadband_m: NonNegativeFloat = 0.075
     # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
     # for up to this long after the last fix (s), instead of the last estimate: a moving robot
     # is searched for where it will be, not where it was. 0: off (the paper's behaviour).
@@ -545,6 +554,9 @@ def default_methods() -> dict[str, MethodSpec]:
                                  climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                                  steady_before_descent_s=0.5,
                                  retries_back_after_track_s=2.0, found_needs_new_fix=True,
+                                 # 3 x the excess: no contact in the six re-flown gust
+                                 # collisions (1 x the whole lag cost fast 1.3 cm)
+                                 tracking_lag_margin=3.0,
                                  search_pattern="spiral"),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
@@ -557,6 +569,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                           steady_before_descent_s=0.5,
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,
+                          tracking_lag_margin=3.0,
                           search_pattern="spiral"),
     }
 

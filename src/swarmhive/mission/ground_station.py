@@ -88,7 +88,9 @@ class GroundStation:
         if self.method.leader_yield_weight < 1.0:
             weights = np.ones(self.n)
             weights[self.leader] = self.method.leader_yield_weight
-        self.planner = ApfPlanner(config.planner, self.radii, yield_weights=weights)
+        self.planner = ApfPlanner(config.planner, self.radii, yield_weights=weights,
+                                   lag_margin=self.method.tracking_lag_margin,
+                                   lag_deadband_m=self.method.tracking_lag_deadband_m)
         self.estimator = make_estimator(
             self.method.estimator, config.estimator,
             finite_difference_velocity=self.method.goal_velocity == "finite_difference",
@@ -491,7 +493,8 @@ class GroundStation:
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
                                  active=~self.cut & ~self.health.unreachable,
                                  floor_z=self._floor_z(goal_estimate),
-                                 measured_velocities=self._measured_velocities(t))
+                                 measured_velocities=self.health.believed_velocities(
+                                     t, self._measured_velocities(t)))
         # The modes as plain ints: np.where on IntEnum members costs several times more.
         modes = np.where(self.cut, int(Mode.CUT), int(Mode.FULL_STATE)).astype(int)
         command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,

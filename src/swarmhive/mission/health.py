@@ -363,6 +363,25 @@ class SwarmHealth:
                                  - self.spec.blind_descent_mps * max(0.0, t - r.t - r.move_s))
         return believed
 
+    def believed_velocities(self, t: float, velocities: np.ndarray | None) -> np.ndarray | None:
+        """`velocities` (N, 3) m/s, motion capture's, with each retired drone moving as
+        believed_positions moves it: what its lost or untrusted motion capture reads is not its
+        motion. A retired drone's mocap frozen at one spot while its history read 1.5 m/s kept
+        the planner's braking cap pushing a landing drone 0.4 m away off its spot, again and
+        again (never-raises fuzz). None (no measured velocities) stays None."""
+        if velocities is None or not self.retirements:
+            return velocities
+        believed = np.array(velocities, dtype=float)
+        for i, r in self.retirements.items():
+            if self._watched(i, t):
+                continue
+            moving = r.move_s > 0 and t - r.t < r.move_s
+            believed[i, :2] = (r.spot - r.position[:2]) / r.move_s if moving else 0.0
+            descending = (not moving and r.position[2] - self.spec.blind_descent_mps
+                          * max(0.0, t - r.t - r.move_s) > 0.0)
+            believed[i, 2] = -self.spec.blind_descent_mps if descending else 0.0
+        return believed
+
     def all_down(self, t: float, floor_z: np.ndarray, positions: np.ndarray) -> bool:
         """Every retired drone down and cut, and every other one within reach of its commands.
         `positions` (N, 3): where motion capture last saw each drone."""

@@ -482,8 +482,13 @@ class ApfPlanner:
     """
 
     def __init__(self, spec: PlannerSpec, radii: np.ndarray,
-                 yield_weights: np.ndarray | None = None):
+                 yield_weights: np.ndarray | None = None, lag_margin: float = 0.0,
+                 lag_deadband_m: float = 0.0):
         self.spec = spec
+        for name, value in (("lag_margin", lag_margin), ("lag_deadband_m", lag_deadband_m)):
+            if not (value >= 0 and math.isfinite(value)):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+        self.lag_margin, self.lag_deadband_m = float(lag_margin), float(lag_deadband_m)
         self.radii = np.asarray(radii, dtype=float)
         if self.radii.ndim != 1 or (self.radii <= 0).any():
             raise ValueError(f"radii must be a 1-D array of positive metres, got {self.radii}")
@@ -590,8 +595,11 @@ class ApfPlanner:
                 attraction, repulsion)
         response = spec.response_time_s
         uncapped = velocity + pull
-        geometry = self._cap_pairs(search, uncapped, measured, geometry, cutoff, brake)
+        lags = self._excess_lags(positions, active)
+        geometry = self._cap_pairs(search, uncapped, measured, geometry, cutoff, brake, lags)
         gap = geometry.clearance - spec.safety_clearance_m
+        if lags is not None:
+            gap = gap - self.lag_margin * (lags.take(geometry.i) + lags.take(geometry.j))
         if measured is not None:
             closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)
@@ -723,8 +731,23 @@ class ApfPlanner:
         self._model = np.where(active[:, None], model, self._model)
         return velocity, acceleration, overridden
 
+    def _excess_lags(self, positions, active) -> np.ndarray | None:
+        """(N,) how far (m) each active drone trails its position setpoint (the modelled point
+        it chases) horizontally beyond lag_deadband_m, or None where the planner counts no lag.
+
+        The modelled point is held within max_lead_m of its drone: a drone that follows its
+        setpoints trails them by a few centimetres at speed, one that cannot (saturated in a
+        gust) by the whole leash, and where it goes next is not the velocity it is told. The
+        braking cap takes lag_margin times the excess of both drones off each pair's gap."""
+        if self.lag_margin == 0.0 or self._model is None:
+            return None
+        offset = self._model[:, :2] - positions[:, :2]
+        lag = np.sqrt(offset[:, 0] * offset[:, 0] + offset[:, 1] * offset[:, 1])
+        return np.where(active, np.maximum(lag - self.lag_deadband_m, 0.0), 0.0)
+
     def _cap_pairs(self, search: PairSearch, aimed, measured, field_geometry: PairGeometry,
-                   field_cutoff: float, brake: float) -> PairGeometry:
+                   field_cutoff: float, brake: float,
+                   lags: np.ndarray | None = None) -> PairGeometry:
         """Every pair the braking cap must see this tick. A pair closes at most at twice the
         fastest aimed speed v; beyond a gap of 2 v tau + v^2 / a_brake (the cap's limit there
         is 2 v), and the measured closing's 2 v_measured tau on top, no pair can exceed its
@@ -736,6 +759,8 @@ class ApfPlanner:
         tau = spec.response_time_s
         cutoff = (spec.safety_clearance_m + self._widest_pair_m + 2.0 * v * tau + v * v / brake
                   + 2.0 * v_measured * tau)
+        if lags is not None:  # the lag margin takes up to twice the largest excess off a gap
+            cutoff += 2.0 * self.lag_margin * float(lags.max(initial=0.0))
         if cutoff <= field_cutoff:
             return field_geometry
         return search.geometry(self.radii, cutoff)

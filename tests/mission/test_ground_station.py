@@ -148,10 +148,10 @@ def test_a_late_burst_of_detections_is_absorbed(scenario):
 
 
 def test_the_braking_cap_counts_tracking_lag_as_the_method_says(scenario):
-    for method in ("paper", "imm"):
-        assert GroundStation(scenario.ground_station, method).planner.lag_margin == 0.0
-    planner = GroundStation(scenario.ground_station, "predictive").planner
-    assert (planner.lag_margin, planner.lag_deadband_m) == (3.0, 0.075)
+    assert GroundStation(scenario.ground_station, "paper").planner.lag_margin == 0.0
+    for method in ("predictive", "imm"):
+        planner = GroundStation(scenario.ground_station, method).planner
+        assert (planner.lag_margin, planner.lag_deadband_m) == (3.0, 0.075)
     tuned = scenario.with_overrides(**{"methods.paper.tracking_lag_margin": 1.5,
                                        "methods.paper.tracking_lag_deadband_m": 0.02})
     planner = GroundStation(tuned.ground_station, "paper").planner

@@ -558,8 +558,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # collisions (1 x the whole lag cost fast 1.3 cm)
                                  tracking_lag_margin=3.0,
                                  search_pattern="spiral"),
-        # predictive with the IMM estimator, its confidence judged at touchdown; without the
-        # lag margin, which its published figures were flown without
+        # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
                           descend_when_confident=True, confidence_at_touchdown=True,
@@ -570,6 +569,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                           steady_before_descent_s=0.5,
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,
+                          tracking_lag_margin=3.0,
                           search_pattern="spiral"),
     }
 

@@ -151,6 +151,10 @@ def test_yaml_1_2_floats_are_still_numbers(tmp_path):
     (["mission.search_spiral_start_m=2.5"], "mission.search_spiral_start_m"),  # outside it
     (["mission.search_radius_m=0"], "mission.search_radius_m"),
     (["mission.search_speed_mps=3.0"], "mission.search_speed_mps"),  # faster than the planner
+    (["methods.predictive.tracking_lag_yield_floor=1.5"],
+     "methods.predictive.tracking_lag_yield_floor"),
+    (["methods.predictive.tracking_lag_deadband_m=0"],  # the yield's share falls over it
+     "methods.predictive.tracking_lag_yield_floor"),
 ])
 def test_physically_meaningless_values_are_refused(tmp_path, capsys, assignments, field):
     args = [arg for assignment in assignments for arg in ("--set", assignment)]

@@ -107,18 +107,21 @@ def test_no_setpoint_is_pushed_below_the_floor():
     assert free.velocity[1, 2] < 0.0  # without the floor it would sink
 
 
-def fly_gusted(lag_margin, gust_mps2=4.0, thrust_mps2=4.0, dt=0.02, substeps=10):
+def fly_gusted(lag_margin, gust_mps2=4.0, thrust_mps2=4.0, dt=0.02, substeps=10,
+               yield_floor=1.0):
     """Leader and follower side by side at 1.5 m/s, 6-11 cm apart; for a second a gust pushes
     the follower toward the leader at gust_mps2, while its thrust can accelerate it at
     thrust_mps2 at most: it trails its setpoint by the planner's whole leash (max_lead_m), as
-    the followers of the random scenario's gust collisions did. (min clearance m, largest lag m)."""
+    the followers of the random scenario's gust collisions did. The leader has right of way
+    (yield weight 0.1). (min clearance m, largest lag m, the leader's largest sideways move m)."""
     spec = PlannerSpec(max_velocity_mps=2.0)
     planner = ApfPlanner(spec, RADII, yield_weights=np.array([0.1, 1.0]),
-                         lag_margin=lag_margin, lag_deadband_m=0.075)
+                         lag_margin=lag_margin, lag_deadband_m=0.075,
+                         lag_yield_floor=yield_floor)
     p = np.array([[0.0, 0.0, 1.0], [0.0, -0.30, 1.0]])
     v = np.tile([1.5, 0.0, 0.0], (2, 1))
     g, gv = p.copy(), v.copy()
-    worst, lag = np.inf, 0.0
+    worst, lag, leader_moved = np.inf, 0.0, 0.0
     for tick in range(150):
         out = planner.step(p, g, dt, goal_velocities=gv, measured_velocities=v)
         lag = max(lag, float(np.linalg.norm(out.position[1, :2] - p[1, :2])))
@@ -134,21 +137,37 @@ def fly_gusted(lag_margin, gust_mps2=4.0, thrust_mps2=4.0, dt=0.02, substeps=10)
             p = p + v * h
         g = g + gv * dt
         worst = min(worst, float(np.linalg.norm(p[0] - p[1]) - RADII.sum()))
-    return worst, lag
+        leader_moved = max(leader_moved, abs(float(p[0, 1])))
+    return worst, lag, leader_moved
 
 
 def test_a_follower_saturated_in_a_gust_touches_unless_the_cap_counts_its_lag():
-    touched, lag = fly_gusted(lag_margin=0.0)
+    touched, lag, _ = fly_gusted(lag_margin=0.0)
     assert lag > 0.14  # held at the 15 cm leash: the follower cannot do what it is told
     assert touched < 0.0
-    clear, _ = fly_gusted(lag_margin=3.0)
+    clear, _, _ = fly_gusted(lag_margin=3.0)
     assert clear > 0.05
+
+
+def test_the_leader_takes_the_avoidance_a_saturated_follower_cannot_fly():
+    # With its right of way the leader holds its track and the saturated follower is told to
+    # give way, which it cannot: the pair closes to the margin's 8 cm. Its lag takes the
+    # follower's share of the yield down to the floor, so the leader, which can follow its
+    # setpoints, moves aside and the gap stays wider.
+    kept, _, held = fly_gusted(lag_margin=3.0)
+    wider, _, moved = fly_gusted(lag_margin=3.0, yield_floor=0.1)
+    assert held < 0.04 and moved > 0.08
+    assert wider > kept + 0.02
+    # The yield shift alone does not replace the margin: the cap still reads the setpoints'
+    # gaps, which the saturated follower does not keep.
+    touched, _, _ = fly_gusted(lag_margin=0.0, yield_floor=0.1)
+    assert touched < 0.0
 
 
 def test_drones_that_follow_within_the_deadband_fly_the_lag_blind_setpoints():
     spec = PlannerSpec(max_velocity_mps=2.0)
-    blind, counting = ApfPlanner(spec, RADII), ApfPlanner(spec, RADII, lag_margin=3.0,
-                                                           lag_deadband_m=0.075)
+    blind = ApfPlanner(spec, RADII)
+    counting = ApfPlanner(spec, RADII, lag_margin=3.0, lag_deadband_m=0.075, lag_yield_floor=0.1)
     p = np.array([[0.0, 0.0, 1.0], [0.0, -0.25, 1.0]])
     goals = np.array([[1.0, 0.0, 1.0], [1.0, -0.20, 1.0]])  # closing on each other
     for _ in range(40):
@@ -166,3 +185,10 @@ def test_lag_settings_must_be_finite_and_non_negative(bad):
         ApfPlanner(PlannerSpec(), RADII, lag_margin=bad)
     with pytest.raises(ValueError, match="lag_deadband_m"):
         ApfPlanner(PlannerSpec(), RADII, lag_deadband_m=bad)
+    with pytest.raises(ValueError, match="lag_yield_floor"):
+        ApfPlanner(PlannerSpec(), RADII, lag_deadband_m=0.075, lag_yield_floor=bad)
+
+
+def test_a_lag_yield_needs_a_deadband_to_fall_over():
+    with pytest.raises(ValueError, match="lag_deadband_m > 0"):
+        ApfPlanner(PlannerSpec(), RADII, lag_yield_floor=0.5)

@@ -467,6 +467,12 @@ class MethodSpec(StrictModel):
     # the 6 cm a drone trails by at 4.2 m/s (fast). 0: off (the paper's cap).
     tracking_lag_margin: NonNegativeFloat = 0.0
     tracking_lag_deadband_m: NonNegativeFloat = 0.075
+    # A drone trailing its setpoint beyond the deadband gives way less: its yield weight (the
+    # leader's leader_yield_weight, a follower's 1) is scaled by 1 - excess / deadband, down to
+    # this share, so the partner that can still follow takes the avoidance. A follower
+    # saturated at the speed cap was told to give way to the leader and could not (contact
+    # with the margin acting). 1: off (who yields does not depend on lag).
+    tracking_lag_yield_floor: Annotated[float, Field(ge=0, le=1)] = 1.0
     # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
     # for up to this long after the last fix (s), instead of the last estimate: a moving robot
     # is searched for where it will be, not where it was. 0: off (the paper's behaviour).
@@ -538,6 +544,13 @@ class MethodSpec(StrictModel):
     # either. After a loss the search goes by the last estimate, whichever the pattern.
     search_pattern: Literal["spin", "spiral"] = "spin"
 
+    @model_validator(mode="after")
+    def _lag_yield_needs_a_deadband(self) -> MethodSpec:
+        if self.tracking_lag_yield_floor < 1.0 and self.tracking_lag_deadband_m == 0.0:
+            raise ValueError("tracking_lag_yield_floor: below 1 it needs "
+                             "tracking_lag_deadband_m > 0 (the share falls over one deadband)")
+        return self
+
 
 def default_methods() -> dict[str, MethodSpec]:
     return {
@@ -556,7 +569,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  retries_back_after_track_s=2.0, found_needs_new_fix=True,
                                  # 3 x the excess: no contact in the six re-flown gust
                                  # collisions (1 x the whole lag cost fast 1.3 cm)
-                                 tracking_lag_margin=3.0,
+                                 tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
                                  search_pattern="spiral"),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
@@ -569,7 +582,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                           steady_before_descent_s=0.5,
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,
-                          tracking_lag_margin=3.0,
+                          tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
                           search_pattern="spiral"),
     }
 

@@ -483,12 +483,18 @@ class ApfPlanner:
 
     def __init__(self, spec: PlannerSpec, radii: np.ndarray,
                  yield_weights: np.ndarray | None = None, lag_margin: float = 0.0,
-                 lag_deadband_m: float = 0.0):
+                 lag_deadband_m: float = 0.0, lag_yield_floor: float = 1.0):
         self.spec = spec
         for name, value in (("lag_margin", lag_margin), ("lag_deadband_m", lag_deadband_m)):
             if not (value >= 0 and math.isfinite(value)):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+        if not 0.0 <= lag_yield_floor <= 1.0:
+            raise ValueError(f"lag_yield_floor must be in [0, 1], got {lag_yield_floor}")
+        if lag_yield_floor < 1.0 and not lag_deadband_m > 0:
+            raise ValueError("lag_yield_floor below 1 needs lag_deadband_m > 0: the share a "
+                             "drone keeps falls over one deadband of excess lag")
         self.lag_margin, self.lag_deadband_m = float(lag_margin), float(lag_deadband_m)
+        self.lag_yield_floor = float(lag_yield_floor)
         self.radii = np.asarray(radii, dtype=float)
         if self.radii.ndim != 1 or (self.radii <= 0).any():
             raise ValueError(f"radii must be a 1-D array of positive metres, got {self.radii}")
@@ -498,6 +504,8 @@ class ApfPlanner:
             if self.yield_weights.shape != self.radii.shape or (self.yield_weights < 0).any():
                 raise ValueError("yield_weights must be (N,) non-negative, one per agent, got "
                                  f"{self.yield_weights}")
+        if self.yield_weights is None and self.lag_yield_floor < 1.0:
+            self.yield_weights = np.ones(len(self.radii))  # the equal split, shifted by lag
         # Fixed by the spec and the radii: computed once, not every tick.
         self._scale = fm.metric_scale(spec.vertical_stretch)
         self._widest_pair_m = 2.0 * self.radii.max()  # the two largest bodies' radii, bounded
@@ -560,6 +568,8 @@ class ApfPlanner:
         self._was_active = active.copy()
 
         scale, cutoff, brake = self._scale, self._field_cutoff, self._brake
+        lags = self._excess_lags(positions, active)
+        weights = self._lag_yield_weights(lags)
         anchors = np.where(active[:, None], goals, positions)
         # Goals conflict only within the safety clearance of another body.
         anchor_pairs = candidate_pairs(anchors, spec.safety_clearance_m + self._widest_pair_m,
@@ -571,7 +581,7 @@ class ApfPlanner:
         small_pairs = search.small_geometry(radii, cutoff)
         pairs = search.pairs(cutoff) if small_pairs is None else small_pairs[0]
         _, attraction, repulsion, geometry = _field(
-            positions, anchors, radii, spec, anchors, pairs, self.yield_weights,
+            positions, anchors, radii, spec, anchors, pairs, weights,
             None if small_pairs is None else small_pairs[1:], with_potential=False)
         floor = (None if floor_z is None else np.full(n, floor_z) if isinstance(floor_z, float)
                  else _owned(np.broadcast_to(np.asarray(floor_z, float), (n,)), float, (n,)))
@@ -595,11 +605,13 @@ class ApfPlanner:
                 attraction, repulsion)
         response = spec.response_time_s
         uncapped = velocity + pull
-        lags = self._excess_lags(positions, active)
-        geometry = self._cap_pairs(search, uncapped, measured, geometry, cutoff, brake, lags)
+        margin_lags = None if self.lag_margin == 0.0 else lags
+        geometry = self._cap_pairs(search, uncapped, measured, geometry, cutoff, brake,
+                                   margin_lags)
         gap = geometry.clearance - spec.safety_clearance_m
-        if lags is not None:
-            gap = gap - self.lag_margin * (lags.take(geometry.i) + lags.take(geometry.j))
+        if margin_lags is not None:
+            gap = gap - self.lag_margin * (margin_lags.take(geometry.i)
+                                           + margin_lags.take(geometry.j))
         if measured is not None:
             closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)
@@ -608,7 +620,7 @@ class ApfPlanner:
         aimed = fm.cap_closing_speed(
             uncapped, active, (geometry.i, geometry.j), geometry.grad, gap,
             brake, dt, max_speed=np.inf, response_time_s=response,
-            yield_weights=self.yield_weights,
+            yield_weights=weights,
         )
         if small is not None:
             velocity, acceleration, overridden = small.settle(self, aimed, uncapped, pull,
@@ -738,12 +750,27 @@ class ApfPlanner:
         The modelled point is held within max_lead_m of its drone: a drone that follows its
         setpoints trails them by a few centimetres at speed, one that cannot (saturated in a
         gust) by the whole leash, and where it goes next is not the velocity it is told. The
-        braking cap takes lag_margin times the excess of both drones off each pair's gap."""
-        if self.lag_margin == 0.0 or self._model is None:
+        braking cap takes lag_margin times the excess of both drones off each pair's gap, and
+        the field and the cap shift each pair's yield toward the drone that can still follow
+        (_lag_yield_weights)."""
+        if (self.lag_margin == 0.0 and self.lag_yield_floor == 1.0) or self._model is None:
             return None
         offset = self._model[:, :2] - positions[:, :2]
         lag = np.sqrt(offset[:, 0] * offset[:, 0] + offset[:, 1] * offset[:, 1])
         return np.where(active, np.maximum(lag - self.lag_deadband_m, 0.0), 0.0)
+
+    def _lag_yield_weights(self, lags: np.ndarray | None) -> np.ndarray | None:
+        """This tick's yield weights: each drone's own, times max(lag_yield_floor,
+        1 - excess lag / lag_deadband_m). A drone at its thrust's limit cannot fly the
+        avoidance it is given; its partner with headroom takes the larger share. Without it a
+        saturated follower was told to give way to the leader (its right of way) and did not:
+        contact. Drones within the deadband keep their weights, bit for bit."""
+        if lags is None or self.lag_yield_floor == 1.0 or self.yield_weights is None:
+            return self.yield_weights
+        if not lags.any():
+            return self.yield_weights
+        share = np.maximum(self.lag_yield_floor, 1.0 - lags / self.lag_deadband_m)
+        return self.yield_weights * share
 
     def _cap_pairs(self, search: PairSearch, aimed, measured, field_geometry: PairGeometry,
                    field_cutoff: float, brake: float,

@@ -42,6 +42,39 @@ def test_static_platform_goes_through_every_phase_and_lands_on_the_slots(scenari
     assert landing_errors(world, gs).max() < 0.05  # within the paper's static RMSE
 
 
+class LosesTheFirstCuts(KinematicWorld):
+    """A link that drops the first `lost` commands carrying each drone's cut: the drone flies
+    on the setpoint it last heard (as a Crazyflie's commander holds it)."""
+
+    def __init__(self, *args, lost: int = 2, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.lost, self.cuts_heard = lost, {}
+
+    def send(self, command):
+        modes = np.asarray(command.modes).copy()
+        for i in np.flatnonzero(modes == Mode.CUT):
+            self.cuts_heard[i] = self.cuts_heard.get(i, 0) + 1
+            if self.cuts_heard[i] <= self.lost:
+                modes[i] = self.modes[i] if self.modes is not None else Mode.FULL_STATE
+        super().send(command)
+        self.modes = modes
+
+
+@pytest.mark.parametrize("repeat_s, all_down", [(0.0, False), (0.5, True)])
+def test_a_cut_lost_on_the_link_is_sent_again_until_the_mission_finishes(
+        scenario, repeat_s, all_down):
+    # Without the repeat the loop ends on the tick every drone is cut: the last drone cut
+    # is sent its cut once and, that packet lost, hovers over the pad with its motors on.
+    tuned = scenario.with_overrides(**{"mission.cut_repeat_s": repeat_s})
+    world = LosesTheFirstCuts(tuned, start_line(tuned), lost=2)
+    gs = GroundStation(tuned.ground_station, "paper")
+    phases = fly(world, gs)
+    assert phases[-1] == Phase.LANDED
+    assert bool(world.landed.all()) is all_down
+    if all_down:
+        assert world.t - max(gs.log.cut_times.values()) >= 0.5 - 1e-9
+
+
 def test_followers_take_the_left_and_right_slots(scenario):
     world = KinematicWorld(scenario, start_line(scenario))
     gs = GroundStation(scenario.ground_station, "paper")

@@ -144,19 +144,22 @@ def _world_with_a_pad_for_the_leader_only():
     return world
 
 
-@pytest.mark.parametrize(("settle_s", "expected"), [(0.5, "crashed"), (0.0, "landed")])
-def test_without_truth_landed_is_where_the_cut_drones_came_to_rest(settle_s, expected):
+@pytest.mark.parametrize(("settle_s", "repeat_s", "expected"),
+                         [(0.5, 0.0, "crashed"), (0.0, 0.0, "landed"), (0.0, 0.5, "crashed")])
+def test_without_truth_landed_is_where_the_cut_drones_came_to_rest(settle_s, repeat_s, expected):
     """Motors are cut touchdown_height_m (7 cm) over the pad, within its height tolerance
     (10 cm): judged from the pose at the cut, drones that then fell off the pad landed. The
-    settle's frames show where they came to rest: the followers on the floor."""
+    settle's frames show where they came to rest: the followers on the floor; so do the
+    frames of the ticks that re-send the cut (mission.cut_repeat_s) before the loop ends."""
     world = _world_with_a_pad_for_the_leader_only()
-    gs = GroundStation(SCENARIO.ground_station, "paper")
+    config = SCENARIO.with_overrides(**{"mission.cut_repeat_s": repeat_s}).ground_station
+    gs = GroundStation(config, "paper")
     result = fly(world, gs, settle_s=settle_s)
     assert gs.phase == Phase.LANDED, [c.reason for c in gs.log.phases]
     world.advance(world.t + 0.5)  # either way, the followers do come to rest on the floor
     assert np.allclose(world.positions[:, 2], [SCENARIO.pad.height_m, 0.0, 0.0])
     assert result.outcome == expected
-    assert result.landed.tolist() == ([True, False, False] if settle_s else [True] * 3)
+    assert result.landed.tolist() == ([True] * 3 if expected == "landed" else [True, False, False])
 
 
 def test_the_world_a_scenario_describes_does_not_change_what_its_ground_station_commands():

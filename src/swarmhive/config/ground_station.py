@@ -312,6 +312,11 @@ class MissionSpec(StrictModel):
     abort_threshold_m: PositiveFloat = 0.25  # during descent: beyond it, climb back to track
     descent_rate_mps: PositiveFloat = 0.25
     touchdown_height_m: NonNegativeFloat = 0.07  # motors cut this far above the pad
+    # The mission finishes only once the last drone cut has been sent the cut for this long
+    # (s): a cut is a command like any other, and a link drops some. One held-out trial's
+    # leader lost both cut packets the loop sent before it ended and hovered over the pad
+    # with its motors on. 0.5 s is 25 packets at 50 Hz.
+    cut_repeat_s: NonNegativeFloat = 0.5
     tag_lost_timeout_s: PositiveFloat = 1.0
     max_search_retries: int = Field(3, ge=0)
     search_timeout_s: PositiveFloat = 20.0

@@ -851,4 +851,7 @@ class GroundStation:
         if self.home is None:
             return True
         assert self._last_t is not None  # tick() sets it before home
+        if (self.log.cut_times and self._last_t - max(self.log.cut_times.values())
+                < self.config.mission.cut_repeat_s):
+            return False  # every tick re-sends the cut: a lost packet is not a drone left on
         return self.health.all_down(self._last_t, self.home[:, 2], self.mocap.positions)

@@ -227,6 +227,49 @@ def test_a_descent_starts_only_on_a_fresh_decoded_fix_not_on_flow_carried_poses(
     assert first_descent(lax) < 12.0
 
 
+def test_a_descent_without_fresh_fixes_climbs_back_before_the_commit(scenario):
+    """The decoder finds nothing for 1.5 s from just after the descent begins (the robot has
+    left the leader's view): with `fresh_fix_until_commit` the swarm climbs back to the
+    tracking height before it reaches the commit height, and descends again on fresh fixes;
+    without it the descent goes on, on the prediction alone, and lands."""
+    from dataclasses import replace
+
+    class Blind(KinematicWorld):
+        window = (np.inf, np.inf)
+
+        def advance(self, until_t):
+            obs = super().advance(until_t)
+            start, end = self.window
+            seen = [d for d in obs.detections if not start < d.t_capture < end]
+            return replace(obs, detections=seen)
+
+    def flown(config, window):
+        world = Blind(config, start_line(config))
+        world.window = window
+        gs = GroundStation(config.ground_station, "paper")
+        fly(world, gs)
+        return gs, world
+
+    gs, _ = flown(scenario, (np.inf, np.inf))
+    begun = next(p.t for p in gs.log.phases if p.phase == Phase.DESCEND)
+    window = (begun + 0.02, begun + 1.5)
+    strict = scenario.with_overrides(**{"methods.paper.fresh_fix_until_commit": True})
+    gs, world = flown(strict, window)
+    phases = [p.phase for p in gs.log.phases]
+    back = next(p for p in gs.log.phases if p.phase == Phase.TRACK and p.t > begun)
+    assert back.reason == "no fresh fix before the commit: climbing back"
+    assert back.t - window[0] <= strict.mission.descent_fix_max_age_s + 0.05
+    assert phases[-2:] == [Phase.DESCEND, Phase.LANDED] and world.landed.all()
+    assert gs.log.phases[-2].t > window[1]  # the second descent on fresh fixes
+    gs, world = flown(scenario, window)
+    assert [p.phase for p in gs.log.phases][-2:] == [Phase.DESCEND, Phase.LANDED]
+    assert gs.log.phases[-2].t == begun  # the one descent, finished blind
+    # the paper's rule for `paper`; the predictive methods climb back
+    assert not scenario.ground_station.methods["paper"].fresh_fix_until_commit
+    assert all(scenario.ground_station.methods[m].fresh_fix_until_commit
+               for m in ("predictive", "imm"))
+
+
 def test_a_flat_battery_in_flight_lands_that_drone_and_the_others_land_on_the_pad(scenario):
     """The backend reports follower_3R's battery flat 3 s into the flight (a cflib backend
     does once pm.vbat has stayed under voltage_critical for battery_critical_hold_s): it is

@@ -116,7 +116,7 @@ class BrakingWorld(KinematicWorld):
         return np.array([x, 0.0, self.scenario.pad.height_m])
 
 
-def descent_start(scenario, t_brake=None):
+def descent_start(scenario, t_brake=None, must_land=True):
     gs = GroundStation(scenario.ground_station, "predictive")
     start = start_line(scenario)
     world = (KinematicWorld(scenario, start, robot_speed_mps=1.0) if t_brake is None
@@ -125,7 +125,7 @@ def descent_start(scenario, t_brake=None):
     while not gs.finished and t < 60.0:
         t += DT
         world.send(gs.tick(world.advance(t)))
-    assert gs.phase == Phase.LANDED
+    assert gs.phase == Phase.LANDED or not must_land
     return next(c.t for c in gs.log.phases if c.phase == Phase.DESCEND)
 
 
@@ -135,5 +135,7 @@ def test_a_descent_waits_for_a_robot_that_brakes_as_it_would_begin():
     stopped = t_brake + 0.5
     assert descent_start(scenario, t_brake) >= stopped + 0.5  # its stop foreseen for a window
     # Without the check the descent begins in the brake, on the speed the robot had.
+    # (The brake then takes the tag out of view, and fresh_fix_until_commit climbs the swarm
+    # back from that descent: whether it lands is not this test's.)
     unchecked = scenario.with_overrides(**{"methods.predictive.steady_before_descent_s": None})
-    assert descent_start(unchecked, t_brake) < stopped + 0.5
+    assert descent_start(unchecked, t_brake, must_land=False) < stopped + 0.5

@@ -530,6 +530,13 @@ class MethodSpec(StrictModel):
     # swarm that has just climbed back from a manoeuvre is still low, and a descent begun
     # there reaches the cut before a fix can show the next one. None: from any height.
     descend_from_track_height_m: PositiveFloat | None = None
+    # Above mission.commit_height_m a descent goes on only while decoded fixes keep coming, each
+    # within mission.descent_fix_max_age_s of the last: it climbs back to TRACK on a gap. A
+    # robot braking under the descending swarm leaves the leader's view; with no fix the
+    # estimate carried the stopped pad on at the speed it had, and the swarm committed to it
+    # and cut its motors 50 cm past the robot. False: a descent begun goes on while the tag
+    # is not lost (mission.tag_lost_timeout_s), the paper's rule.
+    fresh_fix_until_commit: bool = False
     # mission.max_search_retries bounds the searches in a row that do not give the track back:
     # once the swarm has tracked the tag again this long (s), the retries spent are given
     # back. On a robot that stops every few seconds the leader loses the tag for a moment in
@@ -572,6 +579,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                                  steady_before_descent_s=0.5,
                                  retries_back_after_track_s=2.0, found_needs_new_fix=True,
+                                 fresh_fix_until_commit=True,
                                  # 3 x the excess: no contact in the six re-flown gust
                                  # collisions (1 x the whole lag cost fast 1.3 cm)
                                  tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
@@ -587,6 +595,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,
                           steady_before_descent_s=0.5,
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,
+                          fresh_fix_until_commit=True,
                           tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
                           search_pattern="spiral"),
     }

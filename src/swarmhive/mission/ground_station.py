@@ -253,6 +253,9 @@ class GroundStation:
                          if live.any() else True)
             if not committed and not self._tag_fresh(estimate, t):
                 self._lose_tag(t, positions)
+            elif (not committed and self.method.fresh_fix_until_commit
+                  and t - self.last_decoded_fix_t > mission.descent_fix_max_age_s):
+                self._enter(t, Phase.TRACK, "no fresh fix before the commit: climbing back")
             elif not self.cut.any() and self._manoeuvred():
                 self._enter(t, Phase.TRACK, "platform manoeuvring: climbing back")
             elif not committed and not self._within(positions, mission.abort_threshold_m):

@@ -155,6 +155,7 @@ def test_yaml_1_2_floats_are_still_numbers(tmp_path):
      "methods.predictive.tracking_lag_yield_floor"),
     (["methods.predictive.tracking_lag_deadband_m=0"],  # the yield's share falls over it
      "methods.predictive.tracking_lag_yield_floor"),
+    (["methods.imm.tracking_lag_steady_s=-5"], "methods.imm.tracking_lag_steady_s"),
 ])
 def test_physically_meaningless_values_are_refused(tmp_path, capsys, assignments, field):
     args = [arg for assignment in assignments for arg in ("--set", assignment)]

@@ -182,17 +182,18 @@ def test_a_late_burst_of_detections_is_absorbed(scenario):
 
 def test_the_braking_cap_counts_tracking_lag_as_the_method_says(scenario):
     paper = GroundStation(scenario.ground_station, "paper").planner
-    assert (paper.lag_margin, paper.lag_yield_floor) == (0.0, 1.0)
+    assert (paper.lag_margin, paper.lag_yield_floor, paper.lag_steady_s) == (0.0, 1.0, 0.0)
     for method in ("predictive", "imm"):
         planner = GroundStation(scenario.ground_station, method).planner
-        assert (planner.lag_margin, planner.lag_deadband_m, planner.lag_yield_floor) == (
-            3.0, 0.075, 0.1)
+        assert (planner.lag_margin, planner.lag_deadband_m, planner.lag_yield_floor,
+                planner.lag_steady_s) == (3.0, 0.075, 0.1, 5.0)
     tuned = scenario.with_overrides(**{"methods.paper.tracking_lag_margin": 1.5,
                                        "methods.paper.tracking_lag_deadband_m": 0.02,
-                                       "methods.paper.tracking_lag_yield_floor": 0.5})
+                                       "methods.paper.tracking_lag_yield_floor": 0.5,
+                                       "methods.paper.tracking_lag_steady_s": 2.0})
     planner = GroundStation(tuned.ground_station, "paper").planner
-    assert (planner.lag_margin, planner.lag_deadband_m, planner.lag_yield_floor) == (
-        1.5, 0.02, 0.5)
+    assert (planner.lag_margin, planner.lag_deadband_m, planner.lag_yield_floor,
+            planner.lag_steady_s) == (1.5, 0.02, 0.5, 2.0)
 
 
 def test_unknown_method_is_refused(scenario):

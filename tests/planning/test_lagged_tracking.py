@@ -108,7 +108,7 @@ def test_no_setpoint_is_pushed_below_the_floor():
 
 
 def fly_gusted(lag_margin, gust_mps2=4.0, thrust_mps2=4.0, dt=0.02, substeps=10,
-               yield_floor=1.0):
+               yield_floor=1.0, steady_s=0.0):
     """Leader and follower side by side at 1.5 m/s, 6-11 cm apart; for a second a gust pushes
     the follower toward the leader at gust_mps2, while its thrust can accelerate it at
     thrust_mps2 at most: it trails its setpoint by the planner's whole leash (max_lead_m), as
@@ -117,7 +117,7 @@ def fly_gusted(lag_margin, gust_mps2=4.0, thrust_mps2=4.0, dt=0.02, substeps=10,
     spec = PlannerSpec(max_velocity_mps=2.0)
     planner = ApfPlanner(spec, RADII, yield_weights=np.array([0.1, 1.0]),
                          lag_margin=lag_margin, lag_deadband_m=0.075,
-                         lag_yield_floor=yield_floor)
+                         lag_yield_floor=yield_floor, lag_steady_s=steady_s)
     p = np.array([[0.0, 0.0, 1.0], [0.0, -0.30, 1.0]])
     v = np.tile([1.5, 0.0, 0.0], (2, 1))
     g, gv = p.copy(), v.copy()
@@ -141,12 +141,50 @@ def fly_gusted(lag_margin, gust_mps2=4.0, thrust_mps2=4.0, dt=0.02, substeps=10,
     return worst, lag, leader_moved
 
 
-def test_a_follower_saturated_in_a_gust_touches_unless_the_cap_counts_its_lag():
+@pytest.mark.parametrize("steady_s", [0.0, 5.0])
+def test_a_follower_saturated_in_a_gust_touches_unless_the_cap_counts_its_lag(steady_s):
     touched, lag, _ = fly_gusted(lag_margin=0.0)
     assert lag > 0.14  # held at the 15 cm leash: the follower cannot do what it is told
     assert touched < 0.0
-    clear, _, _ = fly_gusted(lag_margin=3.0)
+    # The gust saturates the follower within a second, faster than a 5 s average of its
+    # offset follows, and pins it at the leash: the margin still counts it.
+    clear, _, _ = fly_gusted(lag_margin=3.0, steady_s=steady_s)
     assert clear > 0.05
+
+
+def fly_in_steady_wind(steady_s, wind_mps2=1.0, duration_s=20.0, dt=0.02, substeps=10):
+    """Leader and follower close from 0.5 m to their slots 0.28 m apart (the pad's spacing)
+    in a steady head wind that the position loop holds them against only from an offset
+    (first order, no integral: TAU_S x wind / KP_POS, 10 cm behind their setpoints at
+    1 m/s^2, the 8-13 cm the simulated Crazyflies trail by in 3 m/s of wind). (Final spacing
+    m, the larger final offset from a setpoint m.)"""
+    planner = ApfPlanner(PlannerSpec(), RADII, yield_weights=np.array([0.1, 1.0]),
+                         lag_margin=3.0, lag_deadband_m=0.075, lag_yield_floor=0.1,
+                         lag_steady_s=steady_s)
+    p = np.array([[0.0, 0.25, 1.0], [0.0, -0.25, 1.0]])
+    goals = np.array([[0.0, 0.14, 1.0], [0.0, -0.14, 1.0]])
+    v = np.zeros((2, 3))
+    wind = np.array([-wind_mps2, 0.0, 0.0])
+    for _ in range(int(round(duration_s / dt))):
+        out = planner.step(p, goals, dt, measured_velocities=v)
+        h = dt / substeps
+        for _ in range(substeps):
+            v = v + ((out.velocity + KP_POS * (out.position - p) - v) / TAU_S + wind) * h
+            p = p + v * h
+    return (float(np.linalg.norm(p[0, :2] - p[1, :2])),
+            float(np.linalg.norm((out.position - p)[:, :2], axis=1).max()))
+
+
+def test_a_steady_offset_in_wind_is_not_counted_as_lag_beyond_its_average():
+    # Counting the whole offset, the margin keeps the pair from closing to its slots: the
+    # steady wind offset reads as a drone that cannot follow.
+    held_apart, offset = fly_in_steady_wind(steady_s=0.0)
+    assert offset > 0.09
+    assert held_apart > 0.33
+    # Counting the offset beyond its 5 s average, the pair closes to its slots' 28 cm.
+    closed, offset = fly_in_steady_wind(steady_s=5.0)
+    assert offset > 0.09  # the drones still trail by the same offset
+    assert closed == pytest.approx(0.28, abs=0.01)
 
 
 def test_the_leader_takes_the_avoidance_a_saturated_follower_cannot_fly():
@@ -158,6 +196,10 @@ def test_the_leader_takes_the_avoidance_a_saturated_follower_cannot_fly():
     wider, _, moved = fly_gusted(lag_margin=3.0, yield_floor=0.1)
     assert held < 0.04 and moved > 0.08
     assert wider > kept + 0.02
+    # Pinned at the leash, the follower counts its whole lag whatever its average offset: the
+    # same avoidance with lag_steady_s (the offset beyond a 5 s average alone left 8.4 cm).
+    steady, _, _ = fly_gusted(lag_margin=3.0, yield_floor=0.1, steady_s=5.0)
+    assert steady == pytest.approx(wider, abs=0.005)
     # The yield shift alone does not replace the margin: the cap still reads the setpoints'
     # gaps, which the saturated follower does not keep.
     touched, _, _ = fly_gusted(lag_margin=0.0, yield_floor=0.1)
@@ -187,6 +229,8 @@ def test_lag_settings_must_be_finite_and_non_negative(bad):
         ApfPlanner(PlannerSpec(), RADII, lag_deadband_m=bad)
     with pytest.raises(ValueError, match="lag_yield_floor"):
         ApfPlanner(PlannerSpec(), RADII, lag_deadband_m=0.075, lag_yield_floor=bad)
+    with pytest.raises(ValueError, match="lag_steady_s"):
+        ApfPlanner(PlannerSpec(), RADII, lag_steady_s=bad)
 
 
 def test_a_lag_yield_needs_a_deadband_to_fall_over():

@@ -478,6 +478,14 @@ class MethodSpec(StrictModel):
     # saturated at the speed cap was told to give way to the leader and could not (contact
     # with the margin acting). 1: off (who yields does not depend on lag).
     tracking_lag_yield_floor: Annotated[float, Field(ge=0, le=1)] = 1.0
+    # The margin and the yield count a drone's offset beyond its own exponential average over
+    # this time constant (s): in steady wind the onboard loops hold a drone 8-13 cm behind its
+    # setpoint for tens of seconds (ki_vel / kp_vel: 27 s) while it still answers every
+    # command, and counting that offset pushed the pad's slots apart (wind's RMSE 4.16 ->
+    # 4.76 cm). A gust that saturates a drone moves its offset within 1-2 s, and a drone held
+    # at the planner's leash (within a tenth of max_lead_m) counts its whole offset. 0: the
+    # whole offset counts.
+    tracking_lag_steady_s: NonNegativeFloat = 0.0
     # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
     # for up to this long after the last fix (s), instead of the last estimate: a moving robot
     # is searched for where it will be, not where it was. 0: off (the paper's behaviour).
@@ -583,6 +591,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # 3 x the excess: no contact in the six re-flown gust
                                  # collisions (1 x the whole lag cost fast 1.3 cm)
                                  tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
+                                 tracking_lag_steady_s=5.0,
                                  search_pattern="spiral"),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
@@ -597,6 +606,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,
                           fresh_fix_until_commit=True,
                           tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
+                          tracking_lag_steady_s=5.0,
                           search_pattern="spiral"),
     }
 

@@ -91,7 +91,8 @@ class GroundStation:
         self.planner = ApfPlanner(config.planner, self.radii, yield_weights=weights,
                                    lag_margin=self.method.tracking_lag_margin,
                                    lag_deadband_m=self.method.tracking_lag_deadband_m,
-                                   lag_yield_floor=self.method.tracking_lag_yield_floor)
+                                   lag_yield_floor=self.method.tracking_lag_yield_floor,
+                                   lag_steady_s=self.method.tracking_lag_steady_s)
         self.estimator = make_estimator(
             self.method.estimator, config.estimator,
             finite_difference_velocity=self.method.goal_velocity == "finite_difference",

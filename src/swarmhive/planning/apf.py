@@ -55,6 +55,9 @@ RHO_FLOOR_M = 1e-3
 # position loop's bandwidth), at most 0.5 m/s (the mission's gentle vertical speeds).
 FLOOR_CLIMB_GAIN = 2.0
 FLOOR_CLIMB_MPS = 0.5
+# A drone this share of the leash (PlannerSpec.max_lead_m) or more off its modelled point is
+# held by the leash: saturated (ApfPlanner._excess_lags).
+_PINNED_AT_LEASH = 0.9
 
 
 @dataclass(frozen=True)
@@ -483,9 +486,11 @@ class ApfPlanner:
 
     def __init__(self, spec: PlannerSpec, radii: np.ndarray,
                  yield_weights: np.ndarray | None = None, lag_margin: float = 0.0,
-                 lag_deadband_m: float = 0.0, lag_yield_floor: float = 1.0):
+                 lag_deadband_m: float = 0.0, lag_yield_floor: float = 1.0,
+                 lag_steady_s: float = 0.0):
         self.spec = spec
-        for name, value in (("lag_margin", lag_margin), ("lag_deadband_m", lag_deadband_m)):
+        for name, value in (("lag_margin", lag_margin), ("lag_deadband_m", lag_deadband_m),
+                            ("lag_steady_s", lag_steady_s)):
             if not (value >= 0 and math.isfinite(value)):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value}")
         if not 0.0 <= lag_yield_floor <= 1.0:
@@ -495,6 +500,7 @@ class ApfPlanner:
                              "drone keeps falls over one deadband of excess lag")
         self.lag_margin, self.lag_deadband_m = float(lag_margin), float(lag_deadband_m)
         self.lag_yield_floor = float(lag_yield_floor)
+        self.lag_steady_s = float(lag_steady_s)
         self.radii = np.asarray(radii, dtype=float)
         if self.radii.ndim != 1 or (self.radii <= 0).any():
             raise ValueError(f"radii must be a 1-D array of positive metres, got {self.radii}")
@@ -526,6 +532,7 @@ class ApfPlanner:
         self._escape_side = np.ones(n)  # +1: push to the left of the attraction, -1: right
         self._escaped_before = np.zeros(n, dtype=bool)
         self._was_active = np.zeros(n, dtype=bool)
+        self._steady_lag = np.zeros((n, 2))  # each drone's slow average offset (lag_steady_s)
 
     def step(
         self,
@@ -568,7 +575,7 @@ class ApfPlanner:
         self._was_active = active.copy()
 
         scale, cutoff, brake = self._scale, self._field_cutoff, self._brake
-        lags = self._excess_lags(positions, active)
+        lags = self._excess_lags(positions, active, dt)
         weights = self._lag_yield_weights(lags)
         anchors = np.where(active[:, None], goals, positions)
         # Goals conflict only within the safety clearance of another body.
@@ -743,7 +750,7 @@ class ApfPlanner:
         self._model = np.where(active[:, None], model, self._model)
         return velocity, acceleration, overridden
 
-    def _excess_lags(self, positions, active) -> np.ndarray | None:
+    def _excess_lags(self, positions, active, dt: float) -> np.ndarray | None:
         """(N,) how far (m) each active drone trails its position setpoint (the modelled point
         it chases) horizontally beyond lag_deadband_m, or None where the planner counts no lag.
 
@@ -752,11 +759,30 @@ class ApfPlanner:
         gust) by the whole leash, and where it goes next is not the velocity it is told. The
         braking cap takes lag_margin times the excess of both drones off each pair's gap, and
         the field and the cap shift each pair's yield toward the drone that can still follow
-        (_lag_yield_weights)."""
+        (_lag_yield_weights).
+
+        With lag_steady_s, the offset counted is the one beyond the drone's average offset over
+        that time constant (an exponential average, updated after it is read). In steady wind
+        the onboard loops hold a drone 8-13 cm behind its setpoint for tens of seconds (their
+        integral's time constant, ki_vel / kp_vel, is 27 s) while it still answers every
+        command; a gust that saturates it moves its offset within a second or two, faster than
+        the average follows. A drone held within a tenth of the whole leash (max_lead_m) counts
+        its whole offset: the leash holds the modelled point only where the drone does not
+        keep up, so it is saturated whatever its average (a gust on top of a steady wind
+        offset closed a pair to 5.3 cm while the offset beyond the average was 10 cm)."""
         if (self.lag_margin == 0.0 and self.lag_yield_floor == 1.0) or self._model is None:
             return None
         offset = self._model[:, :2] - positions[:, :2]
         lag = np.sqrt(offset[:, 0] * offset[:, 0] + offset[:, 1] * offset[:, 1])
+        if self.lag_steady_s > 0.0:
+            steady = self._steady_lag
+            counted = offset - steady
+            share = -math.expm1(-dt / self.lag_steady_s)
+            self._steady_lag = np.where(active[:, None], steady + share * counted, 0.0)
+            beyond = np.sqrt(counted[:, 0] * counted[:, 0] + counted[:, 1] * counted[:, 1])
+            # A drone pinned at the leash is saturated whatever its average: the whole offset.
+            pinned = lag >= _PINNED_AT_LEASH * self.spec.max_lead_m
+            lag = np.where(pinned, lag, beyond)
         return np.where(active, np.maximum(lag - self.lag_deadband_m, 0.0), 0.0)
 
     def _lag_yield_weights(self, lags: np.ndarray | None) -> np.ndarray | None:

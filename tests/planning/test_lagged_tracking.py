@@ -152,12 +152,13 @@ def test_a_follower_saturated_in_a_gust_touches_unless_the_cap_counts_its_lag(st
     assert clear > 0.05
 
 
-def fly_in_steady_wind(steady_s, wind_mps2=1.0, duration_s=20.0, dt=0.02, substeps=10):
+def fly_in_steady_wind(steady_s, wind_mps2=1.0, duration_s=20.0, dt=0.02, substeps=10,
+                       goal_speed_mps=0.0):
     """Leader and follower close from 0.5 m to their slots 0.28 m apart (the pad's spacing)
     in a steady head wind that the position loop holds them against only from an offset
     (first order, no integral: TAU_S x wind / KP_POS, 10 cm behind their setpoints at
-    1 m/s^2, the 8-13 cm the simulated Crazyflies trail by in 3 m/s of wind). (Final spacing
-    m, the larger final offset from a setpoint m.)"""
+    1 m/s^2, the 8-13 cm the simulated Crazyflies trail by in 3 m/s of wind). The slots move
+    along x at goal_speed_mps. (Final spacing m, the larger final offset from a setpoint m.)"""
     planner = ApfPlanner(PlannerSpec(), RADII, yield_weights=np.array([0.1, 1.0]),
                          lag_margin=3.0, lag_deadband_m=0.075, lag_yield_floor=0.1,
                          lag_steady_s=steady_s)
@@ -165,8 +166,10 @@ def fly_in_steady_wind(steady_s, wind_mps2=1.0, duration_s=20.0, dt=0.02, subste
     goals = np.array([[0.0, 0.14, 1.0], [0.0, -0.14, 1.0]])
     v = np.zeros((2, 3))
     wind = np.array([-wind_mps2, 0.0, 0.0])
+    goal_velocity = np.tile([goal_speed_mps, 0.0, 0.0], (2, 1))
     for _ in range(int(round(duration_s / dt))):
-        out = planner.step(p, goals, dt, measured_velocities=v)
+        out = planner.step(p, goals, dt, goal_velocities=goal_velocity, measured_velocities=v)
+        goals = goals + goal_velocity * dt
         h = dt / substeps
         for _ in range(substeps):
             v = v + ((out.velocity + KP_POS * (out.position - p) - v) / TAU_S + wind) * h
@@ -185,6 +188,19 @@ def test_a_steady_offset_in_wind_is_not_counted_as_lag_beyond_its_average():
     closed, offset = fly_in_steady_wind(steady_s=5.0)
     assert offset > 0.09  # the drones still trail by the same offset
     assert closed == pytest.approx(0.28, abs=0.01)
+    # Moving with their slots below the 1 m/s speed cap, the same.
+    closed, _ = fly_in_steady_wind(steady_s=5.0, goal_speed_mps=0.8)
+    assert closed == pytest.approx(0.28, abs=0.01)
+
+
+def test_a_drone_at_the_speed_cap_counts_its_whole_offset_whatever_its_average():
+    # Slots moving at the planner's 1 m/s cap: no faster setpoint can close the offset, so the
+    # drones are saturated and the margin holds the pair open as with the whole offset counted
+    # (offset beyond the average alone, it closed to 25.5 cm, inside its slots' 28).
+    whole, _ = fly_in_steady_wind(steady_s=0.0, goal_speed_mps=1.0)
+    averaged, offset = fly_in_steady_wind(steady_s=5.0, goal_speed_mps=1.0)
+    assert offset > 0.09
+    assert whole > 0.38 and averaged > 0.38
 
 
 def test_the_leader_takes_the_avoidance_a_saturated_follower_cannot_fly():

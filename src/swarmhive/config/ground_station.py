@@ -483,8 +483,8 @@ class MethodSpec(StrictModel):
     # setpoint for tens of seconds (ki_vel / kp_vel: 27 s) while it still answers every
     # command, and counting that offset pushed the pad's slots apart (wind's RMSE 4.16 ->
     # 4.76 cm). A gust that saturates a drone moves its offset within 1-2 s, and a drone held
-    # at the planner's leash (within a tenth of max_lead_m) counts its whole offset. 0: the
-    # whole offset counts.
+    # at the planner's leash or told to fly at its speed cap (within a tenth of max_lead_m or
+    # max_velocity_mps) counts its whole offset. 0: the whole offset counts.
     tracking_lag_steady_s: NonNegativeFloat = 0.0
     # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
     # for up to this long after the last fix (s), instead of the last estimate: a moving robot

@@ -55,9 +55,10 @@ RHO_FLOOR_M = 1e-3
 # position loop's bandwidth), at most 0.5 m/s (the mission's gentle vertical speeds).
 FLOOR_CLIMB_GAIN = 2.0
 FLOOR_CLIMB_MPS = 0.5
-# A drone this share of the leash (PlannerSpec.max_lead_m) or more off its modelled point is
-# held by the leash: saturated (ApfPlanner._excess_lags).
-_PINNED_AT_LEASH = 0.9
+# A drone this share of the leash (PlannerSpec.max_lead_m) or more off its modelled point, or
+# told to fly this share of the speed cap (max_velocity_mps) or more, is saturated
+# (ApfPlanner._excess_lags).
+_SATURATED_SHARE = 0.9
 
 
 @dataclass(frozen=True)
@@ -766,10 +767,12 @@ class ApfPlanner:
         the onboard loops hold a drone 8-13 cm behind its setpoint for tens of seconds (their
         integral's time constant, ki_vel / kp_vel, is 27 s) while it still answers every
         command; a gust that saturates it moves its offset within a second or two, faster than
-        the average follows. A drone held within a tenth of the whole leash (max_lead_m) counts
-        its whole offset: the leash holds the modelled point only where the drone does not
-        keep up, so it is saturated whatever its average (a gust on top of a steady wind
-        offset closed a pair to 5.3 cm while the offset beyond the average was 10 cm)."""
+        the average follows. A drone held within a tenth of the whole leash (max_lead_m), or
+        told within a tenth of the speed cap, counts its whole offset: the leash holds the
+        modelled point only where the drone does not keep up, and at the cap no faster setpoint
+        can close its offset, so it is saturated whatever its average (a gust on top of a
+        steady offset closed a pair to 5.3 cm, the offset beyond the average 10 cm of 15; two
+        drones at the 2 m/s cap 9-10 cm behind their setpoints in 3.8 m/s of wind touched)."""
         if (self.lag_margin == 0.0 and self.lag_yield_floor == 1.0) or self._model is None:
             return None
         offset = self._model[:, :2] - positions[:, :2]
@@ -780,9 +783,14 @@ class ApfPlanner:
             share = -math.expm1(-dt / self.lag_steady_s)
             self._steady_lag = np.where(active[:, None], steady + share * counted, 0.0)
             beyond = np.sqrt(counted[:, 0] * counted[:, 0] + counted[:, 1] * counted[:, 1])
-            # A drone pinned at the leash is saturated whatever its average: the whole offset.
-            pinned = lag >= _PINNED_AT_LEASH * self.spec.max_lead_m
-            lag = np.where(pinned, lag, beyond)
+            # A drone at the leash or at the speed cap is saturated whatever its average: the
+            # whole offset. (The velocity it was told last tick: this tick's is not yet made.)
+            told = self._velocity
+            speed = np.sqrt(told[:, 0] * told[:, 0] + told[:, 1] * told[:, 1]
+                            + told[:, 2] * told[:, 2])
+            saturated = ((lag >= _SATURATED_SHARE * self.spec.max_lead_m)
+                         | (speed >= _SATURATED_SHARE * self.spec.max_velocity_mps))
+            lag = np.where(saturated, lag, beyond)
         return np.where(active, np.maximum(lag - self.lag_deadband_m, 0.0), 0.0)
 
     def _lag_yield_weights(self, lags: np.ndarray | None) -> np.ndarray | None:

@@ -40,6 +40,10 @@ def test_every_drawn_world_validates_and_lies_within_its_bands(seed):
                  "s_curve_wavelength_m", "stop_period_s", "start_delay_s"):
         assert _within(getattr(path, name), getattr(bands.robot, name)), name
     assert _within(drawn.robot.heading_rad, bands.robot.heading_rad)
+    # An S-curve bends no tighter than an arc may: its crests' radius is radius_m's low end
+    # or more (the amplitude capped for short wavelengths).
+    crest_radius = path.s_curve_wavelength_m ** 2 / (4 * math.pi ** 2 * path.s_curve_amplitude_m)
+    assert crest_radius >= bands.robot.radius_m[0] * (1 - 1e-12)
     if path.kind == "waypoints":  # a route the scenario accepts (parsed), of the drawn size
         assert _within(len(path.waypoints_m), bands.robot.leg_count)
     brake = drawn.faults.robot_brake_at_s
@@ -95,6 +99,18 @@ def test_draws_cover_every_path_kind_and_every_start_class():
     assert not all(c["stops_for_good"] for c in classes)
 
 
+def test_s_curves_reach_the_tightest_bend_allowed_and_no_further():
+    crests = []
+    for seed in range(300):
+        path = RANDOM.drawn(seed)[0].robot.path
+        crests.append(path.s_curve_wavelength_m ** 2 / (4 * math.pi ** 2
+                                                         * path.s_curve_amplitude_m))
+    low = RANDOM.randomize.robot.radius_m[0]
+    assert min(crests) >= low * (1 - 1e-12)
+    assert min(crests) < 1.05 * low  # the cap bounds the draw, it does not shrink it
+    assert max(crests) > 5 * low
+
+
 def test_a_section_left_out_is_not_drawn():
     only_wind = RANDOM.with_overrides(randomize={"wind": {"mean_mps": (1.0, 2.0)}})
     drawn, fragment = only_wind.drawn(7)
@@ -131,6 +147,9 @@ def test_the_default_start_is_the_papers_behind_the_robot():
     ({"robot": {"kinds": ["line", "line"]}}, "randomize.robot.kinds: each path kind"),
     ({"robot": {"kinds": ["teleport"]}}, "randomize.robot.kinds.0"),
     ({"robot": {"leg_count": [0, 3]}}, "randomize.robot.leg_count: must be from 1"),
+    ({"robot": {"s_curve_amplitude_m": [0.5, 1.5]}},
+     "randomize.robot.s_curve_amplitude_m: 0.5 m at the 4 m wavelength bends tighter than "
+     "radius_m's 1 m"),
     ({"robot": {"leg_count": [2.5, 3]}}, "randomize.robot.leg_count"),
     ({"robot": {"turn_rad": [0.5, 3.1]}}, "randomize.robot.turn_rad: must be from 0 to 2.96"),
     ({"robot": {"heading_rad": [-4.0, 0.0]}}, "randomize.robot.heading_rad: must be from"),

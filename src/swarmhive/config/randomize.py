@@ -95,6 +95,25 @@ class RobotBands(_Bands):
             raise ValueError("kinds: each path kind at most once")
         return self
 
+    @model_validator(mode="after")
+    def _s_curves_bend_no_tighter_than_radius(self) -> RobotBands:
+        # The S-curve's amplitude is drawn no larger than its wavelength allows (see
+        # s_curve_amplitude_cap_m): at the shortest wavelength the band's lowest amplitude must
+        # still be allowed, or some draws would have no amplitude to take.
+        shortest, lowest = self.s_curve_wavelength_m[0], self.s_curve_amplitude_m[0]
+        cap = s_curve_amplitude_cap_m(shortest, self.radius_m[0])
+        if lowest > cap:
+            raise ValueError(
+                f"s_curve_amplitude_m: {lowest:g} m at the {shortest:g} m wavelength bends "
+                f"tighter than radius_m's {self.radius_m[0]:g} m (at most {cap:.3g} m there)")
+        return self
+
+
+def s_curve_amplitude_cap_m(wavelength_m: float, radius_m: float) -> float:
+    """The largest amplitude of y = A sin(2 pi x / wavelength) whose tightest bend (at its
+    crests, radius wavelength^2 / (4 pi^2 A)) is `radius_m`."""
+    return wavelength_m ** 2 / (4.0 * math.pi ** 2 * radius_m)
+
 
 class StartBands(_Bands):
     """The swarm's start (experiments.trial.start_positions): its distance from the robot and
@@ -169,12 +188,18 @@ def _draw_robot(bands: RobotBands, rng: np.random.Generator, document: dict) -> 
     # Every figure is drawn whatever the kind, so a section's draws never depend on another's.
     kind = bands.kinds[int(rng.integers(len(bands.kinds)))]
     radius = _uniform(rng, bands.radius_m)
+    speed, accel = _uniform(rng, bands.speed_mps), _uniform(rng, bands.accel_mps2)
+    arc_angle = _uniform(rng, bands.arc_angle_rad)
+    # An S-curve bends no tighter than an arc may (radius_m's low end): its amplitude is drawn
+    # within the band up to what the drawn wavelength allows. Same variates in the same order
+    # as every other figure, so a draw the cap does not touch is the uncapped draw exactly.
+    amplitude_share, wavelength = float(rng.uniform()), _uniform(rng, bands.s_curve_wavelength_m)
+    low, high = bands.s_curve_amplitude_m
+    high = min(high, s_curve_amplitude_cap_m(wavelength, bands.radius_m[0]))
     path: dict[str, Any] = {
-        "kind": kind, "speed_mps": _uniform(rng, bands.speed_mps),
-        "accel_mps2": _uniform(rng, bands.accel_mps2), "radius_m": radius,
-        "arc_angle_rad": _uniform(rng, bands.arc_angle_rad),
-        "s_curve_amplitude_m": _uniform(rng, bands.s_curve_amplitude_m),
-        "s_curve_wavelength_m": _uniform(rng, bands.s_curve_wavelength_m),
+        "kind": kind, "speed_mps": speed, "accel_mps2": accel, "radius_m": radius,
+        "arc_angle_rad": arc_angle, "s_curve_amplitude_m": low + (high - low) * amplitude_share,
+        "s_curve_wavelength_m": wavelength,
         "stop_period_s": _uniform(rng, bands.stop_period_s),
         "start_delay_s": _uniform(rng, bands.start_delay_s)}
     stops = rng.uniform() < bands.stop_for_good_prob

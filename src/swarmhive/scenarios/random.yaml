@@ -15,7 +15,7 @@ randomize:
     accel_mps2: [0.3, 2.5]         # gentle to a hard brake of a differential drive
     radius_m: [1.0, 6.0]           # arcs, circles and the routes' fillets, no tighter than 1 m
     arc_angle_rad: [0.5, 3.1]
-    s_curve_amplitude_m: [0.3, 1.5]
+    s_curve_amplitude_m: [0.3, 1.5]   # capped so the crests bend no tighter than 1 m either
     s_curve_wavelength_m: [4.0, 12.0]
     stop_period_s: [1.0, 6.0]      # stop-and-go: drive, then stand, each this long
     start_delay_s: [0.0, 3.0]

@@ -196,6 +196,25 @@ def test_the_braking_cap_counts_tracking_lag_as_the_method_says(scenario):
             planner.lag_steady_s) == (1.5, 0.02, 0.5, 2.0)
 
 
+def test_at_the_pad_the_lag_margin_never_opens_a_pair(scenario):
+    # While the swarm descends onto its slots, the planner is told that a drone's lag may
+    # hold a pair's closing but not push it apart (off the pad's edge); elsewhere it may.
+    world = KinematicWorld(scenario, start_line(scenario))
+    gs = GroundStation(scenario.ground_station, "predictive")
+    told = []
+    step = gs.planner.step
+
+    def recording_step(*args, **kwargs):
+        told.append((gs.phase, kwargs["lag_opens_pairs"]))
+        return step(*args, **kwargs)
+
+    gs.planner.step = recording_step
+    phases = fly(world, gs)
+    assert Phase.DESCEND in phases and world.landed.all()
+    assert {opens for phase, opens in told if phase is Phase.DESCEND} == {False}
+    assert {opens for phase, opens in told if phase is Phase.TRACK} == {True}
+
+
 def test_unknown_method_is_refused(scenario):
     with pytest.raises(ValueError, match="unknown method"):
         GroundStation(scenario.ground_station, "magic")

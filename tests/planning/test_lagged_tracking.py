@@ -153,22 +153,25 @@ def test_a_follower_saturated_in_a_gust_touches_unless_the_cap_counts_its_lag(st
 
 
 def fly_in_steady_wind(steady_s, wind_mps2=1.0, duration_s=20.0, dt=0.02, substeps=10,
-                       goal_speed_mps=0.0):
+                       goal_speed_mps=0.0, start_spacing_m=0.5, lag_opens_pairs=True):
     """Leader and follower close from 0.5 m to their slots 0.28 m apart (the pad's spacing)
     in a steady head wind that the position loop holds them against only from an offset
     (first order, no integral: TAU_S x wind / KP_POS, 10 cm behind their setpoints at
     1 m/s^2, the 8-13 cm the simulated Crazyflies trail by in 3 m/s of wind). The slots move
-    along x at goal_speed_mps. (Final spacing m, the larger final offset from a setpoint m.)"""
+    along x at goal_speed_mps. (Final spacing m, the larger final offset from a setpoint m.)
+    start_spacing_m: how far apart they start (0.28: at their slots)."""
     planner = ApfPlanner(PlannerSpec(), RADII, yield_weights=np.array([0.1, 1.0]),
                          lag_margin=3.0, lag_deadband_m=0.075, lag_yield_floor=0.1,
                          lag_steady_s=steady_s)
-    p = np.array([[0.0, 0.25, 1.0], [0.0, -0.25, 1.0]])
+    half = 0.5 * start_spacing_m
+    p = np.array([[0.0, half, 1.0], [0.0, -half, 1.0]])
     goals = np.array([[0.0, 0.14, 1.0], [0.0, -0.14, 1.0]])
     v = np.zeros((2, 3))
     wind = np.array([-wind_mps2, 0.0, 0.0])
     goal_velocity = np.tile([goal_speed_mps, 0.0, 0.0], (2, 1))
     for _ in range(int(round(duration_s / dt))):
-        out = planner.step(p, goals, dt, goal_velocities=goal_velocity, measured_velocities=v)
+        out = planner.step(p, goals, dt, goal_velocities=goal_velocity, measured_velocities=v,
+                           lag_opens_pairs=lag_opens_pairs)
         goals = goals + goal_velocity * dt
         h = dt / substeps
         for _ in range(substeps):
@@ -201,6 +204,21 @@ def test_a_drone_at_the_speed_cap_counts_its_whole_offset_whatever_its_average()
     averaged, offset = fly_in_steady_wind(steady_s=5.0, goal_speed_mps=1.0)
     assert offset > 0.09
     assert whole > 0.38 and averaged > 0.38
+
+
+def test_at_the_pad_a_lag_holds_a_pair_but_never_pushes_it_off_its_slots():
+    # The whole 10 cm wind offset counted as lag, a pair standing at its slots (the pad's
+    # 28 cm) is asked to open: each drone is pushed outward, at the pad off its edge.
+    opened, _ = fly_in_steady_wind(steady_s=0.0, start_spacing_m=0.28)
+    assert opened > 0.33
+    # Told not to open for a lag (the descent), the pair stays at its slots...
+    held, offset = fly_in_steady_wind(steady_s=0.0, start_spacing_m=0.28,
+                                      lag_opens_pairs=False)
+    assert offset > 0.09
+    assert held == pytest.approx(0.28, abs=0.01)
+    # ...and a pair still closing on its slots is held where the lag stops it, not opened.
+    closing, _ = fly_in_steady_wind(steady_s=0.0, lag_opens_pairs=False)
+    assert 0.29 < closing < 0.5
 
 
 def test_the_leader_takes_the_avoidance_a_saturated_follower_cannot_fly():

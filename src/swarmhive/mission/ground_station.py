@@ -499,7 +499,8 @@ class GroundStation:
                                  active=~self.cut & ~self.health.unreachable,
                                  floor_z=self._floor_z(goal_estimate),
                                  measured_velocities=self.health.believed_velocities(
-                                     t, self._measured_velocities(t)))
+                                     t, self._measured_velocities(t)),
+                                 lag_opens_pairs=self.phase is not Phase.DESCEND)
         # The modes as plain ints: np.where on IntEnum members costs several times more.
         modes = np.where(self.cut, int(Mode.CUT), int(Mode.FULL_STATE)).astype(int)
         command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,

@@ -544,6 +544,7 @@ class ApfPlanner:
         active: np.ndarray | None = None,
         floor_z: np.ndarray | float | None = None,
         measured_velocities: np.ndarray | None = None,
+        lag_opens_pairs: bool = True,
     ) -> PlannerOutput:
         """One tick. positions, goals, goal_velocities (N,3) world frame; dt s; active (N,).
 
@@ -555,7 +556,13 @@ class ApfPlanner:
         measured_velocities (N,3) m/s, the drones' own (from motion capture): when given, the
         braking cap counts what a pair already closes at. A drone's velocity lags the velocity
         it aims at by its response time, so a pair closing at c keeps closing for about
-        response_time_s whatever is commanded: that distance comes off the pair's gap."""
+        response_time_s whatever is commanded: that distance comes off the pair's gap.
+
+        lag_opens_pairs False: the lag margin may hold a pair's closing at zero but never asks
+        it to open (only the safety clearance itself does). At the pad each drone's goal is its
+        slot, which the pad's layout already spaces; a pair opened there for a lag is pushed
+        off the pad's edge (two held-out `random` crashes at fe973ee: followers 25 cm outside
+        their slots at the motor cut, in gusts)."""
         spec, radii = self.spec, self.radii
         n = len(radii)
         positions = _owned(positions, float, (n, 3))
@@ -618,8 +625,9 @@ class ApfPlanner:
                                    margin_lags)
         gap = geometry.clearance - spec.safety_clearance_m
         if margin_lags is not None:
-            gap = gap - self.lag_margin * (margin_lags.take(geometry.i)
-                                           + margin_lags.take(geometry.j))
+            lagged = gap - self.lag_margin * (margin_lags.take(geometry.i)
+                                              + margin_lags.take(geometry.j))
+            gap = lagged if lag_opens_pairs else np.maximum(lagged, np.minimum(gap, 0.0))
         if measured is not None:
             closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)

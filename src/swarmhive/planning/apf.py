@@ -560,9 +560,8 @@ class ApfPlanner:
 
         lag_opens_pairs False: the lag margin may hold a pair's closing at zero but never asks
         it to open (only the safety clearance itself does). At the pad each drone's goal is its
-        slot, which the pad's layout already spaces; a pair opened there for a lag is pushed
-        off the pad's edge (two held-out `random` crashes at fe973ee: followers 25 cm outside
-        their slots at the motor cut, in gusts)."""
+        slot, which the pad's layout already spaces; a pair opened there for a lag pushes a
+        follower past its slot, to be cut beyond the pad's edge."""
         spec, radii = self.spec, self.radii
         n = len(radii)
         positions = _owned(positions, float, (n, 3))

@@ -20,6 +20,9 @@ from swarmhive.estimation.base import (
 )
 from swarmhive.geometry import wrap_angle
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False  # read by every estimate; each gets its own product
+
 
 class HoldLastEstimator(PlatformEstimator):
     """Hold the newest measurement (by capture time).
@@ -67,6 +70,6 @@ class HoldLastEstimator(PlatformEstimator):
         age = float(t_now) - last.t_capture
         return PlatformEstimate(
             t=float(t_now), position=last.position.copy(), velocity=self._velocity.copy(),
-            yaw=last.yaw, yaw_rate=self._yaw_rate, position_cov=np.eye(3) * std**2,
+            yaw=last.yaw, yaw_rate=self._yaw_rate, position_cov=_EYE3 * std**2,
             valid=age <= self.spec.max_prediction_s, age_s=age,
         )

@@ -378,12 +378,11 @@ class GroundStation:
     def _velocities_from_history(self, t: float) -> np.ndarray | None:
         mission = self.config.mission
         baseline = mission.velocity_baseline_s
-        ends = self.mocap.last_seen
-        if (t - ends > mission.velocity_max_age_s).any():
+        ends = self.mocap.last_seen.tolist()
+        if any(t - end > mission.velocity_max_age_s for end in ends):
             return None
         rows = []
-        for i, (end, now) in enumerate(zip(ends.tolist(), self.mocap.positions.tolist(),
-                                           strict=True)):
+        for i, (end, now) in enumerate(zip(ends, self.mocap.positions.tolist(), strict=True)):
             start = self.mocap.position_at(i, end - baseline)
             if start is None:
                 return None

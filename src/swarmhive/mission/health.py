@@ -221,8 +221,9 @@ class SwarmHealth:
             link_ok = np.ones(self.n, dtype=bool)
         lost = ~np.asarray(link_ok, bool)
         self.unreachable = lost
-        if self.n <= SMALL_SCREEN and not np.isnan(last_seen).any():
-            candidates = self._update_floats(t, np.asarray(last_seen, dtype=float), lost)
+        seen_rows = np.asarray(last_seen, dtype=float).tolist() if self.n <= SMALL_SCREEN else None
+        if seen_rows is not None and not any(map(math.isnan, seen_rows)):
+            candidates = self._update_floats(t, seen_rows, lost)
         else:
             candidates = self._update_arrays(t, last_seen, lost)
         flat = (np.zeros(self.n, dtype=bool) if battery_critical is None
@@ -281,13 +282,14 @@ class SwarmHealth:
         silent = lost & (t - self._link_lost_since >= spec.link_failsafe_s)
         return stale, silent
 
-    def _update_floats(self, t: float, last_seen: np.ndarray,
+    def _update_floats(self, t: float, seen_rows: list[float],
                        lost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """_update_arrays drone by drone on plain floats (`last_seen` without NaN: numpy's
-        maximum keeps a NaN, max may not), the same operations, so the same states."""
+        """_update_arrays drone by drone on plain floats (`seen_rows`, the capture times as
+        floats, without NaN: numpy's maximum keeps a NaN, max may not), the same operations,
+        so the same states."""
         spec = self.spec
         self._awake.tick(t)
-        lost_rows, seen_rows = lost.tolist(), last_seen.tolist()
+        lost_rows = lost.tolist()
         lost_since, resting_since = self._link_lost_since.tolist(), self._resting_since.tolist()
         previous_seen = self._last_seen.tolist()
         stale, silent = [], []

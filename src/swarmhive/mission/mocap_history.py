@@ -7,6 +7,7 @@ during that latency to the platform estimate. The history answers "where was dro
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -23,11 +24,12 @@ class MocapHistory:
         self.positions = np.full((n_drones, 3), np.nan)
         self.quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (n_drones, 1))
         self.last_seen = np.full(n_drones, -np.inf)  # capture time of each drone's latest pose
+        self._ready = False  # every drone's capture time finite (kept up to date by add)
 
     def add(self, frame: MocapFrame) -> None:
         self._frames.append(frame)
         valid = frame.valid
-        if valid.all():  # the usual frame: whole copies, cheaper than masked ones
+        if all(valid.tolist()):  # the usual frame: whole copies, cheaper than masked ones
             self.positions[...] = frame.positions
             self.quaternions[...] = frame.quaternions
             self.last_seen[...] = frame.t_capture
@@ -35,12 +37,15 @@ class MocapHistory:
             self.positions[valid] = frame.positions[valid]
             self.quaternions[valid] = frame.quaternions[valid]
             self.last_seen[valid] = frame.t_capture
+        # Ready stays ready until a frame brings a capture time that is not finite.
+        if not self._ready or not math.isfinite(frame.t_capture):
+            self._ready = bool(np.isfinite(self.last_seen).all())
         while self._frames and self._frames[0].t_capture < frame.t_capture - self.horizon_s:
             self._frames.popleft()
 
     @property
     def ready(self) -> bool:
-        return bool(np.isfinite(self.last_seen).all())  # the method: np.all's dispatch costs
+        return self._ready
 
     def pose_at(self, index: int, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Drone `index`'s position (linear interpolation) and attitude (nearest frame) at t.

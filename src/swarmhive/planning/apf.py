@@ -32,6 +32,7 @@ within the cut-off; farther pairs contribute exactly nothing: O(N) for a sparse 
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -963,8 +964,10 @@ class _SmallSwarm:
             arrays["measured"] = measured
         rows = {name: a.tolist() for name, a in arrays.items()}
         floor_rows = None if floor is None else np.asarray(floor, dtype=float).tolist()
-        values = [x for table in rows.values() for row in table for x in row]
-        if not all(map(math.isfinite, values + (floor_rows or []))):
+        # Every value finite: their sum is (a NaN or an infinity makes it so; finite values
+        # that overflow it only send the tick to the numpy path, which gives the same numbers).
+        chain = itertools.chain.from_iterable
+        if not math.isfinite(sum(chain(chain(rows.values()))) + sum(floor_rows or ())):
             return None
         return _SmallSwarm(rows, floor_rows)
 

@@ -48,7 +48,7 @@ def platform_from_detection(det_position_m: np.ndarray, det_rotation: np.ndarray
     if leader_p is None or det_p is None or q_world_body is None or q_cam_tag is None:
         return _platform_from_detection_scipy(det_position_m, det_rotation, leader_position,
                                               leader_quat, camera_in_body, tag_spec)
-    q_body_cam, p_body_cam = _pose_floats(camera_in_body)
+    q_body_cam, p_body_cam = _camera_floats(camera_in_body)
     q_tag_platform, p_tag_platform = _platform_in_tag(tag_spec)
     # Pose.compose: the child's position rotated into the parent, plus the parent's; the
     # rotations' product normalised. The rotations do not depend on the positions, so the four
@@ -176,6 +176,19 @@ def _pose_floats(pose: Pose) -> tuple[Quat, Vec]:
     x, y, z, w = pose.rotation.as_quat().tolist()
     px, py, pz = np.asarray(pose.position, dtype=float).tolist()
     return (x, y, z, w), (px, py, pz)
+
+
+# The camera mount _camera_floats last converted, and its floats: a ground station passes its one
+# mount with every detection, and scipy's as_quat is a tenth of this function's time.
+_LAST_MOUNT: list = [None, None]
+
+
+def _camera_floats(camera_in_body: Pose) -> tuple[Quat, Vec]:
+    """_pose_floats of a camera mount, converted once while the same Pose object comes back
+    (a Pose is frozen: the ground station builds its mount once and never changes it)."""
+    if _LAST_MOUNT[0] is not camera_in_body:
+        _LAST_MOUNT[:] = [camera_in_body, _pose_floats(camera_in_body)]
+    return _LAST_MOUNT[1]
 
 
 @lru_cache(maxsize=16)

@@ -71,6 +71,13 @@ def test_overrides_are_validated():
         scenario.with_overrides(**{"robot.path.speed_mps": -1.0})
 
 
+def test_a_method_setting_that_needs_another_is_named():
+    # settle_on_course carries on the drift the settle check measures: without one, refused.
+    with pytest.raises(ScenarioError,
+                       match=r"^methods\.predictive\.settle_on_course: it needs settle_speed_mps"):
+        load_scenario().with_overrides(**{"methods.predictive.settle_speed_mps": None})
+
+
 def test_a_scenario_with_a_base_gives_only_its_changes(tmp_path):
     """`base: paper` and one changed key: the rest is the paper's, mappings merge key by key
     and a list replaces the base's list."""

@@ -315,3 +315,26 @@ def test_a_flat_battery_in_flight_lands_that_drone_and_the_others_land_on_the_pa
     assert world.positions[flat, 2] < 0.05, "landed (blind) on the floor, motors cut"
     others = np.arange(world.n) != flat
     assert landing_errors(world, gs)[others].max() < 0.05
+
+
+@pytest.mark.parametrize("on_course", [True, False])
+def test_a_drone_drifting_off_its_slot_at_the_threshold_holds_the_descent_back(scenario,
+                                                                                 on_course):
+    # A follower 8 cm from its slot (inside the 10 cm landing threshold), drifting at
+    # 0.1 m/s relative to it (inside settle_speed_mps): carried on to the touchdown it lands
+    # 11 cm off if it drifts away, 5 cm if it drifts back. With settle_on_course the first
+    # is not settled; without it (the speed alone judged) both are.
+    config = scenario.with_overrides(
+        **{"methods.predictive.settle_on_course": on_course}).ground_station
+    gs = GroundStation(config, "predictive")
+    slots = np.array([[0.0, 0.0], [0.0, 0.28], [0.0, -0.28]])
+    gs._goals_xy = slots
+    gs._slot_velocities = np.tile([1.0, 0.0, 0.0], (3, 1))
+    positions = np.column_stack([slots, np.full(3, config.pad.height_m + 0.2)])
+    positions[1, 1] += 0.08
+    for drift, settled in ((0.1, not on_course), (-0.1, True)):
+        velocities = gs._slot_velocities.copy()
+        velocities[1, 1] += drift
+        gs._measured_velocities = lambda t, v=velocities: v
+        assert gs._within(positions, config.mission.landing_threshold_m)
+        assert gs._settled(0.0, positions) is settled

@@ -456,6 +456,12 @@ class MethodSpec(StrictModel):
     look_at_tag: bool = False
     # Descend only once every drone also moves with its slot within this speed (m/s); None: off.
     settle_speed_mps: PositiveFloat | None = None
+    # ...and every drone's offset from its slot, carried on at its velocity relative to the
+    # slot over the descent's uncorrected part (from the commit height to the fall onto the
+    # pad, 0.3 s), within the landing threshold. A follower 10 cm out, drifting away from its
+    # slot within settle_speed_mps, passed the threshold and landed 17-19 cm off: the planner
+    # brings a drone back at a few cm/s, the descent lasts 0.5 s.
+    settle_on_course: bool = False
     # The leader's share of each leader-follower avoidance, against a follower's 1 (the
     # planner's yield weights): below 1 the leader has right of way, so a follower swinging
     # round to its slot does not push the one drone with the camera off its track. 0 made a
@@ -565,6 +571,13 @@ class MethodSpec(StrictModel):
     search_pattern: Literal["spin", "spiral"] = "spin"
 
     @model_validator(mode="after")
+    def _course_needs_a_settle_speed(self) -> MethodSpec:
+        if self.settle_on_course and self.settle_speed_mps is None:
+            raise ValueError("settle_on_course: it needs settle_speed_mps (the drift it carries "
+                             "on is measured where the settling is)")
+        return self
+
+    @model_validator(mode="after")
     def _lag_yield_needs_a_deadband(self) -> MethodSpec:
         if self.tracking_lag_yield_floor < 1.0 and self.tracking_lag_deadband_m == 0.0:
             raise ValueError("tracking_lag_yield_floor: below 1 it needs "
@@ -579,7 +592,8 @@ def default_methods() -> dict[str, MethodSpec]:
                                  predict_to_now=True,
                                  descend_when_confident=True, look_at_tag=True,
                                  # 0.15 m/s drifts 9 cm over the 0.6 s descent from 0.2 m
-                                 settle_speed_mps=0.15, leader_yield_weight=0.1,
+                                 settle_speed_mps=0.15, settle_on_course=True,
+                                 leader_yield_weight=0.1,
                                  # a 2 m circle at 1 m/s turns 120 degrees in 5 s: the
                                  # coordinated-turn prediction still has it within ~0.3 m
                                  coast_when_lost_s=5.0, approach_spread=1.0, approach_settle_s=1.0,
@@ -598,7 +612,8 @@ def default_methods() -> dict[str, MethodSpec]:
         "imm": MethodSpec(estimator="imm", goal_velocity="estimate", predict_to_now=True,
                           descend_when_confident=True, confidence_at_touchdown=True,
                           confidence_std_m=0.10,
-                          look_at_tag=True, settle_speed_mps=0.15, leader_yield_weight=0.1,
+                          look_at_tag=True, settle_speed_mps=0.15, settle_on_course=True,
+                          leader_yield_weight=0.1,
                           coast_when_lost_s=5.0, approach_spread=1.0, approach_settle_s=1.0,
                           keep_tag_in_view=True,
                           climb_on_manoeuvre_m=0.015, descend_from_track_height_m=0.03,

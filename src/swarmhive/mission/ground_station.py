@@ -357,8 +357,16 @@ class GroundStation:
         velocity = self._measured_velocities(t)
         if velocity is None:
             return False
-        relative = np.linalg.norm((velocity - self._slot_velocities)[:, :2], axis=1)
-        return bool(np.all(relative[~self.cut] <= limit))
+        drift = (velocity - self._slot_velocities)[:, :2]
+        relative = np.linalg.norm(drift, axis=1)
+        if not np.all(relative[~self.cut] <= limit):
+            return False
+        if not self.method.settle_on_course or self._goals_xy is None:
+            return True
+        # Where each drone will touch down if it keeps drifting from its slot as it does now.
+        carried = positions[:, :2] - self._goals_xy + drift * self._time_to_touchdown(positions)
+        reach = np.linalg.norm(carried, axis=1)
+        return bool(np.all(reach[~self.cut] <= self.config.mission.landing_threshold_m))
 
     def _measured_velocities(self, t: float) -> np.ndarray | None:
         """(N,3) m/s: each drone's displacement over mission.velocity_baseline_s ending at its

@@ -33,13 +33,15 @@ __all__ = [
 def make_estimator(kind: Literal["hold_last", "kalman", "imm"],
                    spec: EstimatorSpec | None = None,
                    finite_difference_velocity: bool = False,
-                   imm: ImmSpec | None = None) -> PlatformEstimator:
+                   imm: ImmSpec | None = None,
+                   platform_brake_mps2: float | None = None) -> PlatformEstimator:
     """The estimator `kind` names. `finite_difference_velocity` applies to hold_last only,
-    `imm` (the modes' settings) to imm only."""
+    `imm` (the modes' settings) to imm only, `platform_brake_mps2` (the declared platform's
+    hardest brake: a restart's velocity prior) to kalman and imm."""
     if kind == "hold_last":
         return HoldLastEstimator(spec, finite_difference_velocity=finite_difference_velocity)
     if kind == "kalman":
-        return KalmanPlatformEstimator(spec)
+        return KalmanPlatformEstimator(spec, platform_brake_mps2)
     if kind == "imm":
-        return ImmPlatformEstimator(spec, imm)
+        return ImmPlatformEstimator(spec, imm, platform_brake_mps2)
     raise ValueError(f"unknown estimator {kind!r} (expected 'hold_last', 'kalman' or 'imm')")

@@ -20,7 +20,9 @@ estimator's random walk and the heading its yaw filter (`HeadingFilter`), shared
 
 Gate, lag buffer and restart are the Kalman estimator's: NIS of the combined prediction on
 (x, y, z) against `EstimatorSpec.gate_nis_position`, rewinds of late fixes (estimation.lag_buffer),
-a restart on the fix after `max_consecutive_rejections`.
+a restart on the fix after `max_consecutive_rejections`, every mode's position and velocity
+refitted to the run of refused fixes (`estimation.kalman.refit_from_run`, each mode's own
+predicted velocity its prior).
 
 Estimate. `estimate(t)` predicts every mode to t with its own model and reports the mixture of
 the modes at least `ImmSpec.min_mode_probability` probable: its covariance holds each mode's
@@ -47,7 +49,13 @@ from swarmhive.estimation.base import (
     measurement_std,
     measurement_yaw_std,
 )
-from swarmhive.estimation.kalman import HeadingFilter, _rebased, _turn_transition
+from swarmhive.estimation.kalman import (
+    HeadingFilter,
+    _rebased,
+    _turn_transition,
+    jump_speed_std,
+    refit_from_run,
+)
 from swarmhive.estimation.lag_buffer import LagBufferEstimator
 from swarmhive.geometry import wrap_angle
 
@@ -75,6 +83,8 @@ class _ImmState:
     consecutive_rejections: int
     t_last_fix: float
     heading_refusals: int = 0  # detections in a row whose heading evidence was all refused
+    # The refused fixes since the last accepted one, (t, x, y, variance) each: the restart's track.
+    refused: tuple[tuple[float, float, float, float], ...] = ()
 
 
 def _transition(mode: str, dt: float, yaw_rate: float, imm: ImmSpec
@@ -128,9 +138,11 @@ def _combine(x: np.ndarray, P: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, n
 class ImmPlatformEstimator(HeadingFilter, LagBufferEstimator[_ImmState]):
     """IMM of constant-velocity, constant-acceleration, coordinated-turn and stationary modes."""
 
-    def __init__(self, spec: EstimatorSpec | None = None, imm: ImmSpec | None = None) -> None:
+    def __init__(self, spec: EstimatorSpec | None = None, imm: ImmSpec | None = None,
+                 platform_brake_mps2: float | None = None) -> None:
         self.spec = spec or EstimatorSpec()
         self.imm = imm or ImmSpec()
+        self.platform_brake_mps2 = platform_brake_mps2  # as the Kalman estimator's
         self.reset()
 
     def mode_probabilities(self) -> dict[str, float]:
@@ -213,10 +225,11 @@ class ImmPlatformEstimator(HeadingFilter, LagBufferEstimator[_ImmState]):
         if nis > self.spec.gate_nis_position:
             rejections = state.consecutive_rejections + 1
             if rejections >= self.spec.max_consecutive_rejections:
-                return self._restart(m, xs, Ps, c, pz, h, Ph), True  # a real jump
+                return self._restart(m, xs, Ps, c, pz, h, Ph, state), True  # a jump
             h, Ph, refusals = self._heading_judged(m, h, Ph, tag_taken, state.heading_refusals)
+            refused = (*state.refused, (m.t_capture, float(position[0]), float(position[1]), r))
             return _ImmState(m.t_capture, xs, Ps, c, state.z, pz, h, Ph, rejections,
-                             state.t_last_fix, refusals), False
+                             state.t_last_fix, refusals, refused), False
 
         log_likelihood = np.empty(_N)
         R = r * np.eye(2)
@@ -245,17 +258,25 @@ class ImmPlatformEstimator(HeadingFilter, LagBufferEstimator[_ImmState]):
                          refusals), True
 
     def _restart(self, m: PlatformMeasurement, xs: np.ndarray, Ps: np.ndarray, mu: np.ndarray,
-                 pz: float, h: np.ndarray, Ph: np.ndarray) -> _ImmState:
-        """Restart every mode's position on `m` after a run of rejections, keeping velocities
-        and heading as predicted (as estimation.kalman does, for the same reasons)."""
+                 pz: float, h: np.ndarray, Ph: np.ndarray, state: _ImmState) -> _ImmState:
+        """Restart after a run of rejections (`state.refused`, before `m`): every mode's position
+        and velocity refitted to the run's track with the mode's predicted velocity as its prior,
+        loosened by the jump's speed error (estimation.kalman, for the same reasons); its
+        acceleration and the heading kept as predicted."""
         h, Ph = self._update_yaw(h, Ph, m.yaw, measurement_yaw_std(m, self.spec))
         position = _rebased(m, float(h[0]))
         r = measurement_std(m, self.spec)**2
+        run = (*state.refused, (m.t_capture, float(position[0]), float(position[1]), r))
+        jump = jump_speed_std(m.t_capture - state.t_last_fix, self.platform_brake_mps2)
         xs = xs.copy()
         Ps = Ps.copy()
-        xs[:, :2] = position[:2]
-        Ps[:, :2, :] = 0.0
-        Ps[:, :, :2] = 0.0
-        Ps[:, 0, 0] = Ps[:, 1, 1] = r
-        Ps[:, 2:4, 2:4] += 0.25**2 * np.eye(2)  # the jump may carry a speed error
+        for j in range(_N):
+            prior_var = np.diag(Ps[j])[2:4] + jump**2
+            fitted = refit_from_run(run, m.t_capture, xs[j, 2:4], prior_var)
+            assert fitted is not None  # the run holds `m` at least
+            xy, vxy, cov = fitted
+            xs[j, :2], xs[j, 2:4] = xy, vxy
+            Ps[j, :4, :] = 0.0
+            Ps[j, :, :4] = 0.0
+            Ps[j, :4, :4] = cov
         return _ImmState(m.t_capture, xs, Ps, mu, float(position[2]), r, h, Ph, 0, m.t_capture)

@@ -29,8 +29,12 @@ latency compensation.
 Outliers. A measurement whose normalised innovation squared (NIS) on position exceeds the
 chi-square gate is rejected and counted; after `max_consecutive_rejections` in a row the filter
 restarts its position on the latest one (velocity and heading kept), so that a real jump (the
-platform moved while unseen) is accepted in the end. Poses the optical-flow tracker predicted
-get a larger noise.
+platform moved while unseen) is accepted in the end. The restart re-derives the horizontal
+velocity too, from the run of refused fixes fitted as a straight track, with the filter's
+predicted velocity as a loose prior (`refit_from_run`): a run of refusals says the motion model
+was wrong, and a robot that braked to a stand while unseen was carried on at the speed it had
+(the estimate 30-47 cm ahead of the stopped pad, and running off again once restarted). Poses
+the optical-flow tracker predicted get a larger noise.
 
 Frames: world, z up. Units SI. Pure and deterministic: numpy only, no I/O, no randomness.
 """
@@ -71,6 +75,47 @@ class _FilterState:
     consecutive_rejections: int
     t_last_fix: float
     heading_refusals: int = 0  # detections in a row whose heading evidence was all refused
+    # The refused fixes since the last accepted one, (t, x, y, variance) each: the restart's track.
+    refused: tuple[tuple[float, float, float, float], ...] = ()
+
+
+# A restart's prior on the velocity: the jump may carry a speed error of this much, or of the
+# declared platform's hardest brake over the time since the last accepted fix when the
+# estimator is told it (a robot that stopped while unseen changed its speed by all of it).
+_JUMP_SPEED_STD_MPS = 0.25
+
+
+def jump_speed_std(unseen_s: float, platform_brake_mps2: float | None) -> float:
+    """The restart's velocity prior, 1 sigma per axis (m/s), after `unseen_s` without an
+    accepted fix."""
+    if platform_brake_mps2 is None:
+        return _JUMP_SPEED_STD_MPS
+    return max(_JUMP_SPEED_STD_MPS, platform_brake_mps2 * max(unseen_s, 0.0))
+
+
+def refit_from_run(run: tuple[tuple[float, float, float, float], ...], t: float,
+                   velocity_prior: np.ndarray, velocity_prior_var: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The horizontal track through a run of fixes (t_i, x_i, y_i, variance_i), as position and
+    velocity at time t (s): weighted least squares of p(t_i) = p + v (t_i - t) on each axis,
+    with a Gaussian prior on v (velocity_prior (2,), its variance per axis (2,)) and none on p.
+    Returns the position (2,), the velocity (2,) and their (4, 4) covariance in the order
+    x, y, vx, vy; None for an empty run."""
+    if not run:
+        return None
+    arr = np.asarray(run, dtype=float)
+    dt, w = arr[:, 0] - t, 1.0 / arr[:, 3]
+    position, velocity, cov = np.empty(2), np.empty(2), np.zeros((4, 4))
+    for axis in range(2):
+        y = arr[:, 1 + axis]
+        info = np.array([[w.sum(), (w * dt).sum()],
+                         [(w * dt).sum(), (w * dt * dt).sum() + 1.0 / velocity_prior_var[axis]]])
+        rhs = np.array([(w * y).sum(),
+                        (w * dt * y).sum() + velocity_prior[axis] / velocity_prior_var[axis]])
+        axis_cov = np.linalg.inv(info)
+        position[axis], velocity[axis] = axis_cov @ rhs
+        cov[np.ix_([axis, axis + 2], [axis, axis + 2])] = axis_cov
+    return position, velocity, cov
 
 
 def _turn_transition(dt: float, yaw_rate: float) -> np.ndarray:
@@ -215,8 +260,12 @@ class HeadingFilter:
 class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
     """Constant-velocity Kalman filter with a rewind buffer, NIS gate and yaw-rate filter."""
 
-    def __init__(self, spec: EstimatorSpec | None = None) -> None:
+    def __init__(self, spec: EstimatorSpec | None = None,
+                 platform_brake_mps2: float | None = None) -> None:
         self.spec = spec or EstimatorSpec()
+        # The declared platform's hardest brake (PlatformPrior.max_brake_mps2): how far its
+        # speed may have changed while unseen, for a restart's velocity prior. None: 0.25 m/s.
+        self.platform_brake_mps2 = platform_brake_mps2
         self.reset()
 
     # --- public interface ------------------------------------------------------------------
@@ -284,10 +333,13 @@ class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
         if nis > self.spec.gate_nis_position:
             rejections = state.consecutive_rejections + 1
             if rejections >= self.spec.max_consecutive_rejections:
-                return self._restart_position(m, x, P, h, Ph), True  # a real jump
+                return self._restart_position(m, x, P, h, Ph, state), True  # a jump
             h, Ph, refusals = self._heading_judged(m, h, Ph, tag_taken, state.heading_refusals)
+            refused = (*state.refused, (m.t_capture, float(position[0]), float(position[1]),
+                                        float(R[0, 0])))
             return replace(state, t=m.t_capture, x=x, P=P, h=h, Ph=Ph,
-                           consecutive_rejections=rejections, heading_refusals=refusals), False
+                           consecutive_rejections=rejections, heading_refusals=refusals,
+                           refused=refused), False
 
         K = P @ _H.T @ S_inv
         x = x + K @ innovation
@@ -298,14 +350,26 @@ class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
         return _FilterState(m.t_capture, x, P, h_new, Ph_new, 0, m.t_capture, refusals), True
 
     def _restart_position(self, m: PlatformMeasurement, x: np.ndarray, P: np.ndarray,
-                          h: np.ndarray, Ph: np.ndarray) -> _FilterState:
-        """Restart on `m` after a run of rejections: the position from the fix, uncorrelated;
-        the velocity and the heading filter kept as predicted (a position jump, e.g. a biased
-        run of flow-carried poses, says nothing against them; zeroing the yaw rate on a curve
+                          h: np.ndarray, Ph: np.ndarray, state: _FilterState) -> _FilterState:
+        """Restart on `m` after a run of rejections (`state.refused`, before `m`): the
+        horizontal position and velocity from the run's track (`refit_from_run`, the predicted
+        velocity its prior, loosened by the jump's speed error), the height from the fix; the
+        vertical
+        velocity and the heading filter kept as predicted (zeroing the yaw rate on a curve
         would spin the formation the wrong way while it re-converges)."""
-        restarted = np.zeros((6, 6))
-        restarted[:3, :3] = np.eye(3) * self._measurement_std(m) ** 2
-        restarted[3:, 3:] = P[3:, 3:] + np.eye(3) * 0.25**2  # the jump may carry a speed error
         h, Ph = self._update_yaw(h, Ph, m.yaw, measurement_yaw_std(m, self.spec))
-        return _FilterState(m.t_capture, np.concatenate([_rebased(m, float(h[0])), x[3:]]),
-                            restarted, h, Ph, 0, m.t_capture)
+        position = _rebased(m, float(h[0]))
+        var = self._measurement_std(m) ** 2
+        run = (*state.refused, (m.t_capture, float(position[0]), float(position[1]), var))
+        jump = jump_speed_std(m.t_capture - state.t_last_fix, self.platform_brake_mps2)
+        prior_var = np.diag(P)[3:5] + jump**2
+        fitted = refit_from_run(run, m.t_capture, x[3:5], prior_var)
+        assert fitted is not None  # the run holds `m` at least
+        xy, vxy, cov = fitted
+        restarted = np.zeros((6, 6))
+        idx = [0, 1, 3, 4]
+        restarted[np.ix_(idx, idx)] = cov
+        restarted[2, 2] = var
+        restarted[5, 5] = P[5, 5] + jump**2
+        state_x = np.array([xy[0], xy[1], position[2], vxy[0], vxy[1], x[5]])
+        return _FilterState(m.t_capture, state_x, restarted, h, Ph, 0, m.t_capture)

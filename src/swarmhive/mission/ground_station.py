@@ -96,7 +96,7 @@ class GroundStation:
         self.estimator = make_estimator(
             self.method.estimator, config.estimator,
             finite_difference_velocity=self.method.goal_velocity == "finite_difference",
-            imm=self.method.imm)
+            imm=self.method.imm, platform_brake_mps2=config.platform.max_brake_mps2)
         self.mocap = MocapHistory(self.n)
         self.log = MissionLog()
         # Drones that cannot be flown any more, and the tag's plausibility (mission.health).

@@ -293,7 +293,8 @@ class EstimatorSpec(StrictModel):
     # Detections in a row whose heading evidence (the tag's yaw and the direction of motion)
     # the gates all refused; then the heading restarts on the latest (HeadingFilter).
     max_consecutive_heading_refusals: int = Field(3, ge=1)
-    max_consecutive_rejections: int = Field(5, ge=1)  # then re-initialise on the measurement
+    # Refused fixes in a row; then the filter restarts on their track (estimation.kalman).
+    max_consecutive_rejections: int = Field(5, ge=1)
     # Measurements this much older than the newest are too late to apply (PX4: 0.02-0.25 s lag;
     # our Pi latency is about 0.045 s plus spikes).
     lag_buffer_s: PositiveFloat = 0.5

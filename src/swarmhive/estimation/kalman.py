@@ -28,13 +28,13 @@ latency compensation.
 
 Outliers. A measurement whose normalised innovation squared (NIS) on position exceeds the
 chi-square gate is rejected and counted; after `max_consecutive_rejections` in a row the filter
-restarts its position on the latest one (velocity and heading kept), so that a real jump (the
-platform moved while unseen) is accepted in the end. The restart re-derives the horizontal
-velocity too, from the run of refused fixes fitted as a straight track, with the filter's
-predicted velocity as a loose prior (`refit_from_run`): a run of refusals says the motion model
-was wrong, and a robot that braked to a stand while unseen was carried on at the speed it had
-(the estimate 30-47 cm ahead of the stopped pad, and running off again once restarted). Poses
-the optical-flow tracker predicted get a larger noise.
+restarts on them, so that a real jump (the platform moved while unseen) is accepted in the
+end: position and horizontal velocity from the run of refused fixes fitted as a straight track,
+with the filter's predicted velocity as a loose prior (`refit_from_run`); the heading kept. A
+run of refusals says the motion model was wrong, and a robot that braked to a stand while
+unseen was otherwise carried on at the speed it had (the estimate 30-47 cm ahead of the
+stopped pad, and running off again once restarted). Poses the optical-flow tracker predicted
+get a larger noise, in the gate and in the restart's fit.
 
 Frames: world, z up. Units SI. Pure and deterministic: numpy only, no I/O, no randomness.
 """
@@ -353,10 +353,10 @@ class KalmanPlatformEstimator(HeadingFilter, LagBufferEstimator[_FilterState]):
                           h: np.ndarray, Ph: np.ndarray, state: _FilterState) -> _FilterState:
         """Restart on `m` after a run of rejections (`state.refused`, before `m`): the
         horizontal position and velocity from the run's track (`refit_from_run`, the predicted
-        velocity its prior, loosened by the jump's speed error), the height from the fix; the
-        vertical
-        velocity and the heading filter kept as predicted (zeroing the yaw rate on a curve
-        would spin the formation the wrong way while it re-converges)."""
+        velocity its prior, loosened by the jump's speed error; flow-carried poses count by
+        their larger noise), the height from the fix; the vertical velocity and the heading
+        filter kept as predicted (zeroing the yaw rate on a curve would spin the formation the
+        wrong way while it re-converges)."""
         h, Ph = self._update_yaw(h, Ph, m.yaw, measurement_yaw_std(m, self.spec))
         position = _rebased(m, float(h[0]))
         var = self._measurement_std(m) ** 2

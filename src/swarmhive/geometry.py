@@ -49,6 +49,29 @@ class Pose:
 _FEW_ROWS = 10
 
 
+STANDARD_GRAVITY_MPS2 = 9.81
+# Past this tilt (thrust axis z under cos 60 degrees) a drone is not flying on its thrust:
+# tumbling, on its side, or cut and falling; it gets no thrust acceleration.
+_MIN_THRUST_AXIS_Z = 0.5
+
+
+def tilt_accelerations(quaternions: np.ndarray) -> np.ndarray:
+    """(N, 3) m/s^2: the horizontal acceleration each attitude's thrust gives a drone holding
+    its height, g times the thrust axis's horizontal part over its vertical one (x, y; z 0),
+    for quaternions (N, 4) (x, y, z, w). Drag and wind are not in it: a drone leaning into
+    a steady wind reads the wind's push."""
+    q = np.asarray(quaternions, dtype=float).reshape(-1, 4)
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    axis_x, axis_y = 2.0 * (x * z + y * w), 2.0 * (y * z - x * w)
+    axis_z = 1.0 - 2.0 * (x * x + y * y)
+    flying = np.isfinite(axis_x + axis_y + axis_z) & (axis_z >= _MIN_THRUST_AXIS_Z)
+    scale = np.where(flying, STANDARD_GRAVITY_MPS2 / np.where(flying, axis_z, 1.0), 0.0)
+    out = np.zeros((len(q), 3))
+    out[:, 0] = np.where(flying, axis_x, 0.0) * scale
+    out[:, 1] = np.where(flying, axis_y, 0.0) * scale
+    return out
+
+
 def yaw_of(quaternions: np.ndarray) -> np.ndarray:
     """Heading (rad) of quaternions (..., 4) in (x, y, z, w): the body x axis in the xy plane."""
     q = np.asarray(quaternions, dtype=float)

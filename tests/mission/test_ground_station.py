@@ -338,3 +338,25 @@ def test_a_drone_drifting_off_its_slot_at_the_threshold_holds_the_descent_back(s
         gs._measured_velocities = lambda t, v=velocities: v
         assert gs._within(positions, config.mission.landing_threshold_m)
         assert gs._settled(0.0, positions) is settled
+
+
+@pytest.mark.parametrize("method", ["paper", "predictive"])
+def test_the_floor_over_the_pad_never_drops_below_the_configured_pad(scenario, method):
+    # The floor follows the pad as the camera sees it only upward: a seen pad 8 cm low (an
+    # estimate that ran off) keeps the floor at the configured pad plus half the tracking
+    # height; a pad seen higher than configured raises it.
+    from swarmhive.estimation.base import PlatformEstimate
+
+    gs = GroundStation(scenario.ground_station, method)
+    gs.phase = Phase.TRACK
+    mission, pad_z = gs.config.mission, gs.config.pad.height_m
+    margin = mission.floor_share_of_track_height * mission.track_height_above_pad_m
+
+    def seen_at(z):
+        return PlatformEstimate(0.0, np.array([0.0, 0.0, z]), np.zeros(3), 0.0, 0.0,
+                                np.eye(3) * 1e-4, True, 0.0)
+
+    assert gs._floor_z(seen_at(pad_z - 0.08)) == pytest.approx(pad_z + margin)
+    assert gs._floor_z(seen_at(pad_z + 0.05)) == pytest.approx(pad_z + 0.05 + margin)
+    gs.phase = Phase.DESCEND
+    assert gs._floor_z(seen_at(pad_z)) is None  # landing: no floor

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from swarmhive.config import load_scenario
 from swarmhive.mission.ground_station import GroundStation
@@ -61,3 +62,24 @@ def test_predictive_descends_on_a_moving_robot_with_30_ms_motion_capture_latency
         world.send(gs.tick(world.advance(t)))
     assert gs.phase == Phase.LANDED, [(p.phase, p.reason) for p in gs.log.phases][-3:]
     assert t < 20.0
+
+
+def test_the_braking_cap_reads_the_tilts_motion_capture_sees_for_the_methods_that_ask():
+    lean = Rotation.from_euler("ZYX", [0.0, 0.25, 0.0]).as_quat()  # leaning toward +x
+    readings = {}
+    for method in ("paper", "predictive", "imm"):
+        gs = GroundStation(load_scenario("paper").ground_station, method)
+        n = gs.n
+        quats = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        quats[1] = lean
+        start = np.column_stack([np.zeros(n), np.arange(n, dtype=float), np.ones(n)])
+        for k in range(1, 30):  # drifting at 0.3 m/s: motion capture that is not frozen
+            t = 0.01 * k
+            frame = MocapFrame(t, start + [0.0, 0.3 * t, 0.0], quats, np.ones(n, dtype=bool))
+            gs.tick(Observations(t, [frame], [], np.ones(n, dtype=bool)))
+        readings[method] = gs._thrust_accelerations(t, gs._measured_velocities(t))
+    assert readings["paper"] is None  # the paper's cap: velocities alone
+    for method in ("predictive", "imm"):
+        expected = np.zeros((3, 3))
+        expected[1, 0] = 9.81 * np.tan(0.25)
+        np.testing.assert_allclose(readings[method], expected, atol=1e-9)

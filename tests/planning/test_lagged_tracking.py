@@ -91,6 +91,27 @@ def test_a_pair_already_closing_is_told_to_open_even_when_its_setpoints_are_at_r
     assert braking.velocity[0, 0] < -0.05 and braking.velocity[1, 0] > 0.05
 
 
+def test_a_pair_leaning_toward_each_other_is_told_to_part_before_it_closes():
+    # At rest 17 cm apart, each drone's thrust tilted to accelerate it at 3 m/s^2 toward the
+    # other: over the 0.3 s response time they close 27 cm whatever is commanded now.
+    spec = PlannerSpec(max_velocity_mps=2.0)
+    positions = np.array([[0.0, 0.0, 1.0], [0.36, 0.0, 1.0]])
+    still = np.zeros((2, 3))
+    toward = np.array([[3.0, 0.0, 0.0], [-3.0, 0.0, 0.0]])
+
+    def aimed(accelerations):
+        return ApfPlanner(spec, RADII).step(positions, positions, 0.02,
+                                            measured_velocities=still,
+                                            measured_accelerations=accelerations).velocity
+
+    assert np.allclose(aimed(None), 0.0, atol=1e-9)
+    parting = aimed(toward)
+    assert parting[0, 0] < -0.1 and parting[1, 0] > 0.1
+    # Leaning apart, or the same lean (a common push, as a steady wind), changes nothing.
+    for accelerations in (-toward, np.tile([2.0, 1.0, 0.0], (2, 1))):
+        np.testing.assert_array_equal(aimed(accelerations), aimed(None))
+
+
 def test_no_setpoint_is_pushed_below_the_floor():
     # A follower just under the leader is pushed straight down by the field; the floor (the
     # pad's height plus a margin, from the ground station) stops it there.

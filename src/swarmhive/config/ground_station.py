@@ -493,6 +493,12 @@ class MethodSpec(StrictModel):
     # at the planner's leash or told to fly at its speed cap (within a tenth of max_lead_m or
     # max_velocity_mps) counts its whole offset. 0: the whole offset counts.
     tracking_lag_steady_s: NonNegativeFloat = 0.0
+    # The braking cap counts each drone's acceleration as its measured attitude tilts its
+    # thrust (planning.apf: a pair whose closing speeds up closes c tau + a tau^2 / 2 over the
+    # response time), not only its measured velocity: a follower tilted toward a braking
+    # leader in a 3.6 m/s tailwind went on closing for 0.3 s after both were told to part
+    # (held-out random 1000061000096: contact). False: the velocity alone (the paper's cap).
+    brake_for_tilt: bool = False
     # While the tag is lost (HOLD, SEARCH), aim at the estimator's prediction of the platform
     # for up to this long after the last fix (s), instead of the last estimate: a moving robot
     # is searched for where it will be, not where it was. 0: off (the paper's behaviour).
@@ -606,7 +612,7 @@ def default_methods() -> dict[str, MethodSpec]:
                                  # 3 x the excess: no contact in the six re-flown gust
                                  # collisions (1 x the whole lag cost fast 1.3 cm)
                                  tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
-                                 tracking_lag_steady_s=5.0,
+                                 tracking_lag_steady_s=5.0, brake_for_tilt=True,
                                  search_pattern="spiral"),
         # predictive with the IMM estimator, its confidence judged at touchdown
         # 1 sigma at touchdown within the 10 cm landing threshold (MissionSpec)
@@ -622,7 +628,7 @@ def default_methods() -> dict[str, MethodSpec]:
                           retries_back_after_track_s=2.0, found_needs_new_fix=True,
                           fresh_fix_until_commit=True,
                           tracking_lag_margin=3.0, tracking_lag_yield_floor=0.1,
-                          tracking_lag_steady_s=5.0,
+                          tracking_lag_steady_s=5.0, brake_for_tilt=True,
                           search_pattern="spiral"),
     }
 

@@ -25,7 +25,14 @@ from swarmhive.estimation import (
     PlatformMeasurement,
     make_estimator,
 )
-from swarmhive.geometry import camera_in_body, coordinated_turn_xy, rot_z, wrap_angle, yaw_of
+from swarmhive.geometry import (
+    camera_in_body,
+    coordinated_turn_xy,
+    rot_z,
+    tilt_accelerations,
+    wrap_angle,
+    yaw_of,
+)
 from swarmhive.mission.formation_plan import FormationPlan
 from swarmhive.mission.health import PlatformGate, SwarmHealth
 from swarmhive.mission.interface import Mode, Observations, SwarmCommand, TagDetection
@@ -383,6 +390,17 @@ class GroundStation:
         self._velocities_memo = (t, velocities)
         return velocities
 
+    def _thrust_accelerations(self, t: float, measured: np.ndarray | None) -> np.ndarray | None:
+        """(N,3) m/s^2: what each drone's tilt, as motion capture last saw it, accelerates it
+        at (geometry.tilt_accelerations), for the braking cap (MethodSpec.brake_for_tilt);
+        zero for a drone whose motors are cut or whose motion capture is not trusted (a
+        retired drone's), None without measured velocities."""
+        if not self.method.brake_for_tilt or measured is None:
+            return None
+        accelerations = tilt_accelerations(self.mocap.quaternions)
+        accelerations[self.cut | self.health.untrusted_mocap(t)] = 0.0
+        return accelerations
+
     def _velocities_from_history(self, t: float) -> np.ndarray | None:
         mission = self.config.mission
         baseline = mission.velocity_baseline_s
@@ -448,12 +466,15 @@ class GroundStation:
 
     def _floor_z(self, estimate: PlatformEstimate | None) -> float | None:
         """Lowest setpoint (m) while the swarm flies over the robot but is not landing: half the
-        tracking height above the pad, so the APF cannot press a drone into the pad."""
+        tracking height above the pad, so the APF cannot press a drone into the pad. Above the
+        pad as seen or as configured, whichever is higher: the floor is a bound, and the seen
+        height follows the estimate, which ran 6 cm low for half a second while a follower
+        crossed the robot's edge (it struck it, 5 cm under its setpoint at the lowered floor)."""
         if self.phase not in (Phase.TRACK, Phase.HOLD, Phase.SEARCH):
             return None
         mission = self.config.mission
-        return self._seen_pad_z(estimate) + (mission.floor_share_of_track_height
-                                        * mission.track_height_above_pad_m)
+        pad_z = max(self._seen_pad_z(estimate), self.config.pad.height_m)
+        return pad_z + mission.floor_share_of_track_height * mission.track_height_above_pad_m
 
     def _track_z(self) -> float:
         return (self._seen_pad_z(self.last_estimate)
@@ -502,12 +523,13 @@ class GroundStation:
         self._update_phase(t, positions, estimate)
         goals, goal_velocities, goal_yaws = self._goals(t, positions, yaws, goal_estimate)
         self._cut_touchdowns(t, positions)
+        measured = self.health.believed_velocities(t, self._measured_velocities(t))
         plan = self.planner.step(positions, goals, dt, goal_velocities=goal_velocities,
                                  active=~self.cut & ~self.health.unreachable,
                                  floor_z=self._floor_z(goal_estimate),
-                                 measured_velocities=self.health.believed_velocities(
-                                     t, self._measured_velocities(t)),
-                                 lag_opens_pairs=self.phase is not Phase.DESCEND)
+                                 measured_velocities=measured,
+                                 lag_opens_pairs=self.phase is not Phase.DESCEND,
+                                 measured_accelerations=self._thrust_accelerations(t, measured))
         # The modes as plain ints: np.where on IntEnum members costs several times more.
         modes = np.where(self.cut, int(Mode.CUT), int(Mode.FULL_STATE)).astype(int)
         command = SwarmCommand(t, modes, plan.position, plan.velocity, plan.acceleration,

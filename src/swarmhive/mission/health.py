@@ -365,6 +365,14 @@ class SwarmHealth:
                                  - self.spec.blind_descent_mps * max(0.0, t - r.t - r.move_s))
         return believed
 
+    def untrusted_mocap(self, t: float) -> np.ndarray:
+        """(N,) bool: the retired drones whose motion capture is not their motion (every
+        retired one but those retired for their link alone and still seen, `_watched`)."""
+        untrusted = np.zeros(self.n, dtype=bool)
+        for i in self.retirements:
+            untrusted[i] = not self._watched(i, t)
+        return untrusted
+
     def believed_velocities(self, t: float, velocities: np.ndarray | None) -> np.ndarray | None:
         """`velocities` (N, 3) m/s, motion capture's, with each retired drone moving as
         believed_positions moves it: what its lost or untrusted motion capture reads is not its

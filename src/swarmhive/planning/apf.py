@@ -546,6 +546,7 @@ class ApfPlanner:
         floor_z: np.ndarray | float | None = None,
         measured_velocities: np.ndarray | None = None,
         lag_opens_pairs: bool = True,
+        measured_accelerations: np.ndarray | None = None,
     ) -> PlannerOutput:
         """One tick. positions, goals, goal_velocities (N,3) world frame; dt s; active (N,).
 
@@ -558,6 +559,13 @@ class ApfPlanner:
         braking cap counts what a pair already closes at. A drone's velocity lags the velocity
         it aims at by its response time, so a pair closing at c keeps closing for about
         response_time_s whatever is commanded: that distance comes off the pair's gap.
+
+        measured_accelerations (N,3) m/s^2, with measured_velocities: what each drone's tilted
+        thrust accelerates it at now (from motion capture's attitude). A drone keeps the
+        acceleration it has while its attitude turns, as it keeps its velocity, so a pair
+        whose closing accelerates at a closes c tau + a tau^2 / 2 over the response time:
+        that distance comes off the gap instead. A follower tilted toward a braking leader
+        went on closing from 0.35 to 1 m/s after both were told to part.
 
         lag_opens_pairs False: the lag margin may hold a pair's closing at zero but never asks
         it to open (only the safety clearance itself does). At the pad each drone's goal is its
@@ -602,6 +610,8 @@ class ApfPlanner:
                  else _owned(np.broadcast_to(np.asarray(floor_z, float), (n,)), float, (n,)))
         measured = (None if measured_velocities is None
                     else _owned(measured_velocities, float, (n, 3)))
+        accelerations = (None if measured is None or measured_accelerations is None
+                         else _owned(measured_accelerations, float, (n, 3)))
         small = _SmallSwarm.of(n, positions, anchors, feed_forward, measured, floor,
                                attraction, repulsion, self)
         compiled_swarm = (small is None and COMPILED_PAIRS and n > SMALL_PAIR_LIMIT
@@ -622,7 +632,7 @@ class ApfPlanner:
         uncapped = velocity + pull
         margin_lags = None if self.lag_margin == 0.0 else lags
         geometry = self._cap_pairs(search, uncapped, measured, geometry, cutoff, brake,
-                                   margin_lags)
+                                   margin_lags, accelerations)
         gap = geometry.clearance - spec.safety_clearance_m
         if margin_lags is not None:
             lagged = gap - self.lag_margin * (margin_lags.take(geometry.i)
@@ -632,7 +642,15 @@ class ApfPlanner:
             closing = -fm.row_dot(geometry.grad,
                                  measured.take(geometry.i, axis=0)
                                  - measured.take(geometry.j, axis=0))
-            gap = gap - response * np.maximum(closing, 0.0)
+            if accelerations is None:
+                gap = gap - response * np.maximum(closing, 0.0)
+            else:
+                speeding = -fm.row_dot(geometry.grad,
+                                      accelerations.take(geometry.i, axis=0)
+                                      - accelerations.take(geometry.j, axis=0))
+                # A closing that slows is counted at its speed, one that speeds up with it.
+                gap = gap - np.maximum(response * closing + 0.5 * response * response
+                                       * np.maximum(speeding, 0.0), 0.0)
         aimed = fm.cap_closing_speed(
             uncapped, active, (geometry.i, geometry.j), geometry.grad, gap,
             brake, dt, max_speed=np.inf, response_time_s=response,
@@ -816,18 +834,22 @@ class ApfPlanner:
 
     def _cap_pairs(self, search: PairSearch, aimed, measured, field_geometry: PairGeometry,
                    field_cutoff: float, brake: float,
-                   lags: np.ndarray | None = None) -> PairGeometry:
+                   lags: np.ndarray | None = None,
+                   accelerations: np.ndarray | None = None) -> PairGeometry:
         """Every pair the braking cap must see this tick. A pair closes at most at twice the
         fastest aimed speed v; beyond a gap of 2 v tau + v^2 / a_brake (the cap's limit there
-        is 2 v), and the measured closing's 2 v_measured tau on top, no pair can exceed its
-        limit. The cut-off follows this tick's speeds, not the planner's maximum: a settled
-        swarm pays for its neighbours, not for 1.5 m of worst case."""
+        is 2 v), and the measured closing's 2 v_measured tau (and a_measured tau^2, at twice
+        the largest measured acceleration) on top, no pair can exceed its limit. The cut-off
+        follows this tick's speeds, not the planner's maximum: a settled swarm pays for its
+        neighbours, not for 1.5 m of worst case."""
         spec = self.spec
         v, v_measured = _fastest(aimed), 0.0 if measured is None else _fastest(
             np.asarray(measured, float).reshape(-1, 3))
         tau = spec.response_time_s
         cutoff = (spec.safety_clearance_m + self._widest_pair_m + 2.0 * v * tau + v * v / brake
                   + 2.0 * v_measured * tau)
+        if accelerations is not None:
+            cutoff += _fastest(accelerations) * tau * tau
         if lags is not None:  # the lag margin takes up to twice the largest excess off a gap
             cutoff += 2.0 * self.lag_margin * float(lags.max(initial=0.0))
         if cutoff <= field_cutoff:
